@@ -1,0 +1,1 @@
+"""Autopilot firmware model: exact linearising slew control of a spacecraft with three reaction wheels."""

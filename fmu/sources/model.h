@@ -1,0 +1,89 @@
+/* Spacecraft with three reaction wheels on the body axes, driven by voltage.
+ * Notation of Dwyer, "Exact Nonlinear Control of Spacecraft Slewing
+ * Maneuvers with Internal Momentum Transfer" (Eqs. 1-4, 9).
+ * Model code only: no FMI types here, so an FMI 3.0 glue can reuse it. */
+#ifndef SPACECRAFT_MODEL_H
+#define SPACECRAFT_MODEL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#define SC_PI 3.14159265358979323846
+
+/* Value references; modelDescription.xml uses the same numbers. */
+typedef enum {
+    VR_V = 1,              /* V[1..3]            input, V          */
+    VR_T_EXT = 4,          /* T_ext[1..3]        input, N m        */
+    VR_BETA0_INIT = 10,
+    VR_BETA_INIT = 11,     /* beta_init[1..3]                      */
+    VR_OMEGA_INIT = 14,    /* omega_init[1..3]   rad/s             */
+    VR_WHEEL_INIT = 17,    /* Omega_init[1..3]   rad/s             */
+    VR_I0 = 20,            /* I0[1,1]..I0[3,3]   row major, kg m2  */
+    VR_IA = 29,            /* IA[1..3]           kg m2             */
+    VR_K_M = 32,           /* motor constant     N m/A = V s/rad   */
+    VR_R = 33,             /* winding resistance ohm               */
+    VR_I_MAX = 34,         /* current limit      A                 */
+    VR_V_BUS = 35,         /* supply voltage     V                 */
+    VR_FRICTION_C = 36,    /* Coulomb friction   N m               */
+    VR_FRICTION_V = 37,    /* viscous friction   N m s/rad         */
+    VR_FRICTION_W = 38,    /* Coulomb smoothing speed rad/s        */
+    VR_WHEEL_MAX = 39,     /* wheel speed limit  rad/s             */
+    VR_GYRO_ND = 40,       /* gyro noise density rad/s/sqrt(Hz)    */
+    VR_GYRO_BIAS = 41,     /* gyro_bias[1..3]    rad/s             */
+    VR_GYRO_RW = 44,       /* bias random walk   rad/s/sqrt(s)     */
+    VR_GYRO_Q = 45,        /* gyro quantum       rad/s             */
+    VR_TACH_Q = 46,        /* tach resolution    rad/s             */
+    VR_ST_NOISE = 47,      /* star tracker noise arcsec (1 sigma)  */
+    VR_ST_RATE = 48,       /* star tracker rate  Hz                */
+    VR_H_STEP = 49,        /* internal RK4 step  s                 */
+    VR_BETA0 = 100,
+    VR_BETA = 101,
+    VR_OMEGA = 104,
+    VR_WHEEL = 107,
+    VR_TAU = 110,
+    VR_I_MOTOR = 113,
+    VR_H_BODY = 116,
+    VR_H_INERTIAL = 119,
+    VR_V_APPLIED = 122,
+    VR_GYRO = 125,
+    VR_TACH = 128,
+    VR_ST_BETA0 = 131,
+    VR_ST_BETA = 132,
+    VR_E_ELECTRICAL = 135, /* energy integrals, J                  */
+    VR_E_RESISTIVE = 136,
+    VR_E_FRICTION = 137,
+    VR_E_KINETIC = 138,
+    VR_REAL_END = 139,
+    VR_SEED = 200,         /* Integer parameter                    */
+    VR_SATURATED = 300,    /* Boolean saturated[1..3]              */
+    VR_ST_VALID = 303      /* Boolean: a star-tracker sample was taken this step */
+} ValueReference;
+
+/* Integrated state: quaternion, body rate, wheel speeds, energy integrals. */
+enum { X_BETA = 0, X_OMEGA = 4, X_WHEEL = 7, X_E_ELEC = 10, X_E_RES = 11, X_E_FRIC = 12, N_STATES = 13 };
+
+typedef struct {
+    double real[VR_REAL_END];   /* every Real variable, indexed by value reference */
+    double x[N_STATES];
+    double J_inv[9];            /* (I0 - IA)^-1, Eq. 4 */
+    bool saturated[3];
+    bool st_valid;
+    int seed;
+    uint64_t rng;
+    double gyro_bias[3];        /* current bias, drifting by random walk */
+    long st_samples;            /* star-tracker samples taken so far */
+} Model;
+
+void model_set_defaults(Model *m);
+/* Checks parameters and sets up the state; returns the name of the first bad
+ * variable with a reason in `why`, or NULL when all is well. */
+const char *model_initialize(Model *m, double start_time, char *why, int why_size);
+/* Advances by `h` with one RK4 step (the driver's clamps are re-evaluated at each stage). */
+void model_rk4_step(Model *m, double h);
+/* Updates the truth outputs from the state. */
+void model_update_outputs(Model *m);
+/* Samples gyro, tachometers and (at its own rate) the star tracker at time t after a step of length dt. */
+void sensors_sample(Model *m, double t, double dt);
+void sensors_reset(Model *m, double start_time);
+
+#endif

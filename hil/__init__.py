@@ -1,0 +1,1 @@
+"""The HIL bench: plant FMU, CAN rig, autopilot node, MCAP recording, scenarios and replay."""

@@ -1,0 +1,163 @@
+"""The plant FMU against an independent scipy integration, conservation laws, FMI validation and a C host."""
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+from scipy.integrate import solve_ivp
+
+from hil.fmu_build import build_fmu
+from hil.plant import Plant
+from tests.conftest import PAPER_I0, paper_initial_state
+
+IA = 0.05
+K_M, R_W = 0.04, 2.0
+
+
+def skew(v):
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def reference_rhs(friction_c, friction_v, friction_w, voltage):
+    """Eqs. (1)-(4), (9) and an unsaturated voltage-driven motor, written independently of the C model."""
+    I0 = np.array(PAPER_I0)
+    J = I0 - IA * np.eye(3)
+
+    def rhs(_t, y):
+        beta, w, W = y[:4], y[4:7], y[7:10]
+        current = (voltage - K_M * W) / R_W
+        tau = K_M * current - friction_c * np.tanh(W / friction_w) - friction_v * W
+        h = I0 @ w + IA * W
+        w_dot = np.linalg.solve(J, np.cross(h, w) - tau)
+        W_dot = tau / IA - w_dot
+        beta_dot = np.concatenate([[-0.5 * w @ beta[1:]], 0.5 * (beta[0] * w + np.cross(beta[1:], w))])
+        return np.concatenate([beta_dot, w_dot, W_dot])
+
+    return rhs
+
+
+def voltage_profile(t):
+    return np.array([2.0 * np.sin(0.07 * t), -1.5 * np.cos(0.05 * t), 1.0 * np.sin(0.11 * t + 0.3)])
+
+
+def run_plant(fmu_path, parameters, seconds=100.0, step=0.1):
+    samples = []
+    with Plant(fmu_path, {**paper_initial_state(), **parameters}, step=step) as plant:
+        samples.append(plant.sample())
+        for k in range(round(seconds / step)):
+            samples.append(plant.step(voltage_profile(k * step)))
+    return samples
+
+
+def test_fmu_matches_scipy_reference(fmu_path):
+    friction = {"friction_coulomb": 2e-4, "friction_viscous": 1e-5, "friction_speed": 0.5}
+    samples = run_plant(fmu_path, friction)
+    y = np.concatenate([samples[0].beta, samples[0].omega, samples[0].Omega])
+    for k in range(len(samples) - 1):
+        rhs = reference_rhs(2e-4, 1e-5, 0.5, voltage_profile(k * 0.1))
+        y = solve_ivp(rhs, (k * 0.1, (k + 1) * 0.1), y, method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
+    final = samples[-1]
+    assert np.max(np.abs(final.Omega)) > 1.0, "the wheels must actually spin in this test"
+    for got, want in ((final.beta, y[:4]), (final.omega, y[4:7]), (final.Omega, y[7:10])):
+        assert np.linalg.norm(got - want) <= 1e-9 * np.linalg.norm(want)
+
+
+def test_inertial_momentum_is_conserved(fmu_path):
+    samples = run_plant(fmu_path, {})
+    h0 = samples[0].h_inertial
+    assert np.max(np.abs(samples[-1].Omega)) > 1.0
+    drift = max(np.linalg.norm(s.h_inertial - h0) for s in samples)
+    assert drift <= 1e-10 * np.linalg.norm(h0)
+    # |h^I| equals |I0 omega(0)| with the wheels at rest
+    assert np.linalg.norm(h0) == pytest.approx(np.linalg.norm(np.array(PAPER_I0) @ samples[0].omega), rel=1e-14)
+
+
+def independent_kinetic_energy(sample):
+    J = np.array(PAPER_I0) - IA * np.eye(3)
+    w, W = sample.omega, sample.Omega
+    return 0.5 * w @ J @ w + 0.5 * IA * np.sum((w + W) ** 2)
+
+
+def test_electrical_energy_balances_kinetic_and_losses(fmu_path):
+    samples = run_plant(fmu_path, {"friction_coulomb": 5e-4, "friction_viscous": 2e-5})
+    start, end = samples[0], samples[-1]
+    assert end.energy["E_kinetic"] == pytest.approx(independent_kinetic_energy(end), rel=1e-12)
+    gained = independent_kinetic_energy(end) - independent_kinetic_energy(start)
+    losses = end.energy["E_resistive"] + end.energy["E_friction"]
+    assert end.energy["E_friction"] > 0 and end.energy["E_resistive"] > 0
+    assert end.energy["E_electrical"] == pytest.approx(gained + losses, rel=1e-9)
+
+
+def test_driver_limits_torque_and_speed(fmu_path):
+    with Plant(fmu_path, {"Omega_init[1]": 620.0, "Omega_init[2]": 100.0}, step=0.1) as plant:
+        sample = plant.step(np.array([28.0, 60.0, 0.0]))
+    # wheel 1 near 6000 rpm: back-EMF leaves (28 - 0.04*620)/2 = 1.6 A, less than the 5 A limit
+    assert sample.tau[0] == pytest.approx(K_M * (28.0 - K_M * sample.Omega[0]) / R_W, rel=1e-9)
+    assert sample.tau[1] == pytest.approx(K_M * 5.0)  # 60 V is clamped to the bus, then to the current limit
+    assert sample.saturated == (False, True, False)
+    with Plant(fmu_path, {"Omega_init[1]": 6000 * np.pi / 30}, step=0.1) as plant:
+        sample = plant.step(np.array([28.0, 0.0, 0.0]))
+    assert sample.saturated[0] and sample.tau[0] == 0.0
+
+
+def test_sensors_are_deterministic_and_noisy_as_specified(fmu_path):
+    noisy = {"gyro_noise_density": 1e-5, "gyro_quantum": 1e-8, "tach_resolution": 1e-3, "st_noise": 5.0,
+             "st_rate": 2.0}
+
+    def gyro_errors(seed):
+        with Plant(fmu_path, noisy, seed=seed, step=0.1) as plant:
+            out = [plant.step(np.zeros(3)) for _ in range(400)]
+        return np.array([s.gyro - s.omega for s in out]), out
+
+    errors, samples = gyro_errors(7)
+    again, _ = gyro_errors(7)
+    other, _ = gyro_errors(8)
+    assert np.array_equal(errors, again)
+    assert not np.array_equal(errors, other)
+    assert np.std(errors) == pytest.approx(1e-5 / np.sqrt(0.1), rel=0.1)
+    assert np.allclose(np.array([s.gyro for s in samples]) / 1e-8, np.round(np.array([s.gyro for s in samples]) / 1e-8))
+    assert sum(s.st_valid for s in samples) == 80  # 2 Hz over 40 s
+    angle = [2 * np.arccos(min(1.0, abs(s.st_beta @ s.beta))) for s in samples if s.st_valid]
+    assert np.degrees(np.sqrt(np.mean(np.square(angle)))) * 3600 == pytest.approx(5.0 * np.sqrt(3), rel=0.2)
+
+
+def test_ideal_sensors_equal_truth(fmu_path):
+    with Plant(fmu_path, {**paper_initial_state(), "st_rate": 0.0}, step=0.1) as plant:
+        sample = plant.step(np.array([1.0, 0.0, -1.0]))
+    assert np.array_equal(sample.gyro, sample.omega) and np.array_equal(sample.tach, sample.Omega)
+    assert np.array_equal(sample.st_beta, sample.beta) and sample.st_valid
+
+
+def test_fmpy_validates_the_fmu(fmu_path):
+    assert validate_fmu(str(fmu_path)) == []
+    names = zipfile.ZipFile(fmu_path).namelist()
+    assert {"sources/model.c", "sources/sensors.c", "sources/fmi2.c", "sources/model.h"} <= set(names)
+
+
+def test_build_is_cached(fmu_path):
+    mtime = fmu_path.stat().st_mtime_ns
+    assert build_fmu() == fmu_path
+    assert fmu_path.stat().st_mtime_ns == mtime
+
+
+def test_plain_c_host_runs_the_fmu(fmu_path, tmp_path):
+    import fmpy
+
+    with zipfile.ZipFile(fmu_path) as archive:
+        archive.extractall(tmp_path / "fmu")
+    host = tmp_path / "host"
+    include = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", str(include), "-o", str(host),
+                    str(Path(__file__).parent / "c_host" / "host.c"), "-ldl"], check=True)
+    guid = read_model_description(str(fmu_path)).guid
+    out = subprocess.run([str(host), str(tmp_path / "fmu/binaries/linux64/Spacecraft.so"), guid, "50"],
+                         check=True, capture_output=True, text=True).stdout.split()
+    with Plant(fmu_path, {"omega_init[1]": 0.01, "omega_init[2]": 0.005, "omega_init[3]": 0.001}) as plant:
+        for _ in range(50):
+            sample = plant.step(np.array([1.0, -0.5, 0.25]))
+    expected = np.concatenate([sample.beta, sample.omega, sample.Omega])
+    assert np.array_equal(np.array(out, dtype=float), expected)

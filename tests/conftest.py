@@ -3,10 +3,7 @@ from pathlib import Path
 import pytest
 
 from hil.fmu_build import build_fmu
-
-PAPER_BETA = (0.64278761, 0.44227597, 0.44227597, 0.44227597)
-PAPER_OMEGA = (0.01, 0.005, 0.001)
-PAPER_I0 = ((87.212, -0.2237, -0.2237), (-0.2237, 86.067, -0.2237), (-0.2237, -0.2237, 114.562))
+from tests.reference_plant import PAPER_BETA, PAPER_OMEGA
 
 
 @pytest.fixture(scope="session")

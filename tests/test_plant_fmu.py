@@ -8,36 +8,11 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
-from scipy.integrate import solve_ivp
 
 from hil.fmu_build import build_fmu
 from hil.plant import Plant
-from tests.conftest import PAPER_I0, paper_initial_state
-
-IA = 0.05
-K_M, R_W = 0.04, 2.0
-
-
-def skew(v):
-    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
-
-def reference_rhs(friction_c, friction_v, friction_w, voltage):
-    """Eqs. (1)-(4), (9) and an unsaturated voltage-driven motor, written independently of the C model."""
-    I0 = np.array(PAPER_I0)
-    J = I0 - IA * np.eye(3)
-
-    def rhs(_t, y):
-        beta, w, W = y[:4], y[4:7], y[7:10]
-        current = (voltage - K_M * W) / R_W
-        tau = K_M * current - friction_c * np.tanh(W / friction_w) - friction_v * W
-        h = I0 @ w + IA * W
-        w_dot = np.linalg.solve(J, np.cross(h, w) - tau)
-        W_dot = tau / IA - w_dot
-        beta_dot = np.concatenate([[-0.5 * w @ beta[1:]], 0.5 * (beta[0] * w + np.cross(beta[1:], w))])
-        return np.concatenate([beta_dot, w_dot, W_dot])
-
-    return rhs
+from tests.conftest import paper_initial_state
+from tests.reference_plant import IA, K_M, PAPER_I0, R_W, hold_step, wheel_torque
 
 
 def voltage_profile(t):
@@ -58,8 +33,8 @@ def test_fmu_matches_scipy_reference(fmu_path):
     samples = run_plant(fmu_path, friction)
     y = np.concatenate([samples[0].beta, samples[0].omega, samples[0].Omega])
     for k in range(len(samples) - 1):
-        rhs = reference_rhs(2e-4, 1e-5, 0.5, voltage_profile(k * 0.1))
-        y = solve_ivp(rhs, (k * 0.1, (k + 1) * 0.1), y, method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
+        volts = voltage_profile(k * 0.1)
+        y = hold_step(y, k * 0.1, 0.1, lambda W, v=volts: wheel_torque(v, W, (2e-4, 1e-5, 0.5)))
     final = samples[-1]
     assert np.max(np.abs(final.Omega)) > 1.0, "the wheels must actually spin in this test"
     for got, want in ((final.beta, y[:4]), (final.omega, y[4:7]), (final.Omega, y[7:10])):

@@ -1,0 +1,65 @@
+"""Planned x1(t) = gamma*(t) as piecewise polynomials; x2 and u are its derivatives (Eq. 21)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Segment:
+    """x1(t) = sum_k coeffs[k] (t - start)^k on [start, end]; coeffs has shape (degree + 1, 3)."""
+
+    start: float
+    end: float
+    coeffs: np.ndarray
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s = t - self.start
+        c = self.coeffs
+        k = np.arange(len(c))
+        x1 = (s ** k) @ c
+        x2 = (k[1:] * s ** (k[1:] - 1)) @ c[1:]
+        u = (k[2:] * (k[2:] - 1) * s ** (k[2:] - 2)) @ c[2:]
+        return x1, x2, u
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    segments: tuple[Segment, ...]
+
+    @property
+    def start(self) -> float:
+        return self.segments[0].start
+
+    @property
+    def end(self) -> float:
+        return self.segments[-1].end
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Planned (x1, x2, u) at t; at rest at the target after the end."""
+        if t >= self.end:
+            x1, _, _ = self.segments[-1].state(self.end)
+            return x1, np.zeros(3), np.zeros(3)
+        for segment in self.segments:
+            if t < segment.end:
+                return segment.state(max(t, segment.start))
+        raise AssertionError("unreachable")
+
+    def sample(self, n: int = 200) -> np.ndarray:
+        """x1 at n evenly spaced times over the whole trajectory, shape (n, 3)."""
+        return np.array([self.state(t)[0] for t in np.linspace(self.start, self.end, n)])
+
+
+def quintic(start: float, end: float, initial: tuple[np.ndarray, np.ndarray, np.ndarray],
+            final: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Segment:
+    """Minimum-jerk segment meeting position, rate and acceleration at both ends."""
+    T = end - start
+    (p0, v0, a0), (p1, v1, a1) = initial, final
+    c0, c1, c2 = p0, v0, a0 / 2.0
+    # remaining coefficients from the end conditions
+    M = np.array([[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]])
+    rhs = np.array([p1 - c0 - c1 * T - c2 * T**2, v1 - c1 - 2 * c2 * T, a1 - 2 * c2])
+    c3, c4, c5 = np.linalg.solve(M, rhs)
+    return Segment(start, end, np.array([c0, c1, c2, c3, c4, c5]))

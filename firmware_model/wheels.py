@@ -1,0 +1,45 @@
+"""The wheel interface: voltage from the wanted torque through the inverse of the motor model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WheelModel:
+    """What the firmware believes of its wheels and drivers (SI units)."""
+
+    IA: float = 0.05
+    k_m: float = 0.04  # N m/A = V s/rad
+    R: float = 2.0
+    i_max: float = 5.0
+    V_bus: float = 28.0
+    Omega_max: float = 6000 * np.pi / 30
+    friction_coulomb: float = 0.0
+    friction_viscous: float = 0.0
+    friction_speed: float = 0.5
+
+    def friction(self, Omega: np.ndarray) -> np.ndarray:
+        return self.friction_coulomb * np.tanh(Omega / self.friction_speed) + self.friction_viscous * Omega
+
+    def available_torque(self, Omega: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Largest |torque| each wheel can give in the sign of `direction` at speed Omega."""
+        back_emf = self.k_m * Omega * np.sign(direction)
+        current = np.minimum(self.i_max, (self.V_bus - back_emf) / self.R)
+        at_limit = (np.abs(Omega) >= self.Omega_max) & (Omega * direction > 0)
+        return np.where(at_limit, 0.0, np.maximum(0.0, self.k_m * current - self.friction(Omega) * np.sign(direction)))
+
+    def voltage_for_torque(self, tau: np.ndarray, Omega: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+        """Voltages that deliver `tau` on average over the next `period` (back-EMF at the speed the wheel
+        reaches half-way), clamped to the driver's limits; returns (voltages, clamped flags)."""
+        Omega_mid = Omega + tau * period / (2.0 * self.IA)
+        current = (tau + self.friction(Omega_mid)) / self.k_m
+        clamped = np.abs(current) > self.i_max
+        current = np.clip(current, -self.i_max, self.i_max)
+        volts = self.R * current + self.k_m * Omega_mid
+        clamped |= np.abs(volts) > self.V_bus
+        speeding = (np.abs(Omega) >= self.Omega_max) & (tau * Omega > 0)
+        volts = np.where(speeding, self.k_m * Omega, np.clip(volts, -self.V_bus, self.V_bus))
+        return volts, clamped | speeding

@@ -1,0 +1,122 @@
+"""The protocol codec: every frame encoded and decoded through cantools from the one DBC, with an
+E2E alive counter and CRC-8 SAE J1850 (as in AUTOSAR E2E profile 1) checked on receive."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import can
+import cantools
+
+DBC_PATH = Path(__file__).with_name("spacecraft.dbc")
+FRAME_BYTES = 8
+COUNTER_MODULO = 16
+MAX_COUNTER_JUMP = 8  # a larger jump is taken as a stale (old, replayed) frame
+
+
+def crc8_j1850(data: bytes) -> int:
+    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF."""
+    crc = 0xFF
+    for byte in data:
+        crc ^= byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def frame_crc(frame_id: int, payload: bytes) -> int:
+    return crc8_j1850(frame_id.to_bytes(2, "little") + payload[: FRAME_BYTES - 1])
+
+
+@dataclass(frozen=True)
+class Decoded:
+    name: str
+    signals: dict[str, float]
+    message: can.Message
+
+
+@dataclass
+class RejectionLog:
+    """Frames refused on receive, counted by reason; the last few kept for the report."""
+
+    counts: Counter = field(default_factory=Counter)
+    recent: list[str] = field(default_factory=list)
+
+    def add(self, reason: str, message: can.Message) -> None:
+        self.counts[reason] += 1
+        self.recent = [*self.recent[-19:], f"0x{message.arbitration_id:03X} {message.data.hex()}: {reason}"]
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+
+class Codec:
+    """One node's view of the bus protocol: it stamps counters on what it sends and checks what it receives."""
+
+    def __init__(self, dbc_path: Path = DBC_PATH) -> None:
+        self.db = cantools.database.load_file(str(dbc_path))
+        self._tx_counter: Counter = Counter()
+        self._rx_counter: dict[int, int] = {}
+        self.rejected = RejectionLog()
+
+    def last_counter(self, name: str) -> int:
+        return (self._tx_counter[name] - 1) % COUNTER_MODULO
+
+    def encode(self, name: str, signals: dict[str, float], clamp: bool = False,
+               counter: int | None = None) -> can.Message:
+        """A frame with the next alive counter (or `counter`, which does not advance it) and its CRC.
+        Values outside the DBC range raise unless clamp."""
+        message = self.db.get_message_by_name(name)
+        values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO if counter is None else counter, "crc": 0}
+        for signal in message.signals:
+            if signal.name in ("alive_counter", "crc"):
+                continue
+            value = float(signals[signal.name])
+            if clamp:
+                value = min(max(value, signal.minimum), signal.maximum)
+            values[signal.name] = value
+        payload = bytearray(message.encode(values, scaling=True, padding=False, strict=True))
+        payload[FRAME_BYTES - 1] = frame_crc(message.frame_id, bytes(payload))
+        if counter is None:
+            self._tx_counter[name] += 1
+        return can.Message(arbitration_id=message.frame_id, data=bytes(payload), is_extended_id=False)
+
+    def decode(self, message: can.Message) -> Decoded | None:
+        """The frame's physical signals, or None (counted with its reason) if it must be rejected."""
+        reason = self._check(message)
+        if reason is None:
+            definition = self.db.get_message_by_frame_id(message.arbitration_id)
+            signals = definition.decode(bytes(message.data), decode_choices=False, scaling=True)
+            bad = [s.name for s in definition.signals
+                   if not math.isfinite(signals[s.name]) or not s.minimum - 1e-9 <= signals[s.name] <= s.maximum + 1e-9]
+            if not bad:
+                return Decoded(definition.name, {k: float(v) for k, v in signals.items()}, message)
+            reason = f"out of range: {', '.join(bad)}"
+        self.rejected.add(reason, message)
+        return None
+
+    def _check(self, message: can.Message) -> str | None:
+        if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
+            return "not a classic data frame"
+        try:
+            definition = self.db.get_message_by_frame_id(message.arbitration_id)
+        except KeyError:
+            return "unknown id"
+        if len(message.data) != FRAME_BYTES or message.dlc != FRAME_BYTES:
+            return f"wrong length {len(message.data)}"
+        if message.data[FRAME_BYTES - 1] != frame_crc(definition.frame_id, bytes(message.data)):
+            return "bad CRC"
+        counter = message.data[6] >> 4  # alive_counter occupies bits 52-55
+        last = self._rx_counter.get(message.arbitration_id)
+        if last is not None:
+            jump = (counter - last) % COUNTER_MODULO
+            if jump == 0:
+                return "repeated counter"
+            if jump > MAX_COUNTER_JUMP:
+                return "stale counter"
+        self._rx_counter[message.arbitration_id] = counter
+        return None

@@ -1,0 +1,40 @@
+"""Fault injection on the rig side: lost sensor frames and frames a receiver must reject."""
+
+from __future__ import annotations
+
+import random
+
+import can
+
+from hil.codec import Codec
+
+LOSSY_FRAMES = ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2")
+
+
+class FaultInjector:
+    def __init__(self, seed: int, frame_loss: float = 0.0, corrupt_every: int = 0) -> None:
+        self._random = random.Random(seed)
+        self.frame_loss, self.corrupt_every = frame_loss, corrupt_every
+        self.dropped = 0
+        self.injected = 0
+
+    def drop(self, name: str) -> bool:
+        lost = name in LOSSY_FRAMES and self.frame_loss > 0 and self._random.random() < self.frame_loss
+        self.dropped += lost
+        return lost
+
+    def bad_frames(self, cycle: int, codec: Codec) -> list[can.Message]:
+        """Every corrupt_every-th cycle: a corrupted, a truncated, a repeated and an unknown frame."""
+        if not self.corrupt_every or cycle == 0 or cycle % self.corrupt_every:
+            return []
+        repeated = codec.encode("GYRO_1", {"rate_x": 0.3, "rate_y": -0.3}, counter=codec.last_counter("GYRO_1"))
+        corrupted = bytearray(repeated.data)
+        corrupted[2] ^= 0x10
+        frames = [
+            can.Message(arbitration_id=repeated.arbitration_id, data=bytes(corrupted), is_extended_id=False),
+            can.Message(arbitration_id=repeated.arbitration_id, data=repeated.data[:5], dlc=5, is_extended_id=False),
+            can.Message(arbitration_id=0x7FF, data=bytes(8), is_extended_id=False),
+            repeated,
+        ]
+        self.injected += len(frames)
+        return frames

@@ -1,0 +1,86 @@
+"""MCAP recorder: a third node on the bus logging every frame raw and decoded, plus plant truth from the rig.
+JSON messages with JSON-schema channels, so Foxglove opens the file."""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+import can
+import cantools
+from mcap.writer import CompressionType, Writer
+
+from hil.codec import DBC_PATH
+
+FRAME_SCHEMA = {"type": "object", "properties": {
+    "timestamp": {"type": "number"}, "arbitration_id": {"type": "integer"}, "is_extended_id": {"type": "boolean"},
+    "is_fd": {"type": "boolean"}, "is_remote_frame": {"type": "boolean"}, "is_error_frame": {"type": "boolean"},
+    "dlc": {"type": "integer"}, "data": {"type": "string", "contentEncoding": "base16"}, "channel": {"type": "string"},
+    "sender": {"type": "string"}}}
+TRUTH_FIELDS = ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied", "voltage_command",
+                "external_torque")
+
+
+class Recorder(can.Listener):
+    def __init__(self, path: Path, metadata: dict[str, str], attachments: dict[str, Path]) -> None:
+        self.path = path
+        self._file = open(path, "wb")  # noqa: SIM115 (closed in stop)
+        self._writer = Writer(self._file, chunk_size=64 * 1024, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="spacecraft-hil")
+        self._lock = threading.Lock()
+        self.frames = 0
+        self.db = cantools.database.load_file(str(DBC_PATH))
+        self._senders = {m.frame_id: (m.senders[0] if m.senders else "unknown") for m in self.db.messages}
+        self._channels: dict[str, int] = {}
+        self._frame_channel = self._channel("/can/frames", "can.Frame", FRAME_SCHEMA)
+        self._truth_channel = self._channel("/plant/state", "plant.State", {"type": "object", "properties": {
+            "time": {"type": "number"}, **{f: {"type": "array", "items": {"type": "number"}} for f in TRUTH_FIELDS},
+            "saturated": {"type": "array", "items": {"type": "boolean"}}}})
+        for message in self.db.messages:
+            self._channels[message.name] = self._channel(f"/can/{message.name}", f"can.{message.name}", {
+                "type": "object", "properties": {s.name: {"type": "number", "description": s.unit or ""}
+                                                 for s in message.signals}})
+        self._writer.add_metadata("run", metadata)
+        for name, attachment in attachments.items():
+            self._writer.add_attachment(log_time=0, create_time=0, name=name, media_type="text/plain",
+                                        data=attachment.read_bytes())
+
+    def _channel(self, topic: str, schema_name: str, schema: dict) -> int:
+        schema_id = self._writer.register_schema(schema_name, "jsonschema", json.dumps(schema).encode())
+        return self._writer.register_channel(topic, "json", schema_id)
+
+    def _write(self, channel: int, time_s: float, payload: dict) -> None:
+        stamp = int(time_s * 1e9)
+        self._writer.add_message(channel, log_time=stamp, publish_time=stamp, data=json.dumps(payload).encode())
+
+    def on_message_received(self, msg: can.Message) -> None:
+        with self._lock:
+            self.frames += 1
+            self._write(self._frame_channel, msg.timestamp, {
+                "timestamp": msg.timestamp, "arbitration_id": msg.arbitration_id, "is_extended_id": msg.is_extended_id,
+                "is_fd": msg.is_fd, "is_remote_frame": msg.is_remote_frame, "is_error_frame": msg.is_error_frame,
+                "dlc": msg.dlc, "data": bytes(msg.data).hex(), "channel": str(msg.channel),
+                "sender": self._senders.get(msg.arbitration_id, "unknown")})
+            try:
+                definition = self.db.get_message_by_frame_id(msg.arbitration_id)
+                signals = definition.decode(bytes(msg.data), decode_choices=False)
+            except (KeyError, ValueError, cantools.database.errors.DecodeError):
+                return  # logged raw; not decodable
+            self._write(self._channels[definition.name], msg.timestamp, {k: float(v) for k, v in signals.items()})
+
+    def write_truth(self, time_s: float, sample, voltage_command, external_torque) -> None:
+        payload = {"time": sample.time, "saturated": list(sample.saturated),
+                   "voltage_command": list(map(float, voltage_command)),
+                   "external_torque": list(map(float, external_torque))}
+        for name in TRUTH_FIELDS[:8]:
+            payload[name] = [float(v) for v in getattr(sample, name)]
+        with self._lock:
+            self._write(self._truth_channel, time_s, payload)
+
+    def stop(self) -> None:
+        """Finish the file (python-can's Notifier calls this when it stops); safe to call twice."""
+        with self._lock:
+            if not self._file.closed:
+                self._writer.finish()
+                self._file.close()

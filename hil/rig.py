@@ -1,0 +1,137 @@
+"""The rig: steps the plant FMU at the control period, sends sensor frames, applies wheel commands."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+
+from hil.codec import Codec
+from hil.faults import FaultInjector
+from hil.plant import Plant, PlantSample
+
+RUNNING, WATCHDOG = 0, 1
+
+
+@dataclass
+class RigReport:
+    cycles: int = 0
+    frames_sent: int = 0
+    commands_applied: int = 0
+    watchdog_trips: int = 0
+    events: list[str] = field(default_factory=list)
+    latencies: list[float] = field(default_factory=list)  # s, SYNC sent to its command received
+    jitter: list[float] = field(default_factory=list)  # s, cycle start minus its deadline (real time)
+    deadline_misses: int = 0
+    autopilot_status: dict[str, float] = field(default_factory=dict)
+
+
+class Rig:
+    def __init__(self, bus: can.BusABC, plant: Plant, period: float, lockstep: bool = True,
+                 command_timeout: float = 2.0, watchdog_cycles: int = 3, st_rate: float = 0.0,
+                 external_torque: np.ndarray | None = None, faults: FaultInjector | None = None,
+                 on_cycle: Callable[[PlantSample, np.ndarray, np.ndarray], None] | None = None) -> None:
+        self.bus, self.plant, self.period = bus, plant, period
+        self.lockstep, self.command_timeout, self.watchdog_cycles = lockstep, command_timeout, watchdog_cycles
+        self.external_torque = np.zeros(3) if external_torque is None else np.asarray(external_torque, float)
+        self.faults = faults
+        self.on_cycle = on_cycle
+        self.codec = Codec()
+        self.report = RigReport()
+        self.voltages = np.zeros(3)
+        self._missed = 0
+        self._state = RUNNING
+        self._period_us = round(period * 1e6)
+
+    def _send(self, name: str, signals: dict[str, float]) -> None:
+        message = self.codec.encode(name, signals)
+        if self.faults and self.faults.drop(name):
+            return
+        self.bus.send(message)
+        self.report.frames_sent += 1
+
+    def _send_sensors(self, cycle: int, s: PlantSample) -> None:
+        self._send("GYRO_1", {"rate_x": s.gyro[0], "rate_y": s.gyro[1]})
+        self._send("GYRO_2", {"rate_z": s.gyro[2]})
+        self._send("TACH_1", {"speed_1": s.tach[0], "speed_2": s.tach[1]})
+        self._send("TACH_2", {"speed_3": s.tach[2]})
+        if s.st_valid:
+            self._send("ATTITUDE_1", {"q0": s.st_beta[0], "q1": s.st_beta[1]})
+            self._send("ATTITUDE_2", {"q2": s.st_beta[2], "q3": s.st_beta[3]})
+        if self.faults:
+            for message in self.faults.bad_frames(cycle, self.codec):
+                self.bus.send(message)
+                self.report.frames_sent += 1
+        self._send("SYNC", {"cycle": cycle, "period_us": self._period_us})
+
+    def _await_command(self, cycle: int, sync_time: float, deadline: float | None) -> np.ndarray | None:
+        """The command answering this cycle's SYNC: waited for in lock-step, polled in real time."""
+        found = None
+        waiting = self.lockstep and self._state == RUNNING
+        end = time.monotonic() + (self.command_timeout if waiting else 0.0)
+        while True:
+            remaining = end - time.monotonic() if found is None and waiting else 0.0
+            message = self.bus.recv(timeout=max(0.0, remaining))
+            if message is None:
+                if found is not None or remaining <= 0:
+                    return found
+                continue
+            decoded = self.codec.decode(message)
+            if decoded is None:
+                continue
+            if decoded.name == "AP_STATUS":
+                self.report.autopilot_status = decoded.signals
+            elif decoded.name == "WHEEL_CMD":
+                found = np.array([decoded.signals[f"voltage_{i}"] for i in (1, 2, 3)])
+                if int(decoded.signals["sync_echo"]) == cycle % 16:
+                    self.report.latencies.append(time.perf_counter() - sync_time)
+                if self.lockstep:
+                    waiting = False
+
+    def cycle(self, cycle: int, deadline: float | None = None) -> PlantSample:
+        sample = self.plant.sample() if cycle == 0 else self._last
+        sync_time = time.perf_counter()
+        self._send_sensors(cycle, sample)
+        command = self._await_command(cycle, sync_time, deadline)
+        if command is not None:
+            self.voltages, self._missed = command, 0
+            self.report.commands_applied += 1
+            if self._state == WATCHDOG:
+                self._state = RUNNING
+                self.report.events.append(f"t={sample.time:.3f} s valid commands again: watchdog released")
+        else:
+            self._missed += 1
+            if self._missed >= self.watchdog_cycles and self._state == RUNNING:
+                self._state = WATCHDOG
+                self.report.watchdog_trips += 1
+                self.report.events.append(f"t={sample.time:.3f} s no valid command for {self._missed} cycles: "
+                                          "wheel voltages zeroed")
+        if self._state == WATCHDOG:
+            self.voltages = np.zeros(3)
+        self._send("RIG_STATUS", {"state": self._state, "missed_commands": min(self._missed, 255),
+                                  "rejected": min(self.codec.rejected.total, 65535)})
+        if self.on_cycle:
+            self.on_cycle(sample, self.voltages, self.external_torque)
+        self._last = self.plant.step(self.voltages, self.external_torque)
+        self.report.cycles += 1
+        return self._last
+
+    def run(self, cycles: int, progress: Callable[[int], None] | None = None) -> RigReport:
+        start = time.perf_counter()
+        for k in range(cycles):
+            deadline = None
+            if not self.lockstep:
+                deadline = start + k * self.period
+                pause = deadline - time.perf_counter()
+                if pause > 0:
+                    time.sleep(pause)
+                late = time.perf_counter() - deadline
+                self.report.jitter.append(late)
+                self.report.deadline_misses += late > self.period
+            self.cycle(k, deadline)
+            if progress:
+                progress(k + 1)
+        return self.report

@@ -1,0 +1,48 @@
+"""Run reports: summary.json and the plots (the paper's Figs. D1-D3, wheel speeds, voltages)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from firmware_model.attitude import reduced_attitude, relative_to_target  # noqa: E402
+
+
+def write_summary(summary: dict, out_dir: Path) -> Path:
+    path = out_dir / "summary.json"
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    return path
+
+
+def write_plots(history, target: np.ndarray, out_dir: Path, title: str) -> list[Path]:
+    t = np.array(history.time)
+    gamma = np.array([reduced_attitude(relative_to_target(b, target)) for b in history.beta])
+    panels = [
+        ("fig_d1_gamma.png", "Fig. D1: reduced attitude parameters", r"$\gamma_i$ (-)", gamma),
+        ("fig_d2_omega.png", "Fig. D2: body angular velocity", r"$\omega_i$ (rad/s)", np.array(history.omega)),
+        ("fig_d3_torque.png", "Fig. D3: wheel torques", r"$\tau_i$ (N m)", np.array(history.tau)),
+        ("wheel_speeds.png", "Wheel speeds relative to the body (Eq. D1)", r"$\Omega_i$ (rad/s)",
+         np.array(history.Omega)),
+        ("wheel_voltages.png", "Wheel voltage commands", "V (V)", np.array(history.voltage)),
+    ]
+    paths = []
+    for filename, heading, ylabel, values in panels:
+        fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+        for i, marker in enumerate(("s", "v", "o")):
+            ax.plot(t, values[:, i], marker=marker, markevery=max(1, len(t) // 12), label=f"i = {i + 1}")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{heading}\n{title}", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out_dir / filename)
+        plt.close(fig)
+        paths.append(out_dir / filename)
+    return paths

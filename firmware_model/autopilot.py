@@ -20,7 +20,7 @@ from firmware_model.attitude import (
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
 from firmware_model.path import path_trajectory
 from firmware_model.regulator import correction, discrete_terminal_input, regulator_gain
-from firmware_model.terminal import CommandGenerator, GuidanceRefused, plan_terminal
+from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, plan_terminal
 from firmware_model.trajectory import Trajectory, quintic
 from firmware_model.wheels import WheelModel
 
@@ -123,7 +123,8 @@ class Autopilot:
         return events
 
     def _propagate_attitude(self, m: Measurement, gyro: np.ndarray) -> None:
-        """Star tracker when fresh, else the last estimate carried forward by the gyro (Eq. 9, exact for a constant rate)."""
+        """Star tracker when fresh, else the last estimate carried forward by the gyro (Eq. 9, exact for a
+        constant rate)."""
         if m.attitude is not None:
             self.attitude = np.asarray(m.attitude, dtype=float) / np.linalg.norm(m.attitude)
         elif self.attitude is not None:
@@ -153,6 +154,11 @@ class Autopilot:
         if self.mode in (Mode.ACQUIRE, Mode.SAFE):
             if not self._acquire(m.time, gamma, omega, tach):
                 return self._idle(m)
+        if scalar_part(gamma) <= 0.2 * cfg.min_gamma0:
+            if self.mode != Mode.SAFE:
+                self._transition(Mode.SAFE, m.time, f"gamma0 = {scalar_part(gamma):.3g}: the attitude is at the "
+                                                    "feedback singularity (Eq. 11)")
+            return self._idle(m)
         x1, x2 = to_transformed(gamma, omega)
         if self.mode == Mode.SLEW and m.time >= self.t_final - 1e-9:
             self._transition(Mode.HOLD, m.time, "target time reached")
@@ -160,6 +166,9 @@ class Autopilot:
         u = u_nom + du
         tau = self._torque(gamma, omega, u)
         volts, clamped = cfg.wheels.voltage_for_torque(tau, tach, cfg.period)
+        if not np.all(np.isfinite(volts)):
+            self._transition(Mode.SAFE, m.time, "the control law produced a non-finite voltage")
+            return self._idle(m)
         self._saturation(m.time, clamped, x1, x2, gamma, omega)
         return Command(volts, tau, self.mode, clamped, self.replans, self.t_final, x1, x2, x1_nom, x2_nom, u_nom, du,
                        self._take_events())
@@ -173,12 +182,13 @@ class Autopilot:
             self._note(time, f"target time extended to {self.t_final:.2f} s: no time left after re-acquisition")
         try:
             self.nominal = self._plan(time, x1, x2)
-        except GuidanceRefused as refusal:
+        except GuidanceRefusedError as refusal:
             if self.mode != Mode.SAFE:
                 self._transition(Mode.SAFE, time, f"guidance refused: {refusal}")
             return False
         h = np.round(self.h_inertial, 5)
-        self._transition(Mode.SLEW, time, f"h^I = {h.tolist()} N m s measured; slewing to arrive at {self.t_final:.2f} s")
+        self._transition(Mode.SLEW, time,
+                         f"h^I = {h.tolist()} N m s measured; slewing to arrive at {self.t_final:.2f} s")
         return True
 
     def _plan(self, time: float, x1: np.ndarray, x2: np.ndarray) -> CommandGenerator | Trajectory:
@@ -245,13 +255,13 @@ class Autopilot:
         cfg = self.config
         start_u = torque_to_u(gamma, omega, ZERO, cfg.J, self.h_inertial)
         duration = max(self.t_final - time, 4 * cfg.period)
-        for _ in range(40):
+        for _ in range(12):
             plan = Trajectory((quintic(time, time + duration, (x1, x2, start_u), (ZERO, ZERO, ZERO)),))
             if self._feasible(plan):
                 break
             duration *= 1.15
         else:
-            self._note(time, "no feasible re-plan found within 40 extensions; keeping the last one")
+            self._note(time, "no re-plan within the wheel limits found in 12 extensions; flying the longest")
         self.nominal = plan
         self.replans += 1
         if time + duration > self.t_final + 1e-9:

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from firmware_model.terminal import GuidanceRefused
+from firmware_model.terminal import GuidanceRefusedError
 from firmware_model.trajectory import Trajectory, quintic
 
 
@@ -18,7 +18,7 @@ def path_trajectory(gamma: np.ndarray, gamma_dot: np.ndarray, start: float,
     times = [start, *(t for t, _ in waypoints), end]
     points = [gamma, *(np.asarray(g, dtype=float) for _, g in waypoints), np.zeros(3)]
     if any(b <= a for a, b in zip(times, times[1:])):
-        raise GuidanceRefused(f"waypoint times must increase from {start} s to {end} s, got {times}")
+        raise GuidanceRefusedError(f"waypoint times must increase from {start} s to {end} s, got {times}")
     chords = [(points[k + 1] - points[k]) / (times[k + 1] - times[k]) for k in range(len(points) - 1)]
     rates = [gamma_dot, *((chords[k] + chords[k + 1]) / 2 for k in range(len(chords) - 1)), np.zeros(3)]
     zero = np.zeros(3)
@@ -27,6 +27,6 @@ def path_trajectory(gamma: np.ndarray, gamma_dot: np.ndarray, start: float,
     trajectory = Trajectory(segments)
     worst = float(np.max(np.sum(trajectory.sample(400) ** 2, axis=1)))
     if np.sqrt(max(0.0, 1.0 - worst)) <= min_gamma0:
-        raise GuidanceRefused(f"the path through the waypoints brings gamma0* down to "
+        raise GuidanceRefusedError(f"the path through the waypoints brings gamma0* down to "
                               f"{np.sqrt(max(0.0, 1 - worst)):.3g} (limit {min_gamma0})")
     return trajectory

@@ -10,12 +10,13 @@ import numpy as np
 from firmware_model.trajectory import Segment, Trajectory
 
 
-class GuidanceRefused(ValueError):
+class GuidanceRefusedError(ValueError):
     """No plan keeps gamma0 > 0; the message says why."""
 
 
 def terminal_segment(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: float) -> Segment:
-    """Eq. 27 as a cubic in t - start: x1 = gamma (1 - 3s^2 + 2s^3) + T gamma_dot (s - 2s^2 + s^3), s = (t - start)/T."""
+    """Eq. 27 as a cubic in t - start:
+    x1 = gamma (1 - 3s^2 + 2s^3) + T gamma_dot (s - 2s^2 + s^3), s = (t - start)/T."""
     T = end - start
     return Segment(start, end, np.array([gamma, gamma_dot, -3 * gamma / T**2 - 2 * gamma_dot / T,
                                          2 * gamma / T**3 + gamma_dot / T**2]))
@@ -79,7 +80,7 @@ def detumble_first(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: 
     radius2 = 1.0 - min_gamma0**2
     speed2 = gamma_dot @ gamma_dot
     if gamma @ gamma >= radius2:
-        raise GuidanceRefused(f"the initial attitude already has gamma0 = {np.sqrt(1 - gamma @ gamma):.3g} "
+        raise GuidanceRefusedError(f"the initial attitude already has gamma0 = {np.sqrt(1 - gamma @ gamma):.3g} "
                               f"<= {min_gamma0} (Eq. 11)")
     along = gamma @ gamma_dot
     reach = (-along + np.sqrt(along**2 - speed2 * (gamma @ gamma - radius2))) / speed2  # |gamma + gamma_dot phi| = r
@@ -94,12 +95,12 @@ def plan_terminal(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: f
     """The Eq. 27 plan if Appendix C passes; otherwise the detumble fallback, or a refusal that says why.
     Returns (trajectory, report, used_fallback)."""
     if end <= start:
-        raise GuidanceRefused(f"the target time {end} s is not after the start {start} s")
+        raise GuidanceRefusedError(f"the target time {end} s is not after the start {start} s")
     report = singularity_test(gamma, gamma_dot, start, end)
     if report.safe(min_gamma0):
         return Trajectory((terminal_segment(gamma, gamma_dot, start, end),)), report, False
     why = (f"Appendix C: gamma0 falls to {report.min_gamma0:.3g} (limit {min_gamma0}) at t = "
            + ", ".join(f"{t:.2f}" for t in report.extrema_times) + " s")
     if not fallback:
-        raise GuidanceRefused(why + "; no fallback enabled")
+        raise GuidanceRefusedError(why + "; no fallback enabled")
     return detumble_first(gamma, gamma_dot, start, end, min_gamma0), report, True

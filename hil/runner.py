@@ -88,8 +88,8 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
         raise NotImplementedError("the separate-process bus mode is not built yet; use --bus virtual")
     config = bus_config(mode)
     cycles = round(s.duration / s.period)
-    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "fmu_sha256": hashlib.sha256(fmu.read_bytes()).hexdigest(),
-                "bus": mode, "pacing": s.bus.pacing}
+    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": mode, "pacing": s.bus.pacing,
+                "fmu_sha256": hashlib.sha256(fmu.read_bytes()).hexdigest()}
     for package in ("fmpy", "python-can", "cantools", "mcap", "numpy", "scipy"):
         metadata[f"version.{package}"] = importlib.metadata.version(package)
     attachments = {"spacecraft.dbc": DBC_PATH, "modelDescription.xml": FMU_SOURCE_DIR / "modelDescription.xml"}

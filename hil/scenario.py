@@ -220,7 +220,7 @@ def _validate(s: Scenario, source: str) -> None:
         _require(len(s.initial.quaternion) == 4 and np.linalg.norm(s.initial.quaternion) > 0, source,
                  "initial.quaternion must have 4 components, not all zero")
     _require(s.manoeuvre.t_final > 0, source, "manoeuvre.t_final must be positive")
-    _require(s.duration >= s.manoeuvre.t_final, source, "duration must be at least manoeuvre.t_final")
+    _require(s.duration > 0, source, "duration must be positive")
     _require(s.autopilot.rate_hz > 0, source, "autopilot.rate_hz must be positive")
     _require(s.autopilot.guidance in ("open_loop", "discrete"), source,
              f"autopilot.guidance must be 'open_loop' or 'discrete', got {s.autopilot.guidance!r}")

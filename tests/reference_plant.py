@@ -20,9 +20,10 @@ def wheel_torque(voltage, W, friction=(0.0, 0.0, 0.5)):
     return K_M * current - coulomb * np.tanh(W / speed) - viscous * W
 
 
-def rhs(I0, torque_of, external=np.zeros(3)):
+def rhs(I0, torque_of, external=None):
     """d/dt (beta, omega, Omega) with wheel torque torque_of(Omega)."""
     J = I0 - IA * np.eye(3)
+    external = np.zeros(3) if external is None else external
 
     def f(_t, y):
         beta, w, W = y[:4], y[4:7], y[7:10]
@@ -35,7 +36,7 @@ def rhs(I0, torque_of, external=np.zeros(3)):
     return f
 
 
-def hold_step(y, t0, dt, torque_of, I0=PAPER_I0, external=np.zeros(3)):
+def hold_step(y, t0, dt, torque_of, I0=PAPER_I0, external=None):
     """Integrate one zero-order-hold interval with tight DOP853 tolerances."""
     sol = solve_ivp(rhs(I0, torque_of, external), (t0, t0 + dt), y, method="DOP853", rtol=1e-12, atol=1e-14)
     y = sol.y[:, -1]

@@ -17,7 +17,7 @@ from firmware_model.attitude import (
 )
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
-from firmware_model.terminal import CommandGenerator, GuidanceRefused, plan_terminal, singularity_test
+from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, plan_terminal, singularity_test
 from tests.reference_plant import IA, PAPER_BETA, PAPER_I0, PAPER_OMEGA, hold_step, paper_state, wheel_torque
 
 J = PAPER_I0 - IA * np.eye(3)
@@ -104,7 +104,7 @@ def test_continuous_closed_loop_reaches_target_exactly():
     assert np.linalg.norm(y[4:7]) <= 1e-10
 
 
-def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=np.zeros(3)):
+def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None):
     autopilot = Autopilot(config)
     y, T = paper_state(), config.period
     steps = round(seconds / T)
@@ -146,7 +146,7 @@ def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
     s = t / 100
     x1 = 2 * (1 - s) ** 2 * (0.5 + s) * gamma + (1 - s) ** 2 * s * 100 * tumble
     assert report.min_gamma0 == pytest.approx(np.sqrt(max(0, 1 - np.max(np.sum(x1**2, axis=1)))), abs=1e-6)
-    with pytest.raises(GuidanceRefused, match="Appendix C"):
+    with pytest.raises(GuidanceRefusedError, match="Appendix C"):
         plan_terminal(gamma, tumble, 0.0, 100.0, 0.1, fallback=False)
     plan, _, used_fallback = plan_terminal(gamma, tumble, 0.0, 100.0, 0.1, fallback=True)
     assert used_fallback and np.all(1 - np.sum(plan.sample(2000) ** 2, axis=1) > 0.1**2)

@@ -1,0 +1,43 @@
+"""The DBC codec: E2E counter and CRC, and every kind of bad frame rejected and counted."""
+
+import can
+import pytest
+
+from hil.codec import Codec, crc8_j1850
+
+
+def test_crc8_sae_j1850_check_value():
+    assert crc8_j1850(b"123456789") == 0x4B  # the published check value of CRC-8/SAE-J1850
+
+
+def test_round_trip_meets_the_resolution_requirements():
+    tx, rx = Codec(), Codec()
+    values = {"rate_x": 0.4999999, "rate_y": -0.1234567}
+    decoded = rx.decode(tx.encode("GYRO_1", values))
+    assert decoded.signals["rate_x"] == pytest.approx(0.4999999, abs=0.5e-7)
+    assert decoded.signals["rate_y"] == pytest.approx(-0.1234567, abs=0.5e-7)
+    volts = rx.decode(tx.encode("WHEEL_CMD", {"voltage_1": 27.9995, "voltage_2": -1e-3, "voltage_3": 0,
+                                              "sync_echo": 3}))
+    assert volts.signals["voltage_1"] == pytest.approx(27.9995, abs=0.5e-3)
+
+
+def test_bad_frames_are_rejected_by_reason():
+    tx, rx = Codec(), Codec()
+    first = tx.encode("GYRO_2", {"rate_z": 0.01})
+    assert rx.decode(first) is not None
+    corrupted = bytearray(tx.encode("GYRO_2", {"rate_z": 0.01}).data)
+    corrupted[1] ^= 0x01
+    frames = [
+        can.Message(arbitration_id=0x21, data=bytes(corrupted), is_extended_id=False),
+        can.Message(arbitration_id=0x21, data=first.data[:6], is_extended_id=False),
+        first,
+        can.Message(arbitration_id=0x7FF, data=bytes(8), is_extended_id=False),
+    ]
+    assert all(rx.decode(f) is None for f in frames)
+    assert rx.rejected.counts == {"bad CRC": 1, "wrong length 6": 1, "repeated counter": 1, "unknown id": 1}
+    assert rx.decode(tx.encode("GYRO_2", {"rate_z": 0.02})) is not None  # the node goes on
+
+
+def test_out_of_range_value_is_refused_when_encoding():
+    with pytest.raises(Exception, match="rate_z"):
+        Codec().encode("GYRO_2", {"rate_z": 2.0})

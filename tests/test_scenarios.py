@@ -1,0 +1,67 @@
+"""Every scenario in scenarios/ is a HIL test: it runs through the whole bench on a virtual CAN bus."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from hil.runner import run_scenario
+from hil.scenario import load_scenario
+
+SCENARIOS = sorted((Path(__file__).parents[1] / "scenarios").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_scenario_passes_on_virtual_bus(path, tmp_path, fmu_path):
+    result = run_scenario(load_scenario(path), tmp_path)
+    assert result.summary["passed"], result.summary["failures"]
+    assert result.summary["frames_logged"] == result.summary["frames_sent"]
+
+
+def test_paper_scenario_through_the_cli(tmp_path, fmu_path):
+    out = tmp_path / "paper"
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", "scenarios/vadali_junkins_100deg.toml", "--out",
+                          str(out)], capture_output=True, text=True, cwd=Path(__file__).parents[1])
+    assert run.returncode == 0, run.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["gamma_dot_0"] == pytest.approx([0.0023294, 0.0035972, -0.0007843], abs=5e-8)
+    assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
+    assert summary["frames_logged"] == summary["frames_sent"] > 0
+    for plot in ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png"):
+        assert (out / plot).stat().st_size > 10_000
+    with open(out / "run.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        frames = sum(1 for _ in reader.iter_messages(topics=["/can/frames"]))
+        summary_topics = {c.topic for c in reader.get_summary().channels.values()}
+    assert frames == summary["frames_sent"]
+    assert {"/can/frames", "/plant/state", "/can/WHEEL_CMD", "/can/GYRO_1"} <= summary_topics
+
+
+@pytest.mark.parametrize(("edit", "named"), [
+    ("duration = \"long\"", "duration must be a finite number"),
+    ("colour = 3", "unknown key colour"),
+    ("[spacecraft]\nI0 = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]",
+     "spacecraft.I0 must be positive definite"),
+    ("[autopilot]\nguidance = \"magic\"", "autopilot.guidance must be"),
+])
+def test_malformed_scenarios_exit_2_naming_the_field(tmp_path, edit, named):
+    bad = tmp_path / "bad.toml"
+    base = "duration = 10.0\n[manoeuvre]\nt_final = 10.0\n"
+    if edit.startswith("duration"):
+        text = base.replace("duration = 10.0", edit)
+    else:
+        text = f"{base}{edit}\n" if edit.startswith("[") else f"{edit}\n{base}"
+    bad.write_text(text)
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", str(bad)], capture_output=True, text=True)
+    assert run.returncode == 2
+    assert named in run.stderr and "Traceback" not in run.stderr
+
+
+def test_missing_field_is_named(tmp_path):
+    bad = tmp_path / "missing.toml"
+    bad.write_text("duration = 10.0\n")
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", str(bad)], capture_output=True, text=True)
+    assert run.returncode == 2 and "missing field manoeuvre" in run.stderr

@@ -216,8 +216,10 @@ class Autopilot:
         _, _, u_nom = self._nominal_state(time + lead)
         if cfg.guidance == Guidance.DISCRETE:  # dead-beat on the deviation from the planned path
             du = discrete_terminal_input(x1 - x1_nom, x2 - x2_nom, cfg.period, steps)
+        elif cfg.regulator and not self.saturated.any():  # frozen while saturated: no wind-up
+            du = correction(self._regulator, x1, x2, x1_nom, x2_nom)
         else:
-            du = correction(self._regulator, x1, x2, x1_nom, x2_nom) if cfg.regulator else ZERO
+            du = ZERO
         return u_nom, x1_nom, x2_nom, du
 
     def _nominal_state(self, time: float):

@@ -151,3 +151,13 @@ def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
     plan, _, used_fallback = plan_terminal(gamma, tumble, 0.0, 100.0, 0.1, fallback=True)
     assert used_fallback and np.all(1 - np.sum(plan.sample(2000) ** 2, axis=1) > 0.1**2)
     assert np.allclose(plan.state(100.0)[0], 0, atol=1e-12)
+
+
+def test_saturation_reset_reaches_the_target_in_the_extended_time():
+    """The paper's slew in 40 s asks for ~0.5 N m of 0.2 N m wheels."""
+    fast = {"I0": PAPER_I0, "guidance": Guidance.OPEN_LOOP, "regulator": True, "t_final": 40.0}
+    angle, _, autopilot = fly(AutopilotConfig(**fast), 70.0)
+    stuck, _, without = fly(AutopilotConfig(**fast, saturation_reset=False), 70.0)
+    assert 40.0 < autopilot.t_final < 70.0 and autopilot.replans >= 1
+    assert angle <= 1e-6
+    assert without.replans == 0 and stuck > 1e-4

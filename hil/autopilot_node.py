@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import can
 import numpy as np
@@ -40,10 +41,13 @@ class AutopilotNode:
         self.codec = Codec()
         self.events: list[str] = []
         self.sent = 0
+        self.received = 0
         self._frames: dict[str, dict[str, float]] = {}
         self._stop = threading.Event()
+        self._drain = True
 
     def handle(self, message: can.Message) -> None:
+        self.received += 1
         decoded = self.codec.decode(message)
         if decoded is None:
             return
@@ -66,13 +70,13 @@ class AutopilotNode:
         command = self.firmware.step(self._measurement(cycle * period))
         self._frames = {}
         self.events.extend(command.events)
-        self._send("WHEEL_CMD", {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
-                                 "voltage_3": command.voltages[2], "sync_echo": cycle % 16})
         self._send("AP_STATUS", self._status(command))
-        for name in TELEMETRY:
-            values = getattr(command, {"x1": "x1", "x2": "x2", "u_nom": "u_nominal", "du": "u_correction"}[name])
+        for name, values in zip(TELEMETRY, (command.x1, command.x2, command.u_nominal, command.u_correction)):
             self._send(f"AP_TLM_{name.upper()}_A", {f"{name}_1": values[0], f"{name}_2": values[1]}, clamp=True)
             self._send(f"AP_TLM_{name.upper()}_B", {f"{name}_3": values[2]}, clamp=True)
+        # last, so that a lock-step rig has the whole cycle's answer when the command arrives
+        self._send("WHEEL_CMD", {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
+                                 "voltage_3": command.voltages[2], "sync_echo": cycle % 16})
 
     def _status(self, command: Command) -> dict[str, float]:
         status = {"mode": int(command.mode), "replans": min(command.replans, 255),
@@ -84,12 +88,21 @@ class AutopilotNode:
         self.bus.send(self.codec.encode(name, signals, clamp=clamp))
         self.sent += 1
 
-    def run(self, poll: float = 0.05) -> None:
-        """Serve until stop(); every frame goes through `handle`."""
+    def run(self, poll: float = 0.05, drain: float = 0.2) -> None:
+        """Serve until stop(), then handle what is still in flight; every frame goes through `handle`."""
         while not self._stop.is_set():
             message = self.bus.recv(timeout=poll)
             if message is not None:
                 self.handle(message)
+        while self._drain and (message := self.bus.recv(timeout=drain)) is not None:
+            self.handle(message)
 
-    def stop(self) -> None:
+    def wait_received(self, count: int, timeout: float) -> None:
+        end = time.monotonic() + timeout
+        while self.received < count and time.monotonic() < end:
+            time.sleep(0.005)
+
+    def stop(self, drain: bool = True) -> None:
+        """Stop serving; with drain=False (a crash) nothing more is handled or sent."""
+        self._drain = drain
         self._stop.set()

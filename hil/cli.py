@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from hil.bus import BusSetupError
 from hil.fmu_build import FmuBuildError, build_fmu
 from hil.scenario import ScenarioError, load_scenario, quaternion_from_axis_angle
 
@@ -14,6 +15,13 @@ def _fmu_build(args: argparse.Namespace) -> int:
     print("building Spacecraft.fmu from fmu/ (cached by source hash)", file=sys.stderr)
     print(build_fmu(force=args.force))
     return 0
+
+
+def _autopilot(args: argparse.Namespace) -> int:
+    from hil.autopilot_process import serve_autopilot
+    from hil.bus import bus_config
+
+    return serve_autopilot(load_scenario(args.scenario), bus_config(args.bus))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -30,7 +38,8 @@ def _run(args: argparse.Namespace) -> int:
     build_fmu()
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"{scenario.name}", total=round(scenario.duration / scenario.period))
-        result = run_scenario(scenario, out, bus_mode=args.bus, progress=lambda k, n: bar.update(task, completed=k))
+        result = run_scenario(scenario, out, bus_mode=args.bus, external_autopilot=args.external,
+                              progress=lambda k, n: bar.update(task, completed=k))
     summary = result.summary
     write_summary(summary, out)
     target = quaternion_from_axis_angle(scenario.manoeuvre.target_axis, scenario.manoeuvre.target_angle_deg)
@@ -60,8 +69,18 @@ def parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run a scenario through the whole bench")
     run.add_argument("scenario", help="scenario TOML file")
     run.add_argument("--out", help="output directory (default runs/NAME)")
-    run.add_argument("--bus", help="virtual, or INTERFACE:CHANNEL (overrides the scenario)")
-    run.set_defaults(run=_run)
+    run.add_argument("--bus", help="virtual, processes, or INTERFACE:CHANNEL (overrides the scenario)")
+    run.set_defaults(run=_run, external=False)
+    rig = commands.add_parser("rig", help="the plant side alone: FMU, rig and recorder, facing whatever "
+                                          "flight computer answers on the bus")
+    rig.add_argument("scenario")
+    rig.add_argument("--bus", required=True, help="INTERFACE:CHANNEL, e.g. socketcan:can0 or remote:ws://HOST:PORT/")
+    rig.add_argument("--out", help="output directory (default runs/NAME)")
+    rig.set_defaults(run=_run, external=True)
+    autopilot = commands.add_parser("autopilot", help="the emulated flight computer alone, on a bus")
+    autopilot.add_argument("scenario", help="scenario TOML file (the firmware's configuration comes from it)")
+    autopilot.add_argument("--bus", required=True, help="virtual:CHANNEL or INTERFACE:CHANNEL")
+    autopilot.set_defaults(run=_autopilot)
     return top
 
 
@@ -69,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (FmuBuildError, ScenarioError, NotImplementedError) as error:
+    except (FmuBuildError, ScenarioError, BusSetupError) as error:
         print(f"hil: {error}", file=sys.stderr)
         return 2
 

@@ -27,6 +27,8 @@ class RigReport:
     jitter: list[float] = field(default_factory=list)  # s, cycle start minus its deadline (real time)
     deadline_misses: int = 0
     autopilot_status: dict[str, float] = field(default_factory=dict)
+    first_x2: dict[str, float] = field(default_factory=dict)  # the firmware's gamma_dot(0), from its telemetry
+    frames_received: int = 0
 
 
 class Rig:
@@ -68,30 +70,36 @@ class Rig:
         self._send("SYNC", {"cycle": cycle, "period_us": self._period_us})
 
     def _await_command(self, cycle: int, sync_time: float, deadline: float | None) -> np.ndarray | None:
-        """The command answering this cycle's SYNC: waited for in lock-step, polled in real time."""
-        found = None
-        waiting = self.lockstep and self._state == RUNNING
-        end = time.monotonic() + (self.command_timeout if waiting else 0.0)
+        """The command answering this cycle's SYNC. Lock-step waits for it (up to the timeout; not at all
+        while the watchdog holds the wheels at zero); real time takes what arrives before `deadline`."""
+        if deadline is not None:
+            end = deadline
+        else:
+            end = time.perf_counter() + (self.command_timeout if self._state == RUNNING else 0.0)
+        command = None
         while True:
-            remaining = end - time.monotonic() if found is None and waiting else 0.0
-            message = self.bus.recv(timeout=max(0.0, remaining))
+            message = self.bus.recv(timeout=max(0.0, end - time.perf_counter()))
             if message is None:
-                if found is not None or remaining <= 0:
-                    return found
-                continue
+                return command
+            self.report.frames_received += 1
             decoded = self.codec.decode(message)
             if decoded is None:
                 continue
             if decoded.name == "AP_STATUS":
                 self.report.autopilot_status = decoded.signals
+            elif decoded.name.startswith("AP_TLM_X2"):
+                for key, value in decoded.signals.items():
+                    if key.startswith("x2_"):
+                        self.report.first_x2.setdefault(key, value)
             elif decoded.name == "WHEEL_CMD":
-                found = np.array([decoded.signals[f"voltage_{i}"] for i in (1, 2, 3)])
+                command = np.array([decoded.signals[f"voltage_{i}"] for i in (1, 2, 3)])
                 if int(decoded.signals["sync_echo"]) == cycle % 16:
                     self.report.latencies.append(time.perf_counter() - sync_time)
-                if self.lockstep:
-                    waiting = False
+                    if deadline is None:
+                        return command
 
     def cycle(self, cycle: int, deadline: float | None = None) -> PlantSample:
+        """One control period; `deadline` (real time) is when the plant must step on."""
         sample = self.plant.sample() if cycle == 0 else self._last
         sync_time = time.perf_counter()
         self._send_sensors(cycle, sample)
@@ -119,19 +127,25 @@ class Rig:
         self.report.cycles += 1
         return self._last
 
-    def run(self, cycles: int, progress: Callable[[int], None] | None = None) -> RigReport:
+    def run(self, cycles: int, progress: Callable[[int], None] | None = None,
+            crash: Callable[[float], None] | None = None) -> RigReport:
+        """Lock-step, or paced to the wall clock: cycle k starts at start + k T, the command is taken
+        up to 70 % into the period, and the plant steps on whatever arrived."""
         start = time.perf_counter()
         for k in range(cycles):
             deadline = None
             if not self.lockstep:
-                deadline = start + k * self.period
-                pause = deadline - time.perf_counter()
+                due = start + k * self.period
+                pause = due - time.perf_counter()
                 if pause > 0:
                     time.sleep(pause)
-                late = time.perf_counter() - deadline
+                late = time.perf_counter() - due
                 self.report.jitter.append(late)
-                self.report.deadline_misses += late > self.period
+                self.report.deadline_misses += late > 0.5 * self.period
+                deadline = due + 0.7 * self.period
             self.cycle(k, deadline)
+            if crash:
+                crash(self.plant.time)
             if progress:
                 progress(k + 1)
         return self.report

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.metadata
-import threading
 import time
-import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,9 +13,9 @@ from pathlib import Path
 import can
 import numpy as np
 
-from firmware_model.attitude import compose, conjugate, reduced_attitude, relative_to_target, rotation_angle
-from firmware_model.linearization import to_transformed
-from hil.autopilot_node import AutopilotNode, autopilot_config
+from firmware_model.attitude import compose, conjugate, rotation_angle
+from hil.autopilot_process import AutopilotProcess, AutopilotThread, ExternalAutopilot
+from hil.bus import bus_config, open_bus, remote_virtual_bus
 from hil.codec import DBC_PATH
 from hil.faults import FaultInjector
 from hil.fmu_build import FMU_SOURCE_DIR, build_fmu
@@ -71,68 +70,71 @@ def plant_parameters(s: Scenario) -> dict[str, float]:
     return p
 
 
-def bus_config(mode: str) -> dict:
-    """python-can configuration for a bus mode: virtual, or INTERFACE:CHANNEL."""
-    if mode == "virtual":
-        return {"interface": "virtual", "channel": f"hil-{uuid.uuid4().hex[:8]}"}
-    interface, _, channel = mode.partition(":")
-    return {"interface": interface, "channel": channel}
+def _metadata(s: Scenario, fmu: Path, mode: str) -> dict[str, str]:
+    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": mode, "pacing": s.bus.pacing,
+                "fmu_sha256": hashlib.sha256(fmu.read_bytes()).hexdigest()}
+    for package in ("fmpy", "python-can", "python-can-remote", "cantools", "mcap", "numpy", "scipy"):
+        metadata[f"version.{package}"] = importlib.metadata.version(package)
+    return metadata
 
 
 def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
-                 progress: Callable[[int, int], None] | None = None) -> RunResult:
+                 progress: Callable[[int, int], None] | None = None, external_autopilot: bool = False) -> RunResult:
+    """Run `s` through the bench and record it to out_dir/run.mcap. bus_mode: virtual (the autopilot
+    in a thread), processes (the autopilot in its own process, a python-can-remote server between),
+    or a python-can INTERFACE:CHANNEL. With external_autopilot the flight computer is whatever
+    answers on that bus (`hil rig`): a real one, or `hil autopilot` in another shell."""
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = build_fmu()
     mode = bus_mode or s.bus.mode
-    if mode == "processes":
-        raise NotImplementedError("the separate-process bus mode is not built yet; use --bus virtual")
-    config = bus_config(mode)
     cycles = round(s.duration / s.period)
-    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": mode, "pacing": s.bus.pacing,
-                "fmu_sha256": hashlib.sha256(fmu.read_bytes()).hexdigest()}
-    for package in ("fmpy", "python-can", "cantools", "mcap", "numpy", "scipy"):
-        metadata[f"version.{package}"] = importlib.metadata.version(package)
     attachments = {"spacecraft.dbc": DBC_PATH, "modelDescription.xml": FMU_SOURCE_DIR / "modelDescription.xml"}
     if s.path:
         attachments["scenario.toml"] = s.path
-    recorder = Recorder(out_dir / "run.mcap", metadata, attachments)
     history = History()
-    rig_bus, ap_bus, rec_bus = (can.Bus(**config, receive_own_messages=False) for _ in range(3))
-    notifier = can.Notifier(rec_bus, [recorder], timeout=0.05)
-    node = AutopilotNode(ap_bus, autopilot_config(s))
-    node_thread = threading.Thread(target=node.run, name="autopilot", daemon=True)
-    node_thread.start()
-    faults = FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every)
+    with contextlib.ExitStack() as stack:
+        if mode == "processes":
+            config = stack.enter_context(remote_virtual_bus())
+            autopilot = AutopilotProcess(s, f"{config['interface']}:{config['channel']}")
+        elif external_autopilot:
+            config = bus_config(mode)
+            autopilot = ExternalAutopilot()
+        else:
+            config = bus_config(mode)
+            autopilot = AutopilotThread(s, config)
+        recorder = Recorder(out_dir / "run.mcap", _metadata(s, fmu, mode), attachments)
+        rig_bus, recorder_bus = open_bus(config), open_bus(config)
+        stack.callback(rig_bus.shutdown)
+        stack.callback(recorder_bus.shutdown)
+        notifier = can.Notifier(recorder_bus, [recorder], timeout=0.05)
+        stack.callback(notifier.stop)  # also finishes the MCAP file
 
-    def on_cycle(sample, voltages, torque):
-        history.add(sample, voltages)
-        recorder.write_truth(time.time(), sample, voltages, torque)
-        crash = s.faults.autopilot_crash_at
-        if crash is not None and sample.time >= crash and node_thread.is_alive():
-            node.stop()
-            node_thread.join()
+        def record(sample, voltages, torque):
+            history.add(sample, voltages)
+            recorder.write_truth(time.time(), sample, voltages, torque)
 
-    started = time.perf_counter()
-    try:
-        with Plant(fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period) as plant:
-            rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
-                      command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
-                      external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=on_cycle)
-            report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None)
-            final = plant.sample()
-            history.add(final, rig.voltages)
-    finally:
-        node.stop()
-        node_thread.join(timeout=5)
-        sent = report.frames_sent + node.sent if "report" in locals() else node.sent
-        _drain(recorder, sent)
-        notifier.stop()
-        recorder.stop()
-        for bus in (rig_bus, ap_bus, rec_bus):
-            bus.shutdown()
-    wall = time.perf_counter() - started
+        def crash(sim_time: float) -> None:
+            at = s.faults.autopilot_crash_at
+            if at is not None and sim_time >= at and autopilot.alive:
+                autopilot.crash()
+
+        faults = FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every)
+        started = time.perf_counter()
+        try:
+            with Plant(fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period) as plant:
+                rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
+                          command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
+                          external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=record)
+                report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
+                history.add(plant.sample(), rig.voltages)
+        finally:
+            node = autopilot.finish(expected_received=rig.report.frames_sent if "rig" in locals() else 0)
+        wall = time.perf_counter() - started
+        if external_autopilot:
+            node = autopilot.from_bus(report)
+        _drain(recorder, report.frames_sent + node.sent)
     target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
-    summary = _summary(s, history, report, node, recorder, wall, target, sent, rig.codec.rejected.total)
+    summary = _summary(s, history, report, node, recorder, wall, target, rig.codec.rejected.total)
     summary["failures"] = failed_criteria(s, summary)
     summary["passed"] = not summary["failures"]
     return RunResult(summary, history, report.events + node.events)
@@ -144,36 +146,44 @@ def _drain(recorder: Recorder, expected: int, timeout: float = 10.0) -> None:
         time.sleep(0.01)
 
 
-def _summary(s, history, report, node, recorder, wall, target, sent, rig_rejected) -> dict:
-    final_error = rotation_angle(compose(history.beta[-1], conjugate(target)))
-    tau = np.abs(np.array(history.tau))
-    h0 = node.firmware.h_inertial
-    gamma = reduced_attitude(relative_to_target(history.beta[0], target))
-    _, gamma_dot = to_transformed(gamma, history.omega[0])
-    frames_per_second = sent / max(history.time[-1], s.period)
-    return {
+def _summary(s: Scenario, history: History, report, node, recorder: Recorder, wall: float, target: np.ndarray,
+             rig_rejected: int) -> dict:
+    sent = report.frames_sent + node.sent
+    x2 = report.first_x2
+    latencies = np.array(report.latencies) * 1e3
+    jitter = np.array(report.jitter) * 1e3
+    summary = {
         "scenario": s.name,
         "passed": None,
-        "terminal_attitude_error_rad": final_error,
+        "terminal_attitude_error_rad": rotation_angle(compose(history.beta[-1], conjugate(target))),
         "terminal_rate_error_rad_s": float(np.linalg.norm(history.omega[-1])),
-        "max_wheel_torque_nm": float(tau.max()),
+        "max_wheel_torque_nm": float(np.abs(np.array(history.tau)).max()),
         "max_wheel_speed_rad_s": float(np.abs(np.array(history.Omega)).max()),
         "max_wheel_voltage_v": float(np.abs(np.array(history.voltage)).max()),
-        "h_inertial": [float(v) for v in h0] if h0 is not None else None,
-        "gamma_dot_0": [float(v) for v in gamma_dot],
+        "h_inertial": node.h_inertial,
+        "gamma_dot_0": [x2.get(f"x2_{i}") for i in (1, 2, 3)],
         "saturation_events": sum("saturated:" in e for e in node.events),
-        "replans": node.firmware.replans,
-        "final_mode": node.firmware.mode.name,
-        "t_final_s": node.firmware.t_final,
+        "replans": node.replans,
+        "final_mode": node.mode,
+        "t_final_s": node.t_final,
         "frames_sent": sent,
         "frames_logged": recorder.frames,
-        "frames_rejected": node.codec.rejected.total + rig_rejected,
-        "rejected_by_reason": dict(node.codec.rejected.counts),
+        "frames_received_by_autopilot": node.received,
+        "frames_received_by_rig": report.frames_received,
+        "frames_rejected": node.rejected + rig_rejected,
+        "rejected_by_reason": node.rejected_by_reason,
         "watchdog_trips": report.watchdog_trips,
-        "bus_load_percent": 100.0 * frames_per_second * FRAME_BITS_WORST / s.bus.bitrate,
+        "bus_load_percent": 100.0 * sent / max(history.time[-1], s.period) * FRAME_BITS_WORST / s.bus.bitrate,
         "sim_time_s": history.time[-1],
         "wall_time_s": wall,
+        "real_time_factor": history.time[-1] / wall,
     }
+    if latencies.size:
+        summary["command_latency_ms_p50_p99_max"] = [float(np.percentile(latencies, q)) for q in (50, 99, 100)]
+    if jitter.size:
+        summary["cycle_jitter_ms_p50_p99_max"] = [float(np.percentile(jitter, q)) for q in (50, 99, 100)]
+        summary["deadline_misses"] = report.deadline_misses
+    return summary
 
 
 CRITERIA = {  # criterion: (summary key, comparison)

@@ -61,17 +61,13 @@ class Codec:
         self.db = cantools.database.load_file(str(dbc_path))
         self._tx_counter: Counter = Counter()
         self._rx_counter: dict[int, int] = {}
+        self.last_encoded: dict[str, can.Message] = {}
         self.rejected = RejectionLog()
 
-    def last_counter(self, name: str) -> int:
-        return (self._tx_counter[name] - 1) % COUNTER_MODULO
-
-    def encode(self, name: str, signals: dict[str, float], clamp: bool = False,
-               counter: int | None = None) -> can.Message:
-        """A frame with the next alive counter (or `counter`, which does not advance it) and its CRC.
-        Values outside the DBC range raise unless clamp."""
+    def encode(self, name: str, signals: dict[str, float], clamp: bool = False) -> can.Message:
+        """A frame with the next alive counter and its CRC. Values outside the DBC range raise unless clamp."""
         message = self.db.get_message_by_name(name)
-        values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO if counter is None else counter, "crc": 0}
+        values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO, "crc": 0}
         for signal in message.signals:
             if signal.name in ("alive_counter", "crc"):
                 continue
@@ -81,9 +77,10 @@ class Codec:
             values[signal.name] = value
         payload = bytearray(message.encode(values, scaling=True, padding=False, strict=True))
         payload[FRAME_BYTES - 1] = frame_crc(message.frame_id, bytes(payload))
-        if counter is None:
-            self._tx_counter[name] += 1
-        return can.Message(arbitration_id=message.frame_id, data=bytes(payload), is_extended_id=False)
+        self._tx_counter[name] += 1
+        self.last_encoded[name] = can.Message(arbitration_id=message.frame_id, data=bytes(payload),
+                                              is_extended_id=False)
+        return self.last_encoded[name]
 
     def decode(self, message: can.Message) -> Decoded | None:
         """The frame's physical signals, or None (counted with its reason) if it must be rejected."""

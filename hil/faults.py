@@ -24,10 +24,11 @@ class FaultInjector:
         return lost
 
     def bad_frames(self, cycle: int, codec: Codec) -> list[can.Message]:
-        """Every corrupt_every-th cycle: a corrupted, a truncated, a repeated and an unknown frame."""
+        """Every corrupt_every-th cycle: a corrupted, a truncated, an unknown and a replayed frame. (A
+        replay of a frame that was lost arrives late but genuine, and is rightly accepted.)"""
         if not self.corrupt_every or cycle == 0 or cycle % self.corrupt_every:
             return []
-        repeated = codec.encode("GYRO_1", {"rate_x": 0.3, "rate_y": -0.3}, counter=codec.last_counter("GYRO_1"))
+        repeated = codec.last_encoded["GYRO_1"]  # replayed as it was: same counter, valid CRC
         corrupted = bytearray(repeated.data)
         corrupted[2] ^= 0x10
         frames = [

@@ -1,0 +1,108 @@
+"""The HIL loop over CAN: both bus modes, determinism, a killed autopilot, and a flight side that sees
+only the bus."""
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from hil.autopilot_node import AutopilotNode, autopilot_config
+from hil.codec import Codec
+from hil.runner import run_scenario
+from hil.scenario import load_scenario
+
+ROOT = Path(__file__).parents[1]
+PAPER = ROOT / "scenarios" / "vadali_junkins_100deg.toml"
+
+
+def frames(path: Path) -> list[tuple[int, str]]:
+    with open(path, "rb") as stream:
+        return [(m["arbitration_id"], m["data"]) for m in
+                (json.loads(msg.data) for _, _, msg in make_reader(stream).iter_messages(topics=["/can/frames"]))]
+
+
+def truth(path: Path) -> list[dict]:
+    with open(path, "rb") as stream:
+        return [json.loads(msg.data) for _, _, msg in make_reader(stream).iter_messages(topics=["/plant/state"])]
+
+
+@pytest.fixture(scope="module")
+def paper_runs(tmp_path_factory, fmu_path):
+    scenario = load_scenario(PAPER)
+    return {mode: (run_scenario(scenario, out := tmp_path_factory.mktemp(mode), bus_mode=mode).summary, out)
+            for mode in ("virtual", "processes")}
+
+
+@pytest.mark.parametrize("mode", ["virtual", "processes"])
+def test_paper_scenario_through_the_loop(paper_runs, mode):
+    summary, _ = paper_runs[mode]
+    assert summary["terminal_attitude_error_rad"] <= 1e-6
+    assert summary["terminal_rate_error_rad_s"] <= 1e-6
+    rig_sent = 8 * 1000  # SYNC, 2 gyro, 2 tach, 2 attitude, RIG_STATUS per cycle
+    assert summary["frames_received_by_autopilot"] == rig_sent
+    assert summary["frames_received_by_rig"] == summary["frames_sent"] - rig_sent
+    assert summary["frames_logged"] == summary["frames_sent"]
+
+
+def test_lockstep_frames_are_identical_in_every_bus_mode(paper_runs):
+    virtual, processes = (frames(paper_runs[m][1] / "run.mcap") for m in ("virtual", "processes"))
+    assert len(virtual) == 18000
+    assert virtual == processes
+
+
+def test_killed_autopilot_process_zeroes_the_wheels_within_three_cycles(tmp_path, fmu_path):
+    scenario = dataclasses.replace(load_scenario(ROOT / "scenarios" / "faults.toml"), duration=55.0)
+    scenario = dataclasses.replace(scenario, faults=dataclasses.replace(scenario.faults, frame_loss=0.0))
+    result = run_scenario(scenario, tmp_path, bus_mode="processes")
+    states = truth(tmp_path / "run.mcap")
+    crash = next(k for k, s in enumerate(states) if s["time"] >= 50.0)
+    assert any(abs(v) > 1e-3 for s in states[crash - 10:crash] for v in s["voltage_command"])
+    assert all(v == 0.0 for s in states[crash + 3:] for v in s["voltage_command"])
+    assert result.summary["watchdog_trips"] == 1
+    assert any("wheel voltages zeroed" in e for e in result.events)
+
+
+def test_injected_bad_frames_are_rejected_and_the_run_goes_on(tmp_path, fmu_path):
+    scenario = load_scenario(ROOT / "scenarios" / "faults.toml")
+    scenario = dataclasses.replace(scenario, faults=dataclasses.replace(scenario.faults, frame_loss=0.0))
+    result = run_scenario(scenario, tmp_path)
+    injections = len(range(25, 500, 25))  # every 25th cycle until the autopilot crashes at 50 s
+    assert result.summary["rejected_by_reason"] == {"bad CRC": injections, "wrong length 5": injections,
+                                                    "unknown id": injections, "repeated counter": injections}
+    assert result.summary["sim_time_s"] == pytest.approx(60.0)
+
+
+def test_flight_side_imports_nothing_of_the_plant():
+    code = ("import sys, hil.autopilot_process, hil.autopilot_node, firmware_model.autopilot; "
+            "bad = [m for m in sys.modules if m.startswith(('fmpy', 'hil.plant', 'hil.rig', 'hil.fmu_build'))]; "
+            "print(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]"
+
+
+def test_autopilot_node_runs_with_only_a_bus():
+    """Sensor frames typed in by hand, no FMU anywhere: the node answers with a command."""
+    channel = "node-only"
+    node_bus, tester = can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual", channel=channel)
+    node = AutopilotNode(node_bus, autopilot_config(load_scenario(PAPER)))
+    codec = Codec()
+    q = [0.64278761, 0.44227597, 0.44227597, 0.44227597]
+    for name, signals in [("GYRO_1", {"rate_x": 0.01, "rate_y": 0.005}), ("GYRO_2", {"rate_z": 0.001}),
+                          ("TACH_1", {"speed_1": 0.0, "speed_2": 0.0}), ("TACH_2", {"speed_3": 0.0}),
+                          ("ATTITUDE_1", {"q0": q[0], "q1": q[1]}), ("ATTITUDE_2", {"q2": q[2], "q3": q[3]}),
+                          ("SYNC", {"cycle": 0, "period_us": 100000})]:
+        tester.send(codec.encode(name, signals))
+    for _ in range(7):
+        node.handle(node_bus.recv(timeout=1))
+    replies = [codec.decode(tester.recv(timeout=1)) for _ in range(node.sent)]
+    command = replies[-1]
+    assert command.name == "WHEEL_CMD" and command.signals["sync_echo"] == 0
+    assert np.max(np.abs([command.signals[f"voltage_{i}"] for i in (1, 2, 3)])) > 0.1
+    node_bus.shutdown()
+    tester.shutdown()

@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+IDENTITY = np.eye(3)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (numpy's general cross costs ten times more per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -11,13 +20,13 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def scalar_part(gamma: np.ndarray) -> float:
-    return float(np.sqrt(max(0.0, 1.0 - gamma @ gamma)))  # Eq. 11
+    return math.sqrt(max(0.0, 1.0 - float(gamma @ gamma)))  # Eq. 11
 
 
 def direction_cosines(gamma: np.ndarray) -> np.ndarray:
     """C(gamma), inertial to body (Eq. 14)."""
     g0 = scalar_part(gamma)
-    return 2.0 * np.outer(gamma, gamma) + (g0 * g0 - gamma @ gamma) * np.eye(3) - 2.0 * g0 * skew(gamma)
+    return 2.0 * np.outer(gamma, gamma) + (g0 * g0 - gamma @ gamma) * IDENTITY - 2.0 * g0 * skew(gamma)
 
 
 def reduced_attitude(beta: np.ndarray) -> np.ndarray:
@@ -29,7 +38,7 @@ def reduced_attitude(beta: np.ndarray) -> np.ndarray:
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Quaternion of C(a) @ C(b), scalar first, in the convention of Eq. 6."""
     a0, av, b0, bv = a[0], a[1:], b[0], b[1:]
-    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av - np.cross(av, bv)])
+    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av - cross(av, bv)])
 
 
 def conjugate(beta: np.ndarray) -> np.ndarray:
@@ -42,12 +51,12 @@ def relative_to_target(beta: np.ndarray, beta_target: np.ndarray) -> np.ndarray:
 
 
 def Gamma(gamma: np.ndarray) -> np.ndarray:
-    return 0.5 * (scalar_part(gamma) * np.eye(3) + skew(gamma))  # Eq. 17
+    return 0.5 * (scalar_part(gamma) * IDENTITY + skew(gamma))  # Eq. 17
 
 
 def Gamma_inv(gamma: np.ndarray) -> np.ndarray:
     g0 = scalar_part(gamma)
-    return 2.0 * (g0 * np.eye(3) + np.outer(gamma, gamma) / g0 - skew(gamma))  # Eq. A1
+    return 2.0 * (g0 * IDENTITY + np.outer(gamma, gamma) / g0 - skew(gamma))  # Eq. A1
 
 
 def inertial_momentum(gamma: np.ndarray, omega: np.ndarray, Omega: np.ndarray, I0: np.ndarray,

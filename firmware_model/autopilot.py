@@ -5,6 +5,7 @@ Called once per control period with what the sensors said; returns wheel voltage
 from __future__ import annotations
 
 import enum
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,9 +56,9 @@ class AutopilotConfig:
     zoh_midpoint: bool = True  # evaluate Eq. 24 half-way through the sample it is held for
     sensor_timeout: int = 3  # cycles without gyro or tachometers before SAFE
 
-    @property
+    @functools.cached_property
     def J(self) -> np.ndarray:
-        return self.I0 - self.wheels.IA * np.eye(3)
+        return self.I0 - self.wheels.IA * np.eye(3)  # Eq. 17
 
 
 @dataclass(frozen=True)

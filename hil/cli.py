@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections import Counter
 from pathlib import Path
 
 from hil.bus import BusSetupError
@@ -59,6 +60,110 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if summary["passed"] else 1
 
 
+def _replay(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from hil.bus import bus_config, open_bus
+    from hil.mcap_log import read_run
+    from hil.replay import check_firmware, play
+
+    log = _read_log(args.log, read_run)
+    if args.check_firmware:
+        compared, difference = check_firmware(log)
+        if difference:
+            print(f"FAIL: {difference} ({compared} autopilot frames matched before it)")
+            return 1
+        print(f"PASS: all {compared} autopilot frames equal the recording, bit for bit")
+        return 0
+    if not args.bus:
+        raise BusSetupError("replay needs --bus (or --check-firmware)")
+    frames = [f for f in log.frames if args.sender is None or f["sender"] == args.sender]
+    speed = None if args.as_fast_as_possible else args.speed
+    bus = open_bus(bus_config(args.bus))
+    try:
+        with Progress(console=Console(stderr=True), transient=True) as bar:
+            task = bar.add_task("replaying", total=len(frames))
+            sent = play(frames, bus, speed, progress=lambda n: bar.update(task, completed=n))
+    finally:
+        bus.shutdown()
+    print(f"replayed {sent} frames onto {args.bus}")
+    return 0
+
+
+def _read_log(path: str, read_run):
+    if not Path(path).is_file():
+        raise BusSetupError(f"{path}: no such file")
+    log = read_run(path)
+    if not log.frames and not log.truth:
+        raise BusSetupError(f"{path}: not a run log (no /can/frames or /plant/state messages)")
+    if not log.complete:
+        print(f"warning: {path} ends before its footer (a killed run); read {len(log.frames)} frames",
+              file=sys.stderr)
+    return log
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from hil.mcap_log import read_run
+    from hil.runner import FRAME_BITS_WORST
+
+    log = _read_log(args.log, read_run)
+    console = Console()
+    simulated = log.truth[-1]["time"] + _last_signal(log, "SYNC", "period_us") * 1e-6 if log.truth else log.duration
+    topics = Table(title=f"{args.log}: {simulated:.3f} s simulated in {log.duration:.3f} s, "
+                         f"{'complete' if log.complete else 'cut short'}")
+    topics.add_column("topic")
+    topics.add_column("messages", justify="right")
+    for topic, count in sorted(log.topic_counts.items()):
+        topics.add_row(topic, str(count))
+    console.print(topics)
+    senders = Counter(f["sender"] for f in log.frames)
+    rejected = {name: _last_signal(log, name, "rejected") for name in ("AP_STATUS", "RIG_STATUS")}
+    bitrate = 1_000_000
+    load = 100 * len(log.frames) * FRAME_BITS_WORST / simulated / bitrate if simulated > 0 else 0.0
+    facts = Table(title="run")
+    facts.add_column("quantity")
+    facts.add_column("value", justify="right")
+    for key, value in [("frames", len(log.frames)), *((f"frames from {k}", v) for k, v in sorted(senders.items())),
+                       ("rejected by the autopilot", rejected["AP_STATUS"]),
+                       ("rejected by the rig", rejected["RIG_STATUS"]),
+                       ("bus load at 1 Mbit/s, simulated time (worst-case stuffing)", f"{load:.2f} %"),
+                       *sorted(log.metadata.items()), *((f"attachment {n}", f"{len(d)} bytes")
+                                                        for n, d in log.attachments.items())]:
+        facts.add_row(str(key), str(value))
+    console.print(facts)
+    return 0
+
+
+def _last_signal(log, message: str, signal: str) -> int:
+    import cantools
+
+    from hil.codec import DBC_PATH
+
+    definition = cantools.database.load_file(str(DBC_PATH)).get_message_by_name(message)
+    for frame in reversed(log.frames):
+        if frame["arbitration_id"] == definition.frame_id:
+            return int(definition.decode(bytes.fromhex(frame["data"]))[signal])
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    import can
+
+    from hil.mcap_log import read_run, to_can_message
+
+    log = _read_log(args.log, read_run)
+    out = Path(args.out or Path(args.log).with_suffix(f".{args.format}"))
+    with can.Logger(str(out)) as writer:
+        for frame in log.frames:
+            writer.on_message_received(to_can_message(frame))
+    print(f"wrote {len(log.frames)} frames to {out}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="hil", description="Spacecraft slew HIL bench")
     commands = top.add_subparsers(dest="command", required=True)
@@ -81,6 +186,24 @@ def parser() -> argparse.ArgumentParser:
     autopilot.add_argument("scenario", help="scenario TOML file (the firmware's configuration comes from it)")
     autopilot.add_argument("--bus", required=True, help="virtual:CHANNEL or INTERFACE:CHANNEL")
     autopilot.set_defaults(run=_autopilot)
+    replay = commands.add_parser("replay", help="play a run.mcap onto a bus, or re-check the firmware against it")
+    replay.add_argument("log", help="run.mcap")
+    replay.add_argument("--bus", help="virtual:CHANNEL or INTERFACE:CHANNEL to play onto")
+    pace = replay.add_mutually_exclusive_group()
+    pace.add_argument("--speed", type=float, default=1.0, help="time scale (2 = twice as fast)")
+    pace.add_argument("--as-fast-as-possible", action="store_true")
+    replay.add_argument("--sender", choices=["RIG", "AUTOPILOT", "unknown"], help="only this node's frames")
+    replay.add_argument("--check-firmware", action="store_true",
+                        help="feed the recorded inputs to a fresh autopilot; compare its frames bit for bit")
+    replay.set_defaults(run=_replay)
+    inspect = commands.add_parser("inspect", help="topics, counts, duration, rejected frames, bus load of a log")
+    inspect.add_argument("log")
+    inspect.set_defaults(run=_inspect)
+    export = commands.add_parser("export", help="write the frames of a log in a format other CAN tools read")
+    export.add_argument("log")
+    export.add_argument("--format", choices=["csv", "asc", "blf"], required=True)
+    export.add_argument("--out", help="output file (default: beside the log)")
+    export.set_defaults(run=_export)
     return top
 
 

@@ -17,13 +17,24 @@ COUNTER_MODULO = 16
 MAX_COUNTER_JUMP = 8  # a larger jump is taken as a stale (old, replayed) frame
 
 
+def _crc8_table(polynomial: int) -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ polynomial) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        table.append(crc)
+    return tuple(table)
+
+
+_J1850 = _crc8_table(0x1D)
+
+
 def crc8_j1850(data: bytes) -> int:
-    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF."""
+    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF (table driven)."""
     crc = 0xFF
     for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        crc = _J1850[crc ^ byte]
     return crc ^ 0xFF
 
 

@@ -1,5 +1,9 @@
 """MCAP recorder: a third node on the bus logging every frame raw and decoded, plus plant truth from the rig.
-JSON messages with JSON-schema channels, so Foxglove opens the file."""
+JSON messages with JSON-schema channels, so Foxglove opens the file. It is a python-can MessageWriter,
+registered for the `.mcap` suffix, so `python -m can.logger -f run.mcap` writes the same format.
+
+Chunks are small and each is flushed to the file as soon as it is complete, so a killed process loses at
+most the chunk being filled."""
 
 from __future__ import annotations
 
@@ -9,6 +13,7 @@ from pathlib import Path
 
 import can
 import cantools
+from can.io.generic import MessageWriter
 from mcap.writer import CompressionType, Writer
 
 from hil.codec import DBC_PATH
@@ -22,11 +27,15 @@ TRUTH_FIELDS = ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertia
                 "external_torque")
 
 
-class Recorder(can.Listener):
-    def __init__(self, path: Path, metadata: dict[str, str], attachments: dict[str, Path]) -> None:
-        self.path = path
-        self._file = open(path, "wb")  # noqa: SIM115 (closed in stop)
-        self._writer = Writer(self._file, chunk_size=64 * 1024, compression=CompressionType.ZSTD)
+CHUNK_BYTES = 16 * 1024
+
+
+class Recorder(MessageWriter):
+    def __init__(self, file: str | Path, metadata: dict[str, str] | None = None,
+                 attachments: dict[str, Path] | None = None, **_python_can_options: object) -> None:
+        self.path = Path(file)
+        self._file = open(self.path, "wb")  # noqa: SIM115 (closed in stop)
+        self._writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="spacecraft-hil")
         self._lock = threading.Lock()
         self.frames = 0
@@ -41,8 +50,8 @@ class Recorder(can.Listener):
             self._channels[message.name] = self._channel(f"/can/{message.name}", f"can.{message.name}", {
                 "type": "object", "properties": {s.name: {"type": "number", "description": s.unit or ""}
                                                  for s in message.signals}})
-        self._writer.add_metadata("run", metadata)
-        for name, attachment in attachments.items():
+        self._writer.add_metadata("run", metadata or {"source": "python-can logger"})
+        for name, attachment in (attachments or {}).items():
             self._writer.add_attachment(log_time=0, create_time=0, name=name, media_type="text/plain",
                                         data=attachment.read_bytes())
 
@@ -53,6 +62,7 @@ class Recorder(can.Listener):
     def _write(self, channel: int, time_s: float, payload: dict) -> None:
         stamp = int(time_s * 1e9)
         self._writer.add_message(channel, log_time=stamp, publish_time=stamp, data=json.dumps(payload).encode())
+        self._file.flush()  # a chunk the writer just completed reaches the disk now, not at the next 8 KB
 
     def on_message_received(self, msg: can.Message) -> None:
         with self._lock:

@@ -12,6 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from firmware_model.attitude import reduced_attitude, relative_to_target
+from firmware_model.linearization import to_transformed
+from firmware_model.terminal import singularity_test
+
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be run; the message names the file and the field."""
@@ -227,6 +231,19 @@ def _validate(s: Scenario, source: str) -> None:
     _require(s.bus.pacing in ("lockstep", "realtime"), source,
              f"bus.pacing must be 'lockstep' or 'realtime', got {s.bus.pacing!r}")
     _require(0 <= s.faults.frame_loss < 1, source, "faults.frame_loss must be in [0, 1)")
+    if not s.manoeuvre.waypoints and not s.autopilot.fallback:
+        _require_appendix_c(s, source)
+
+
+def _require_appendix_c(s: Scenario, source: str) -> None:
+    """A terminal slew without a fallback must pass the singularity test of Appendix C."""
+    target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
+    gamma = reduced_attitude(relative_to_target(initial_quaternion(s.initial), target))
+    _, gamma_dot = to_transformed(gamma, np.asarray(s.initial.omega, dtype=float))
+    report = singularity_test(gamma, gamma_dot, 0.0, s.manoeuvre.t_final)
+    _require(report.safe(s.autopilot.min_gamma0), source,
+             f"initial.omega: Appendix C rejects the direct slew (gamma0 falls to {report.min_gamma0:.3g}, "
+             f"below autopilot.min_gamma0 = {s.autopilot.min_gamma0}) and autopilot.fallback is false")
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -65,3 +65,13 @@ def test_missing_field_is_named(tmp_path):
     bad.write_text("duration = 10.0\n")
     run = subprocess.run([sys.executable, "-m", "hil.cli", "run", str(bad)], capture_output=True, text=True)
     assert run.returncode == 2 and "missing field manoeuvre" in run.stderr
+
+
+def test_target_that_appendix_c_rejects_without_fallback_exits_2(tmp_path):
+    bad = tmp_path / "tumble.toml"
+    bad.write_text("duration = 200.0\n[manoeuvre]\nt_final = 200.0\n[initial]\n"
+                   "quaternion = [0.64278761, 0.44227597, 0.44227597, 0.44227597]\nomega = [0.03, 0.03, 0.03]\n"
+                   "[autopilot]\nfallback = false\n")
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", str(bad)], capture_output=True, text=True)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "initial.omega: Appendix C rejects the direct slew (gamma0 falls to 0" in run.stderr

@@ -126,7 +126,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                           command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
                           external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=record)
                 report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
-                history.add(plant.sample(), rig.voltages)
+                record(plant.sample(), rig.voltages, rig.external_torque)  # the state the run ends in
         finally:
             node = autopilot.finish(expected_received=rig.report.frames_sent if "rig" in locals() else 0)
         wall = time.perf_counter() - started

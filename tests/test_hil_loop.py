@@ -106,3 +106,13 @@ def test_autopilot_node_runs_with_only_a_bus():
     assert np.max(np.abs([command.signals[f"voltage_{i}"] for i in (1, 2, 3)])) > 0.1
     node_bus.shutdown()
     tester.shutdown()
+
+
+def test_wheels_end_holding_all_the_momentum(paper_runs):
+    """At rest at the target the wheels carry h^I: Omega(tf) = h^I / IA (Eqs. 1, 13), about 2000 times
+    omega(0), not "comparable to" it as the paper's Appendix D says."""
+    summary, out = paper_runs["virtual"]
+    final = truth(out / "run.mcap")[-1]
+    expected = np.array(summary["h_inertial"]) / 0.05
+    assert np.allclose(final["Omega"], expected, rtol=1e-5)
+    assert np.min(np.abs(final["Omega"])) > 400 * np.max(np.abs([0.01, 0.005, 0.001]))

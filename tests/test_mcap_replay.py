@@ -36,7 +36,8 @@ def test_every_frame_is_logged_once(paper_log):
     log = read_run(path)
     assert log.complete
     assert len(log.frames) == summary["frames_sent"] == 18000
-    assert log.topic_counts["/can/WHEEL_CMD"] == 1000 and log.topic_counts["/plant/state"] == 1000
+    assert log.topic_counts["/can/WHEEL_CMD"] == 1000
+    assert log.topic_counts["/plant/state"] == 1001  # every cycle, and the state the run ends in
     assert set(log.attachments) == {"spacecraft.dbc", "modelDescription.xml", "scenario.toml"}
     assert len(log.metadata["fmu_sha256"]) == 64 and log.metadata["seed"] == "1"
 

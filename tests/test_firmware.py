@@ -161,3 +161,29 @@ def test_saturation_reset_reaches_the_target_in_the_extended_time():
     assert 40.0 < autopilot.t_final < 70.0 and autopilot.replans >= 1
     assert angle <= 1e-6
     assert without.replans == 0 and stuck > 1e-4
+
+
+def test_any_target_attitude_is_reached():
+    """The attitude is expressed relative to the target frame (the paper's freely chosen inertial frame)."""
+    from firmware_model.attitude import conjugate
+
+    target = np.array([np.cos(np.radians(15)), 0.0, 0.0, np.sin(np.radians(15))])  # 30 deg about z
+    config = AutopilotConfig(I0=PAPER_I0, guidance=Guidance.DISCRETE, target=target, t_final=60.0)
+    autopilot, y, T = Autopilot(config), np.concatenate([PAPER_BETA, np.zeros(6)]), 0.1
+    for k in range(600):
+        command = autopilot.step(Measurement(k * T, y[4:7].copy(), y[7:10].copy(), y[:4].copy()))
+        y = hold_step(y, k * T, T, lambda W, v=command.voltages: wheel_torque(v, W))
+    assert rotation_angle(compose(y[:4], conjugate(target))) <= 1e-7
+    assert rotation_angle(y[:4]) > 0.5  # and not the identity
+
+
+def test_modes_safe_on_missing_data_and_back():
+    autopilot = Autopilot(AutopilotConfig(I0=PAPER_I0))
+    good = dict(gyro=PAPER_OMEGA, tach=np.zeros(3), attitude=PAPER_BETA)
+    assert autopilot.step(Measurement(0.0, **good)).mode.name == "SLEW"
+    for k in range(1, 4):
+        command = autopilot.step(Measurement(0.1 * k, None, None, None))
+    assert command.mode.name == "SAFE" and np.all(command.voltages == 0)
+    assert any("no valid gyro or tachometer data for 3 cycles" in e for e in command.events)
+    command = autopilot.step(Measurement(0.4, **good))
+    assert command.mode.name == "SLEW" and any("SAFE -> SLEW" in e for e in command.events)

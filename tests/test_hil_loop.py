@@ -116,3 +116,19 @@ def test_wheels_end_holding_all_the_momentum(paper_runs):
     expected = np.array(summary["h_inertial"]) / 0.05
     assert np.allclose(final["Omega"], expected, rtol=1e-5)
     assert np.min(np.abs(final["Omega"])) > 400 * np.max(np.abs([0.01, 0.005, 0.001]))
+
+
+def test_real_time_pacing_reports_latency_and_jitter(tmp_path, fmu_path):
+    scenario = load_scenario(ROOT / "scenarios" / "rest_to_rest.toml")
+    scenario = dataclasses.replace(scenario, duration=2.0, bus=dataclasses.replace(scenario.bus, pacing="realtime"))
+    summary = run_scenario(scenario, tmp_path).summary
+    assert summary["frames_logged"] == summary["frames_sent"] > 0
+    assert len(summary["cycle_jitter_ms_p50_p99_max"]) == 3 and "deadline_misses" in summary
+    p50, p99, worst = summary["command_latency_ms_p50_p99_max"]
+    assert 0 < p50 <= p99 <= worst
+
+
+@pytest.mark.skipif(not Path("/sys/class/net/vcan0").exists(), reason="no vcan0 on this machine")
+def test_socketcan_vcan0(tmp_path, fmu_path):
+    summary = run_scenario(load_scenario(PAPER), tmp_path, bus_mode="socketcan:vcan0").summary
+    assert summary["terminal_attitude_error_rad"] <= 1e-6

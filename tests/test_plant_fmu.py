@@ -1,6 +1,7 @@
 """The plant FMU against an independent scipy integration, conservation laws, FMI validation and a C host."""
 
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -136,3 +137,10 @@ def test_plain_c_host_runs_the_fmu(fmu_path, tmp_path):
             sample = plant.step(np.array([1.0, -0.5, 0.25]))
     expected = np.concatenate([sample.beta, sample.omega, sample.Omega])
     assert np.array_equal(np.array(out, dtype=float), expected)
+
+
+def test_hil_fmu_build_prints_the_path_last_and_does_not_rebuild(fmu_path):
+    runs = [subprocess.run([sys.executable, "-m", "hil.cli", "fmu", "build"], capture_output=True, text=True,
+                           check=True) for _ in range(2)]
+    paths = [Path(run.stdout.strip().splitlines()[-1]) for run in runs]
+    assert paths[0] == paths[1] == fmu_path and paths[0].is_file()

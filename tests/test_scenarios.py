@@ -75,3 +75,14 @@ def test_target_that_appendix_c_rejects_without_fallback_exits_2(tmp_path):
     run = subprocess.run([sys.executable, "-m", "hil.cli", "run", str(bad)], capture_output=True, text=True)
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert "initial.omega: Appendix C rejects the direct slew (gamma0 falls to 0" in run.stderr
+
+
+def test_failed_criteria_exit_1(tmp_path):
+    strict = tmp_path / "strict.toml"
+    strict.write_text("duration = 5.0\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\n"
+                      "t_final = 20.0\n[criteria]\nterminal_attitude_error_rad = 1e-9\n")
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", str(strict), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True)
+    assert run.returncode == 1
+    assert "FAIL: terminal_attitude_error_rad" in run.stdout
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["passed"] is False

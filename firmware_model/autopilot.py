@@ -115,7 +115,7 @@ class Autopilot:
     def _note(self, time: float, message: str) -> None:
         self.events.append(f"t={time:.3f} s {message}")
 
-    def _idle(self, m: Measurement) -> Command:
+    def _idle(self) -> Command:
         return Command(ZERO.copy(), ZERO.copy(), self.mode, self.saturated.copy(), self.replans, self.t_final,
                        ZERO, ZERO, ZERO, ZERO, ZERO, ZERO, self._take_events())
 
@@ -144,22 +144,22 @@ class Autopilot:
         if self._missing >= cfg.sensor_timeout and self.mode != Mode.SAFE:
             self._transition(Mode.SAFE, m.time, f"no valid gyro or tachometer data for {self._missing} cycles")
         if self._last_gyro is None or self._missing >= cfg.sensor_timeout:
-            return self._idle(m)
+            return self._idle()
         gyro, tach = self._last_gyro, self._last_tach
         self._propagate_attitude(m, gyro)
         if self.attitude is None:
-            return self._idle(m)
+            return self._idle()
         relative = relative_to_target(self.attitude, cfg.target)
         gamma = reduced_attitude(relative)
         omega = gyro
         if self.mode in (Mode.ACQUIRE, Mode.SAFE):
             if not self._acquire(m.time, gamma, omega, tach):
-                return self._idle(m)
+                return self._idle()
         if scalar_part(gamma) <= 0.2 * cfg.min_gamma0:
             if self.mode != Mode.SAFE:
                 self._transition(Mode.SAFE, m.time, f"gamma0 = {scalar_part(gamma):.3g}: the attitude is at the "
                                                     "feedback singularity (Eq. 11)")
-            return self._idle(m)
+            return self._idle()
         x1, x2 = to_transformed(gamma, omega)
         if self.mode == Mode.SLEW and m.time >= self.t_final - 1e-9:
             self._transition(Mode.HOLD, m.time, "target time reached")
@@ -169,7 +169,7 @@ class Autopilot:
         volts, clamped = cfg.wheels.voltage_for_torque(tau, tach, cfg.period)
         if not np.all(np.isfinite(volts)):
             self._transition(Mode.SAFE, m.time, "the control law produced a non-finite voltage")
-            return self._idle(m)
+            return self._idle()
         self._saturation(m.time, clamped, x1, x2, gamma, omega)
         return Command(volts, tau, self.mode, clamped, self.replans, self.t_final, x1, x2, x1_nom, x2_nom, u_nom, du,
                        self._take_events())

@@ -35,11 +35,10 @@ class WheelModel:
         """Voltages that deliver `tau` on average over the next `period` (back-EMF at the speed the wheel
         reaches half-way), clamped to the driver's limits; returns (voltages, clamped flags)."""
         Omega_mid = Omega + tau * period / (2.0 * self.IA)
-        current = (tau + self.friction(Omega_mid)) / self.k_m
-        clamped = np.abs(current) > self.i_max
-        current = np.clip(current, -self.i_max, self.i_max)
+        wanted = (tau + self.friction(Omega_mid)) / self.k_m
+        current = np.minimum(np.maximum(wanted, -self.i_max), self.i_max)
         volts = self.R * current + self.k_m * Omega_mid
-        clamped |= np.abs(volts) > self.V_bus
+        bounded = np.minimum(np.maximum(volts, -self.V_bus), self.V_bus)
         speeding = (np.abs(Omega) >= self.Omega_max) & (tau * Omega > 0)
-        volts = np.where(speeding, self.k_m * Omega, np.clip(volts, -self.V_bus, self.V_bus))
-        return volts, clamped | speeding
+        clamped = (current != wanted) | (bounded != volts) | speeding
+        return np.where(speeding, self.k_m * Omega, bounded), clamped

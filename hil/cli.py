@@ -18,6 +18,14 @@ def _fmu_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _shown(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    return str(value)
+
+
 def _autopilot(args: argparse.Namespace) -> int:
     from hil.autopilot_process import serve_autopilot
     from hil.bus import bus_config
@@ -50,7 +58,7 @@ def _run(args: argparse.Namespace) -> int:
     table.add_column("value", justify="right")
     for key, value in summary.items():
         if key not in ("failures", "rejected_by_reason"):
-            table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
+            table.add_row(key, _shown(value))
     Console().print(table)
     for event in result.events:
         print(event)

@@ -70,6 +70,23 @@ def test_transformations_round_trip(gamma, omega, tau):
     assert np.allclose(u_to_torque(gamma, omega, u, J, h_inertial), tau, rtol=0, atol=1e-12)
 
 
+quaternions = st.lists(st.floats(-1, 1), min_size=4, max_size=4).map(np.array).filter(
+    lambda q: np.linalg.norm(q) > 0.1 and abs(q[0]) / np.linalg.norm(q) >= 0.05)
+
+
+@settings(max_examples=200, deadline=None)
+@given(quaternions)
+def test_reduced_attitude_is_sign_free_and_keeps_the_rotation(q):
+    beta = q / np.linalg.norm(q)
+    gamma = reduced_attitude(beta)
+    assert np.array_equal(gamma, reduced_attitude(-beta))  # Eq. 11: either sign of the quaternion
+    b0, bv = beta[0], beta[1:]
+    C_beta = 2 * np.outer(bv, bv) + (b0 * b0 - bv @ bv) * np.eye(3) - 2 * b0 * np.array(
+        [[0, -bv[2], bv[1]], [bv[2], 0, -bv[0]], [-bv[1], bv[0], 0]])  # Eq. 6
+    assert np.allclose(direction_cosines(gamma), C_beta, rtol=0, atol=1e-12)  # Eq. 14
+    assert np.allclose(direction_cosines(gamma) @ direction_cosines(-gamma), np.eye(3), atol=1e-12)  # Eq. 12
+
+
 def test_command_generator_integrates_to_the_closed_form():
     gamma, gamma_dot = reduced_attitude(PAPER_BETA), to_transformed(reduced_attitude(PAPER_BETA), PAPER_OMEGA)[1]
     generator = CommandGenerator(gamma, gamma_dot, 0.0, 100.0)

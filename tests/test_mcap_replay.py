@@ -168,3 +168,29 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path):
     assert not log.complete
     assert len(log.frames) >= 0.99 * sent_before_kill
     threading.enumerate()  # nothing left running that the test started
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["replay", "missing.mcap", "--check-firmware"], "missing.mcap: no such file"),
+    (["inspect", "{garbage}"], "not a run log"),
+    (["run", str(PAPER), "--bus", "nosuch:chan"], "Unknown interface type"),
+    (["replay", "{paper}"], "replay needs --bus"),
+])
+def test_bad_cli_input_exits_2_with_one_line(tmp_path, paper_log, args, said):
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap file at all")
+    args = [a.format(garbage=garbage, paper=paper_log[0]) for a in args]
+    run = subprocess.run([sys.executable, "-m", "hil.cli", *args], capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 2
+    assert said in run.stderr and "Traceback" not in run.stderr
+
+
+def test_inspect_and_export(paper_log, tmp_path):
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "inspect", str(paper_log[0])], capture_output=True,
+                         text=True, check=True)
+    assert "/can/frames" in run.stdout and "18000" in run.stdout and "2.43 %" in run.stdout
+    for fmt in ("csv", "asc", "blf"):
+        out = tmp_path / f"run.{fmt}"
+        subprocess.run([sys.executable, "-m", "hil.cli", "export", str(paper_log[0]), "--format", fmt, "--out",
+                        str(out)], check=True, capture_output=True)
+        assert len(list(can.LogReader(str(out)))) == 18000

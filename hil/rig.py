@@ -47,6 +47,7 @@ class Rig:
         self._missed = 0
         self._state = RUNNING
         self._period_us = round(period * 1e6)
+        self._sample = plant.sample()
 
     def _send(self, name: str, signals: dict[str, float]) -> None:
         message = self.codec.encode(name, signals)
@@ -100,7 +101,7 @@ class Rig:
 
     def cycle(self, cycle: int, deadline: float | None = None) -> PlantSample:
         """One control period; `deadline` (real time) is when the plant must step on."""
-        sample = self.plant.sample() if cycle == 0 else self._last
+        sample = self._sample
         sync_time = time.perf_counter()
         self._send_sensors(cycle, sample)
         command = self._await_command(cycle, sync_time, deadline)
@@ -123,9 +124,9 @@ class Rig:
                                   "rejected": min(self.codec.rejected.total, 65535)})
         if self.on_cycle:
             self.on_cycle(sample, self.voltages, self.external_torque)
-        self._last = self.plant.step(self.voltages, self.external_torque)
+        self._sample = self.plant.step(self.voltages, self.external_torque)
         self.report.cycles += 1
-        return self._last
+        return self._sample
 
     def run(self, cycles: int, progress: Callable[[int], None] | None = None,
             crash: Callable[[float], None] | None = None) -> RigReport:

@@ -120,6 +120,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
 
         faults = FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every)
         started = time.perf_counter()
+        rig: Rig | None = None
         try:
             with Plant(fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period) as plant:
                 rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
@@ -128,7 +129,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                 report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
                 record(plant.sample(), rig.voltages, rig.external_torque)  # the state the run ends in
         finally:
-            node = autopilot.finish(expected_received=rig.report.frames_sent if "rig" in locals() else 0)
+            node = autopilot.finish(expected_received=rig.report.frames_sent if rig else 0)
         wall = time.perf_counter() - started
         if external_autopilot:
             node = autopilot.from_bus(report)

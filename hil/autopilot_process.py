@@ -38,6 +38,30 @@ def node_summary(node: AutopilotNode) -> NodeSummary:
                        firmware.mode.name, float(firmware.t_final))
 
 
+class AutopilotInline:
+    """Lock-step on the virtual bus: the runner hands the node the floor after each burst of rig
+    frames (cooperative scheduling, as a co-simulation master does). The same frames cross the same
+    python-can bus; only the thread switching is gone, which halves the wall time."""
+
+    def __init__(self, scenario: Scenario, bus_config: dict) -> None:
+        self.bus = open_bus(bus_config)
+        self.node = AutopilotNode(self.bus, autopilot_config(scenario))
+        self.alive = True
+
+    def pump(self) -> None:
+        """Handle every frame waiting for the node (it answers each SYNC at once)."""
+        while self.alive and (message := self.bus.recv(timeout=0)) is not None:
+            self.node.handle(message)
+
+    def crash(self) -> None:
+        self.alive = False
+
+    def finish(self, expected_received: int) -> NodeSummary:
+        self.pump()
+        self.bus.shutdown()
+        return node_summary(self.node)
+
+
 class AutopilotThread:
     """In-process: the node on its own bus object, served by a thread."""
 

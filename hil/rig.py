@@ -35,12 +35,14 @@ class Rig:
     def __init__(self, bus: can.BusABC, plant: Plant, period: float, lockstep: bool = True,
                  command_timeout: float = 2.0, watchdog_cycles: int = 3, st_rate: float = 0.0,
                  external_torque: np.ndarray | None = None, faults: FaultInjector | None = None,
-                 on_cycle: Callable[[PlantSample, np.ndarray, np.ndarray], None] | None = None) -> None:
+                 on_cycle: Callable[[PlantSample, np.ndarray, np.ndarray], None] | None = None,
+                 pump: Callable[[], None] | None = None) -> None:
         self.bus, self.plant, self.period = bus, plant, period
         self.lockstep, self.command_timeout, self.watchdog_cycles = lockstep, command_timeout, watchdog_cycles
         self.external_torque = np.zeros(3) if external_torque is None else np.asarray(external_torque, float)
         self.faults = faults
         self.on_cycle = on_cycle
+        self.pump = pump  # cooperative scheduling: lets the other in-process nodes run after each burst
         self.codec = Codec()
         self.report = RigReport()
         self.voltages = np.zeros(3)
@@ -104,6 +106,8 @@ class Rig:
         sample = self._sample
         sync_time = time.perf_counter()
         self._send_sensors(cycle, sample)
+        if self.pump:
+            self.pump()
         command = self._await_command(cycle, sync_time, deadline)
         if command is not None:
             self.voltages, self._missed = command, 0

@@ -14,7 +14,7 @@ import can
 import numpy as np
 
 from firmware_model.attitude import compose, conjugate, rotation_angle
-from hil.autopilot_process import AutopilotProcess, AutopilotThread, ExternalAutopilot
+from hil.autopilot_process import AutopilotInline, AutopilotProcess, AutopilotThread, ExternalAutopilot
 from hil.bus import bus_config, open_bus, remote_virtual_bus
 from hil.codec import DBC_PATH
 from hil.faults import FaultInjector
@@ -80,8 +80,10 @@ def _metadata(s: Scenario, fmu: Path, mode: str) -> dict[str, str]:
 
 def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                  progress: Callable[[int, int], None] | None = None, external_autopilot: bool = False) -> RunResult:
-    """Run `s` through the bench and record it to out_dir/run.mcap. bus_mode: virtual (the autopilot
-    in a thread), processes (the autopilot in its own process, a python-can-remote server between),
+    """Run `s` through the bench and record it to out_dir/run.mcap. bus_mode: virtual (one process:
+    in lock-step the rig hands the autopilot node and the recorder the floor after each burst of frames;
+    in real time they run in threads), processes (the autopilot in its own process, a python-can-remote
+    server between),
     or a python-can INTERFACE:CHANNEL. With external_autopilot the flight computer is whatever
     answers on that bus (`hil rig`): a real one, or `hil autopilot` in another shell."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -92,6 +94,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     if s.path:
         attachments["scenario.toml"] = s.path
     history = History()
+    inline = mode == "virtual" and s.bus.pacing == "lockstep" and not external_autopilot
     with contextlib.ExitStack() as stack:
         if mode == "processes":
             config = stack.enter_context(remote_virtual_bus())
@@ -101,13 +104,24 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
             autopilot = ExternalAutopilot()
         else:
             config = bus_config(mode)
-            autopilot = AutopilotThread(s, config)
+            autopilot = (AutopilotInline if inline else AutopilotThread)(s, config)
         recorder = Recorder(out_dir / "run.mcap", _metadata(s, fmu, mode), attachments)
         rig_bus, recorder_bus = open_bus(config), open_bus(config)
         stack.callback(rig_bus.shutdown)
         stack.callback(recorder_bus.shutdown)
-        notifier = can.Notifier(recorder_bus, [recorder], timeout=0.05)
-        stack.callback(notifier.stop)  # also finishes the MCAP file
+
+        def feed_recorder() -> None:
+            while (message := recorder_bus.recv(timeout=0)) is not None:
+                recorder.on_message_received(message)
+
+        def pump() -> None:
+            autopilot.pump()
+            feed_recorder()
+
+        if inline:
+            stack.callback(recorder.stop)
+        else:
+            stack.callback(can.Notifier(recorder_bus, [recorder], timeout=0.05).stop)  # stops the recorder too
 
         def record(sample, voltages, torque):
             history.add(sample, voltages)
@@ -125,7 +139,8 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
             with Plant(fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period) as plant:
                 rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
                           command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
-                          external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=record)
+                          external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=record,
+                          pump=pump if inline else None)
                 report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
                 record(plant.sample(), rig.voltages, rig.external_torque)  # the state the run ends in
         finally:
@@ -133,6 +148,8 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
         wall = time.perf_counter() - started
         if external_autopilot:
             node = autopilot.from_bus(report)
+        if inline:
+            feed_recorder()
         _drain(recorder, report.frames_sent + node.sent)
     target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
     summary = _summary(s, history, report, node, recorder, wall, target, rig.codec.rejected.total)

@@ -94,7 +94,8 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     if s.path:
         attachments["scenario.toml"] = s.path
     history = History()
-    inline = mode == "virtual" and s.bus.pacing == "lockstep" and not external_autopilot
+    lockstep = s.bus.pacing == "lockstep"
+    inline = mode == "virtual" and lockstep and not external_autopilot
     with contextlib.ExitStack() as stack:
         if mode == "processes":
             config = stack.enter_context(remote_virtual_bus())
@@ -115,13 +116,15 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                 recorder.on_message_received(message)
 
         def pump() -> None:
-            autopilot.pump()
+            if inline:
+                autopilot.pump()
             feed_recorder()
 
-        if inline:
+        if lockstep:  # the rig's loop feeds the recorder: one thread fewer to contend for the interpreter
             stack.callback(recorder.stop)
         else:
             stack.callback(can.Notifier(recorder_bus, [recorder], timeout=0.05).stop)  # stops the recorder too
+            feed_recorder = lambda: None  # noqa: E731 (the notifier's thread feeds it)
 
         def record(sample, voltages, torque):
             history.add(sample, voltages)
@@ -140,17 +143,15 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                 rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
                           command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
                           external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=record,
-                          pump=pump if inline else None)
+                          pump=pump if lockstep else None)
                 report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
                 record(plant.sample(), rig.voltages, rig.external_torque)  # the state the run ends in
         finally:
             node = autopilot.finish(expected_received=rig.report.frames_sent if rig else 0)
-        wall = time.perf_counter() - started
         if external_autopilot:
             node = autopilot.from_bus(report)
-        if inline:
-            feed_recorder()
-        _drain(recorder, report.frames_sent + node.sent)
+        _drain(recorder, report.frames_sent + node.sent, feed_recorder)
+        wall = time.perf_counter() - started
     target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
     summary = _summary(s, history, report, node, recorder, wall, target, rig.codec.rejected.total)
     summary["failures"] = failed_criteria(s, summary)
@@ -158,10 +159,14 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     return RunResult(summary, history, report.events + node.events)
 
 
-def _drain(recorder: Recorder, expected: int, timeout: float = 10.0) -> None:
+def _drain(recorder: Recorder, expected: int, feed: Callable[[], None], timeout: float = 10.0) -> None:
+    """Wait, feeding the recorder, until it has every frame the nodes sent (some may still be in flight)."""
     end = time.monotonic() + timeout
-    while recorder.frames < expected and time.monotonic() < end:
-        time.sleep(0.01)
+    while True:
+        feed()
+        if recorder.frames >= expected or time.monotonic() > end:
+            return
+        time.sleep(0.005)
 
 
 def _summary(s: Scenario, history: History, report, node, recorder: Recorder, wall: float, target: np.ndarray,

@@ -66,7 +66,10 @@ def inertial_momentum(gamma: np.ndarray, omega: np.ndarray, Omega: np.ndarray, I
 
 
 def body_momentum(gamma: np.ndarray, h_inertial: np.ndarray) -> np.ndarray:
-    return direction_cosines(gamma) @ h_inertial  # Eq. 15
+    """h = C(gamma) h^I (Eq. 15), with Eq. 14 applied to the vector."""
+    g0 = scalar_part(gamma)
+    h = h_inertial
+    return 2.0 * gamma * (gamma @ h) + (g0 * g0 - gamma @ gamma) * h - 2.0 * g0 * cross(gamma, h)
 
 
 def rotation_angle(beta: np.ndarray) -> float:

@@ -21,7 +21,7 @@ from firmware_model.attitude import (
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
 from firmware_model.path import path_trajectory
 from firmware_model.regulator import correction, discrete_terminal_input, regulator_gain
-from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, plan_terminal
+from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, detumble_first, plan_terminal
 from firmware_model.trajectory import Trajectory, quintic
 from firmware_model.wheels import WheelModel
 
@@ -55,6 +55,7 @@ class AutopilotConfig:
     min_gamma0: float = 0.1
     zoh_midpoint: bool = True  # evaluate Eq. 24 half-way through the sample it is held for
     sensor_timeout: int = 3  # cycles without gyro or tachometers before SAFE
+    retry_period: float = 1.0  # s between planning attempts after guidance refused
 
     @functools.cached_property
     def J(self) -> np.ndarray:
@@ -89,6 +90,7 @@ class Command:
 
 
 ZERO = np.zeros(3)
+BRAKING_MARGINS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # gamma0 kept during a detumble, tried in turn
 
 
 class Autopilot:
@@ -105,6 +107,7 @@ class Autopilot:
         self._last_gyro: np.ndarray | None = None
         self._last_tach: np.ndarray | None = None
         self._missing = 0
+        self._next_attempt = -np.inf
         self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
         self._hold = regulator_gain(config.period, config.hold_bandwidth)
 
@@ -153,7 +156,7 @@ class Autopilot:
         gamma = reduced_attitude(relative)
         omega = gyro
         if self.mode in (Mode.ACQUIRE, Mode.SAFE):
-            if not self._acquire(m.time, gamma, omega, tach):
+            if m.time < self._next_attempt or not self._acquire(m.time, gamma, omega, tach):
                 return self._idle()
         if scalar_part(gamma) <= 0.2 * cfg.min_gamma0:
             if self.mode != Mode.SAFE:
@@ -186,6 +189,7 @@ class Autopilot:
         except GuidanceRefusedError as refusal:
             if self.mode != Mode.SAFE:
                 self._transition(Mode.SAFE, time, f"guidance refused: {refusal}")
+            self._next_attempt = time + cfg.retry_period  # planning is costly: not every sample
             return False
         h = np.round(self.h_inertial, 5)
         self._transition(Mode.SLEW, time,
@@ -199,11 +203,16 @@ class Autopilot:
                       for t, q in cfg.waypoints if t > time]
             return path_trajectory(x1, x2, time, points, self.t_final, cfg.min_gamma0)
         trajectory, report, fallback = plan_terminal(x1, x2, time, self.t_final, cfg.min_gamma0, cfg.fallback)
-        if fallback:
-            self._note(time, f"Appendix C rejects the direct slew (gamma0 would fall to {report.min_gamma0:.3g}); "
-                             "detumbling first")
-            return trajectory
-        return CommandGenerator(x1, x2, time, self.t_final)
+        if not fallback:
+            return CommandGenerator(x1, x2, time, self.t_final)
+        why = f"Appendix C rejects the direct slew (gamma0 would fall to {report.min_gamma0:.3g})"
+        # braking nearer the singularity leaves more room but needs more torque: take the first margin that fits
+        for margin in sorted({cfg.min_gamma0, *BRAKING_MARGINS} - {m for m in BRAKING_MARGINS if m < cfg.min_gamma0}):
+            trajectory = detumble_first(x1, x2, time, self.t_final, margin)
+            if self._feasible(trajectory):
+                self._note(time, f"{why}; detumbling first, keeping gamma0 >= {margin}")
+                return trajectory
+        raise GuidanceRefusedError(f"{why}, and no detumble within the wheels' torque and speed limits brakes it")
 
     def _guidance(self, time: float, x1: np.ndarray, x2: np.ndarray):
         cfg = self.config

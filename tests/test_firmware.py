@@ -204,3 +204,14 @@ def test_modes_safe_on_missing_data_and_back():
     assert any("no valid gyro or tachometer data for 3 cycles" in e for e in command.events)
     command = autopilot.step(Measurement(0.4, **good))
     assert command.mode.name == "SLEW" and any("SAFE -> SLEW" in e for e in command.events)
+
+
+def test_detumble_beyond_the_wheels_is_refused_with_its_reason():
+    autopilot = Autopilot(AutopilotConfig(I0=PAPER_I0, t_final=200.0, fallback=True))
+    tumble = Measurement(0.0, np.full(3, 0.03), np.zeros(3), PAPER_BETA)
+    command = autopilot.step(tumble)
+    assert command.mode.name == "SAFE" and np.all(command.voltages == 0)
+    assert any("no detumble within the wheels' torque and speed limits" in e for e in command.events)
+    gentle = AutopilotConfig(I0=PAPER_I0, t_final=200.0, fallback=True, min_gamma0=0.3)
+    command = Autopilot(gentle).step(Measurement(0.0, np.full(3, 0.02), np.zeros(3), PAPER_BETA))
+    assert command.mode.name == "SLEW" and any("detumbling first" in e for e in command.events)

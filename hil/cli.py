@@ -9,6 +9,7 @@ from pathlib import Path
 
 from hil.bus import BusSetupError
 from hil.fmu_build import FmuBuildError, build_fmu
+from hil.mcap_log import LogError
 from hil.scenario import ScenarioError, load_scenario, quaternion_from_axis_angle
 
 
@@ -101,10 +102,10 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _read_log(path: str, read_run):
     if not Path(path).is_file():
-        raise BusSetupError(f"{path}: no such file")
+        raise LogError(f"{path}: no such file")
     log = read_run(path)
     if not log.frames and not log.truth:
-        raise BusSetupError(f"{path}: not a run log (no /can/frames or /plant/state messages)")
+        raise LogError(f"{path}: not a run log (no /can/frames or /plant/state messages)")
     if not log.complete:
         print(f"warning: {path} ends before its footer (a killed run); read {len(log.frames)} frames",
               file=sys.stderr)
@@ -219,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (FmuBuildError, ScenarioError, BusSetupError) as error:
+    except (FmuBuildError, ScenarioError, BusSetupError, LogError) as error:
         print(f"hil: {error}", file=sys.stderr)
         return 2
 

@@ -16,6 +16,10 @@ from mcap.records import Attachment, Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 
 
+class LogError(ValueError):
+    """A file that is not a run log; the message names it."""
+
+
 @dataclass
 class RunLog:
     frames: list[dict] = field(default_factory=list)  # /can/frames payloads, in order

@@ -15,13 +15,9 @@ class FaultInjector:
     def __init__(self, seed: int, frame_loss: float = 0.0, corrupt_every: int = 0) -> None:
         self._random = random.Random(seed)
         self.frame_loss, self.corrupt_every = frame_loss, corrupt_every
-        self.dropped = 0
-        self.injected = 0
 
     def drop(self, name: str) -> bool:
-        lost = name in LOSSY_FRAMES and self.frame_loss > 0 and self._random.random() < self.frame_loss
-        self.dropped += lost
-        return lost
+        return name in LOSSY_FRAMES and self.frame_loss > 0 and self._random.random() < self.frame_loss
 
     def bad_frames(self, cycle: int, codec: Codec) -> list[can.Message]:
         """Every corrupt_every-th cycle: a corrupted, a truncated, an unknown and a replayed frame. (A
@@ -37,5 +33,4 @@ class FaultInjector:
             can.Message(arbitration_id=0x7FF, data=bytes(8), is_extended_id=False),
             repeated,
         ]
-        self.injected += len(frames)
         return frames

@@ -20,7 +20,6 @@ RUNNING, WATCHDOG = 0, 1
 class RigReport:
     cycles: int = 0
     frames_sent: int = 0
-    commands_applied: int = 0
     watchdog_trips: int = 0
     events: list[str] = field(default_factory=list)
     latencies: list[float] = field(default_factory=list)  # s, SYNC sent to its command received
@@ -33,7 +32,7 @@ class RigReport:
 
 class Rig:
     def __init__(self, bus: can.BusABC, plant: Plant, period: float, lockstep: bool = True,
-                 command_timeout: float = 2.0, watchdog_cycles: int = 3, st_rate: float = 0.0,
+                 command_timeout: float = 2.0, watchdog_cycles: int = 3,
                  external_torque: np.ndarray | None = None, faults: FaultInjector | None = None,
                  on_cycle: Callable[[PlantSample, np.ndarray, np.ndarray], None] | None = None,
                  pump: Callable[[], None] | None = None) -> None:
@@ -111,7 +110,6 @@ class Rig:
         command = self._await_command(cycle, sync_time, deadline)
         if command is not None:
             self.voltages, self._missed = command, 0
-            self.report.commands_applied += 1
             if self._state == WATCHDOG:
                 self._state = RUNNING
                 self.report.events.append(f"t={sample.time:.3f} s valid commands again: watchdog released")

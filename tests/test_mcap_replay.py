@@ -5,7 +5,6 @@ import json
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -167,7 +166,6 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path):
     log = read_run(tmp_path / "run.mcap")
     assert not log.complete
     assert len(log.frames) >= 0.99 * sent_before_kill
-    threading.enumerate()  # nothing left running that the test started
 
 
 @pytest.mark.parametrize(("args", "said"), [

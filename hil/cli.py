@@ -10,6 +10,7 @@ from pathlib import Path
 from hil.bus import BusSetupError
 from hil.fmu_build import FmuBuildError, build_fmu
 from hil.mcap_log import LogError
+from hil.recorder_process import RecorderError
 from hil.scenario import ScenarioError, load_scenario, quaternion_from_axis_angle
 
 
@@ -220,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (FmuBuildError, ScenarioError, BusSetupError, LogError) as error:
+    except (FmuBuildError, ScenarioError, BusSetupError, LogError, RecorderError) as error:
         print(f"hil: {error}", file=sys.stderr)
         return 2
 

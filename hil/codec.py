@@ -3,6 +3,7 @@ E2E alive counter and CRC-8 SAE J1850 (as in AUTOSAR E2E profile 1) checked on r
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -40,6 +41,20 @@ def crc8_j1850(data: bytes) -> int:
 
 def frame_crc(frame_id: int, payload: bytes) -> int:
     return crc8_j1850(frame_id.to_bytes(2, "little") + payload[: FRAME_BYTES - 1])
+
+
+class Frame(can.Message):
+    """A can.Message whose deep copy (python-can's virtual bus makes one per receiver) copies the data
+    bytes directly instead of through the generic reduce protocol: the same copy at a third of the cost."""
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo: dict | None) -> can.Message:
+        return can.Message(timestamp=self.timestamp, arbitration_id=self.arbitration_id,
+                           is_extended_id=self.is_extended_id, is_remote_frame=self.is_remote_frame,
+                           is_error_frame=self.is_error_frame, channel=copy.deepcopy(self.channel, memo),
+                           dlc=self.dlc, data=bytearray(self.data), is_fd=self.is_fd, is_rx=self.is_rx,
+                           bitrate_switch=self.bitrate_switch, error_state_indicator=self.error_state_indicator)
 
 
 @dataclass(frozen=True)
@@ -85,12 +100,14 @@ class Codec:
             value = float(signals[signal.name])
             if clamp:
                 value = min(max(value, signal.minimum), signal.maximum)
+            elif not signal.minimum <= value <= signal.maximum:  # what cantools' strict mode checks, once
+                raise cantools.database.EncodeError(f"{name}: {signal.name} = {value} is outside "
+                                                    f"[{signal.minimum}, {signal.maximum}]")
             values[signal.name] = value
-        payload = bytearray(message.encode(values, scaling=True, padding=False, strict=True))
-        payload[FRAME_BYTES - 1] = frame_crc(message.frame_id, bytes(payload))
+        payload = message.encode(values, scaling=True, padding=False, strict=False)
+        payload = payload[: FRAME_BYTES - 1] + bytes([frame_crc(message.frame_id, payload)])
         self._tx_counter[name] += 1
-        self.last_encoded[name] = can.Message(arbitration_id=message.frame_id, data=bytes(payload),
-                                              is_extended_id=False)
+        self.last_encoded[name] = Frame(arbitration_id=message.frame_id, data=payload, is_extended_id=False)
         return self.last_encoded[name]
 
     def decode(self, message: can.Message) -> Decoded | None:

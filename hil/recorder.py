@@ -13,6 +13,7 @@ from pathlib import Path
 
 import can
 import cantools
+import numpy as np
 from can.io.generic import MessageWriter
 from mcap.writer import CompressionType, Writer
 
@@ -28,6 +29,22 @@ TRUTH_FIELDS = ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertia
 
 
 CHUNK_BYTES = 16 * 1024
+
+
+def frame_record(msg: can.Message) -> tuple:
+    """What the log keeps of a frame, as a plain tuple (cheap to hand to the writer process)."""
+    return (msg.timestamp, msg.arbitration_id, msg.is_extended_id, msg.is_fd, msg.is_remote_frame,
+            msg.is_error_frame, msg.dlc, bytes(msg.data), str(msg.channel))
+
+
+def truth_payload(sample, voltage_command, external_torque) -> dict:
+    """The /plant/state message for one plant sample."""
+    payload = {"time": sample.time, "saturated": list(sample.saturated),
+               "voltage_command": np.asarray(voltage_command, float).tolist(),
+               "external_torque": np.asarray(external_torque, float).tolist()}
+    for name in TRUTH_FIELDS[:8]:
+        payload[name] = np.asarray(getattr(sample, name), float).tolist()
+    return payload
 
 
 class Recorder(MessageWriter):
@@ -65,26 +82,29 @@ class Recorder(MessageWriter):
         self._file.flush()  # a chunk the writer just completed reaches the disk now, not at the next 8 KB
 
     def on_message_received(self, msg: can.Message) -> None:
+        self.write_frame(*frame_record(msg))
+
+    def write_frame(self, timestamp: float, arbitration_id: int, is_extended_id: bool, is_fd: bool,
+                    is_remote_frame: bool, is_error_frame: bool, dlc: int, data: bytes, channel: str) -> None:
+        """One frame, raw on /can/frames and decoded on /can/<MessageName>; the fields of `frame_record`."""
         with self._lock:
             self.frames += 1
-            self._write(self._frame_channel, msg.timestamp, {
-                "timestamp": msg.timestamp, "arbitration_id": msg.arbitration_id, "is_extended_id": msg.is_extended_id,
-                "is_fd": msg.is_fd, "is_remote_frame": msg.is_remote_frame, "is_error_frame": msg.is_error_frame,
-                "dlc": msg.dlc, "data": bytes(msg.data).hex(), "channel": str(msg.channel),
-                "sender": self._senders.get(msg.arbitration_id, "unknown")})
+            self._write(self._frame_channel, timestamp, {
+                "timestamp": timestamp, "arbitration_id": arbitration_id, "is_extended_id": is_extended_id,
+                "is_fd": is_fd, "is_remote_frame": is_remote_frame, "is_error_frame": is_error_frame,
+                "dlc": dlc, "data": data.hex(), "channel": channel,
+                "sender": self._senders.get(arbitration_id, "unknown")})
             try:
-                definition = self.db.get_message_by_frame_id(msg.arbitration_id)
-                signals = definition.decode(bytes(msg.data), decode_choices=False)
+                definition = self.db.get_message_by_frame_id(arbitration_id)
+                signals = definition.decode(data, decode_choices=False)
             except (KeyError, ValueError, cantools.database.errors.DecodeError):
                 return  # logged raw; not decodable
-            self._write(self._channels[definition.name], msg.timestamp, {k: float(v) for k, v in signals.items()})
+            self._write(self._channels[definition.name], timestamp, {k: float(v) for k, v in signals.items()})
 
     def write_truth(self, time_s: float, sample, voltage_command, external_torque) -> None:
-        payload = {"time": sample.time, "saturated": list(sample.saturated),
-                   "voltage_command": list(map(float, voltage_command)),
-                   "external_torque": list(map(float, external_torque))}
-        for name in TRUTH_FIELDS[:8]:
-            payload[name] = [float(v) for v in getattr(sample, name)]
+        self.write_truth_payload(time_s, truth_payload(sample, voltage_command, external_torque))
+
+    def write_truth_payload(self, time_s: float, payload: dict) -> None:
         with self._lock:
             self._write(self._truth_channel, time_s, payload)
 

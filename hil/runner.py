@@ -20,7 +20,7 @@ from hil.codec import DBC_PATH
 from hil.faults import FaultInjector
 from hil.fmu_build import FMU_SOURCE_DIR, build_fmu
 from hil.plant import Plant
-from hil.recorder import Recorder
+from hil.recorder_process import RecorderError, RecorderProcess
 from hil.rig import Rig
 from hil.scenario import Scenario, initial_quaternion, quaternion_from_axis_angle
 
@@ -86,7 +86,10 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     server between),
     or a python-can INTERFACE:CHANNEL. With external_autopilot the flight computer is whatever
     answers on that bus (`hil rig`): a real one, or `hil autopilot` in another shell."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RecorderError(f"cannot write the run to {out_dir}: {error.strerror}") from error
     fmu = build_fmu()
     mode = bus_mode or s.bus.mode
     cycles = round(s.duration / s.period)
@@ -97,6 +100,8 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     lockstep = s.bus.pacing == "lockstep"
     inline = mode == "virtual" and lockstep and not external_autopilot
     with contextlib.ExitStack() as stack:
+        recorder = RecorderProcess(out_dir / "run.mcap", _metadata(s, fmu, mode), attachments)
+        stack.callback(recorder.stop)
         if mode == "processes":
             config = stack.enter_context(remote_virtual_bus())
             autopilot = AutopilotProcess(s, f"{config['interface']}:{config['channel']}")
@@ -106,7 +111,6 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
         else:
             config = bus_config(mode)
             autopilot = (AutopilotInline if inline else AutopilotThread)(s, config)
-        recorder = Recorder(out_dir / "run.mcap", _metadata(s, fmu, mode), attachments)
         rig_bus, recorder_bus = open_bus(config), open_bus(config)
         stack.callback(rig_bus.shutdown)
         stack.callback(recorder_bus.shutdown)
@@ -120,9 +124,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                 autopilot.pump()
             feed_recorder()
 
-        if lockstep:  # the rig's loop feeds the recorder: one thread fewer to contend for the interpreter
-            stack.callback(recorder.stop)
-        else:
+        if not lockstep:  # else the rig's loop feeds the recorder: one thread fewer to contend for the interpreter
             stack.callback(can.Notifier(recorder_bus, [recorder], timeout=0.05).stop)  # stops the recorder too
             feed_recorder = lambda: None  # noqa: E731 (the notifier's thread feeds it)
 
@@ -136,6 +138,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
                 autopilot.crash()
 
         faults = FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every)
+        recorder.wait_ready()
         started = time.perf_counter()
         rig: Rig | None = None
         try:
@@ -151,6 +154,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
         if external_autopilot:
             node = autopilot.from_bus(report)
         _drain(recorder, report.frames_sent + node.sent, feed_recorder)
+        recorder.stop()  # the file is finished, every frame written, before the clock stops
         wall = time.perf_counter() - started
     target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
     summary = _summary(s, history, report, node, recorder, wall, target, rig.codec.rejected.total)
@@ -159,7 +163,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     return RunResult(summary, history, report.events + node.events)
 
 
-def _drain(recorder: Recorder, expected: int, feed: Callable[[], None], timeout: float = 10.0) -> None:
+def _drain(recorder: RecorderProcess, expected: int, feed: Callable[[], None], timeout: float = 10.0) -> None:
     """Wait, feeding the recorder, until it has every frame the nodes sent (some may still be in flight)."""
     end = time.monotonic() + timeout
     while True:
@@ -169,7 +173,7 @@ def _drain(recorder: Recorder, expected: int, feed: Callable[[], None], timeout:
         time.sleep(0.005)
 
 
-def _summary(s: Scenario, history: History, report, node, recorder: Recorder, wall: float, target: np.ndarray,
+def _summary(s: Scenario, history: History, report, node, recorder: RecorderProcess, wall: float, target: np.ndarray,
              rig_rejected: int) -> dict:
     sent = report.frames_sent + node.sent
     x2 = report.first_x2

@@ -1,6 +1,9 @@
 """The DBC codec: E2E counter and CRC, and every kind of bad frame rejected and counted."""
 
+import copy
+
 import can
+import cantools
 import pytest
 
 from hil.codec import Codec, crc8_j1850
@@ -39,5 +42,14 @@ def test_bad_frames_are_rejected_by_reason():
 
 
 def test_out_of_range_value_is_refused_when_encoding():
-    with pytest.raises(Exception, match="rate_z"):
+    with pytest.raises(cantools.database.EncodeError, match="GYRO_2: rate_z = 2.0 is outside"):
         Codec().encode("GYRO_2", {"rate_z": 2.0})
+
+
+def test_frame_deep_copy_is_the_python_can_deep_copy():
+    """The virtual bus deep-copies each frame per receiver; Frame's faster copy must be the same copy."""
+    frame = Codec().encode("WHEEL_CMD", {"voltage_1": 1.0, "voltage_2": -2.0, "voltage_3": 3.0, "sync_echo": 5})
+    frame.channel, frame.timestamp = "bus-a", 12.5
+    ours, theirs = copy.deepcopy(frame), can.Message.__deepcopy__(frame, {})
+    assert ours.equals(theirs, timestamp_delta=0.0, check_channel=True, check_direction=True)
+    assert ours.data is not frame.data and type(ours.data) is bytearray

@@ -2,6 +2,7 @@
 replay, and a recording that survives SIGKILL."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from mcap.writer import Writer
 
 from hil.bus import remote_virtual_bus
 from hil.mcap_log import read_run
+from hil.recorder_process import RecorderError, RecorderProcess
 from hil.replay import check_firmware
 from hil.runner import run_scenario
 from hil.scenario import load_scenario
@@ -139,9 +141,30 @@ def test_can_logger_writes_mcap(tmp_path):
     assert [m.data[0] for m in messages] == [k % 256 for k in range(200)]
 
 
-def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path):
+def test_writer_process_says_why_it_cannot_write(tmp_path):
+    recorder = RecorderProcess(tmp_path / "no" / "such" / "dir" / "run.mcap")
+    with pytest.raises(RecorderError, match="cannot write .*run.mcap"):
+        recorder.wait_ready()
+    recorder.stop()
+
+
+def test_writer_process_loss_is_an_error_not_a_short_file(tmp_path):
+    recorder = RecorderProcess(tmp_path / "run.mcap")
+    recorder.wait_ready()
+    for k in range(100):
+        recorder.on_message_received(can.Message(arbitration_id=0x010, data=bytes([k] * 8), is_extended_id=False))
+    recorder._process.kill()  # the writer dies with frames still to come
+    recorder._process.wait()
+    with pytest.raises(RecorderError, match="wrote None of 100 frames"):
+        recorder.stop()
+
+
+@pytest.mark.parametrize("whole_group", [False, True], ids=["rig-only", "rig-and-writer"])
+def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_group):
     """The rig and autopilot as their own processes (`hil rig`, `hil autopilot`) on a server the test
-    hosts; the test counts the frames on the bus, kills the rig with SIGKILL half-way and reads back."""
+    hosts; the test counts the frames on the bus, kills the rig with SIGKILL half-way and reads back.
+    Killed alone, the rig leaves its MCAP writer process to finish the file; killed with its process
+    group, the writer dies too and the file ends at its last flushed chunk."""
     with remote_virtual_bus() as config:
         spec = f"remote:{config['channel']}"
         counter_bus = can.Bus(**config)
@@ -151,10 +174,14 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path):
                                      stdout=subprocess.PIPE, text=True)
         assert autopilot.stdout.readline().strip() == "autopilot node ready"
         rig = subprocess.Popen([sys.executable, "-m", "hil.cli", "rig", str(PAPER), "--bus", spec, "--out",
-                                str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               start_new_session=True)
         while counter.count < 9000 and rig.poll() is None:
             time.sleep(0.001)
-        rig.send_signal(signal.SIGKILL)
+        if whole_group:
+            os.killpg(rig.pid, signal.SIGKILL)
+        else:
+            rig.send_signal(signal.SIGKILL)
         rig.wait()
         time.sleep(0.5)
         sent_before_kill = counter.count
@@ -164,7 +191,11 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path):
         autopilot.communicate(timeout=10)
     assert 9000 <= sent_before_kill < 18000, "the rig must die half-way"
     log = read_run(tmp_path / "run.mcap")
-    assert not log.complete
+    end = time.monotonic() + 10
+    while not whole_group and not log.complete and time.monotonic() < end:  # the orphaned writer finishing
+        time.sleep(0.1)
+        log = read_run(tmp_path / "run.mcap")
+    assert log.complete != whole_group
     assert len(log.frames) >= 0.99 * sent_before_kill
 
 
@@ -173,6 +204,7 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path):
     (["inspect", "{garbage}"], "not a run log"),
     (["run", str(PAPER), "--bus", "nosuch:chan"], "Unknown interface type"),
     (["replay", "{paper}"], "replay needs --bus"),
+    (["run", str(PAPER), "--out", "{paper}"], "cannot write the run to"),
 ])
 def test_bad_cli_input_exits_2_with_one_line(tmp_path, paper_log, args, said):
     garbage = tmp_path / "garbage.mcap"

@@ -14,7 +14,6 @@ from hil.codec import Codec
 from hil.scenario import Scenario, quaternion_from_axis_angle
 
 SENSOR_FRAMES = ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2")
-TELEMETRY = ("x1", "x2", "u_nom", "du")
 
 
 def autopilot_config(s: Scenario) -> AutopilotConfig:
@@ -71,9 +70,11 @@ class AutopilotNode:
         self._frames = {}
         self.events.extend(command.events)
         self._send("AP_STATUS", self._status(command))
-        for name, values in zip(TELEMETRY, (command.x1, command.x2, command.u_nominal, command.u_correction)):
-            self._send(f"AP_TLM_{name.upper()}_A", {f"{name}_1": values[0], f"{name}_2": values[1]}, clamp=True)
-            self._send(f"AP_TLM_{name.upper()}_B", {f"{name}_3": values[2]}, clamp=True)
+        for i in (1, 2, 3):  # each decoupled double integrator: its state, then its input
+            self._send(f"AP_TLM_STATE_{i}", {f"x1_{i}": command.x1[i - 1], f"x2_{i}": command.x2[i - 1]}, clamp=True)
+        for i in (1, 2, 3):
+            self._send(f"AP_TLM_INPUT_{i}", {f"u_nom_{i}": command.u_nominal[i - 1],
+                                             f"du_{i}": command.u_correction[i - 1]}, clamp=True)
         # last, so that a lock-step rig has the whole cycle's answer when the command arrives
         self._send("WHEEL_CMD", {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
                                  "voltage_3": command.voltages[2], "sync_echo": cycle % 16})

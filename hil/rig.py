@@ -89,7 +89,7 @@ class Rig:
                 continue
             if decoded.name == "AP_STATUS":
                 self.report.autopilot_status = decoded.signals
-            elif decoded.name.startswith("AP_TLM_X2"):
+            elif decoded.name.startswith("AP_TLM_STATE"):
                 for key, value in decoded.signals.items():
                     if key.startswith("x2_"):
                         self.report.first_x2.setdefault(key, value)

@@ -52,7 +52,7 @@ def test_paper_scenario_through_the_loop(paper_runs, mode):
 
 def test_lockstep_frames_are_identical_in_every_bus_mode(paper_runs):
     virtual, processes = (frames(paper_runs[m][1] / "run.mcap") for m in ("virtual", "processes"))
-    assert len(virtual) == 18000
+    assert len(virtual) == 16000
     assert virtual == processes
 
 

@@ -36,7 +36,7 @@ def test_every_frame_is_logged_once(paper_log):
     path, summary = paper_log
     log = read_run(path)
     assert log.complete
-    assert len(log.frames) == summary["frames_sent"] == 18000
+    assert len(log.frames) == summary["frames_sent"] == 16000
     assert log.topic_counts["/can/WHEEL_CMD"] == 1000
     assert log.topic_counts["/plant/state"] == 1001  # every cycle, and the state the run ends in
     assert set(log.attachments) == {"spacecraft.dbc", "modelDescription.xml", "scenario.toml"}
@@ -53,13 +53,13 @@ def test_foxglove_reads_json_schemas(paper_log):
 
 def test_python_can_log_reader_reads_our_file(paper_log):
     messages = list(can.LogReader(str(paper_log[0])))
-    assert len(messages) == 18000
+    assert len(messages) == 16000
     assert messages[0].arbitration_id == 0x020 and messages[-1].arbitration_id == 0x060  # RIG_STATUS closes each cycle
 
 
 def test_check_firmware_passes_on_the_fresh_run(paper_log):
     compared, difference = check_firmware(read_run(paper_log[0]))
-    assert difference is None and compared == 10000
+    assert difference is None and compared == 8000
 
 
 def copy_with_one_byte_changed(source: Path, target: Path, frame_index: int) -> None:
@@ -117,11 +117,11 @@ def test_can_player_replays_our_file_onto_a_bus(paper_log):
         subprocess.run([sys.executable, "-m", "can.player", "-i", "remote", "-c", config["channel"],
                         "--ignore-timestamps", str(paper_log[0])], check=True, capture_output=True, timeout=120)
         end = time.monotonic() + 20
-        while counter.count < 18000 and time.monotonic() < end:
+        while counter.count < 16000 and time.monotonic() < end:
             time.sleep(0.05)
         notifier.stop()
         listener_bus.shutdown()
-    assert counter.count == 18000
+    assert counter.count == 16000
 
 
 def test_can_logger_writes_mcap(tmp_path):
@@ -176,7 +176,7 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_grou
         rig = subprocess.Popen([sys.executable, "-m", "hil.cli", "rig", str(PAPER), "--bus", spec, "--out",
                                 str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                start_new_session=True)
-        while counter.count < 9000 and rig.poll() is None:
+        while counter.count < 8000 and rig.poll() is None:
             time.sleep(0.001)
         if whole_group:
             os.killpg(rig.pid, signal.SIGKILL)
@@ -189,7 +189,7 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_grou
         counter_bus.shutdown()
         autopilot.terminate()
         autopilot.communicate(timeout=10)
-    assert 9000 <= sent_before_kill < 18000, "the rig must die half-way"
+    assert 8000 <= sent_before_kill < 16000, "the rig must die half-way"
     log = read_run(tmp_path / "run.mcap")
     end = time.monotonic() + 10
     while not whole_group and not log.complete and time.monotonic() < end:  # the orphaned writer finishing
@@ -218,9 +218,9 @@ def test_bad_cli_input_exits_2_with_one_line(tmp_path, paper_log, args, said):
 def test_inspect_and_export(paper_log, tmp_path):
     run = subprocess.run([sys.executable, "-m", "hil.cli", "inspect", str(paper_log[0])], capture_output=True,
                          text=True, check=True)
-    assert "/can/frames" in run.stdout and "18000" in run.stdout and "2.43 %" in run.stdout
+    assert "/can/frames" in run.stdout and "16000" in run.stdout and "2.16 %" in run.stdout
     for fmt in ("csv", "asc", "blf"):
         out = tmp_path / f"run.{fmt}"
         subprocess.run([sys.executable, "-m", "hil.cli", "export", str(paper_log[0]), "--format", fmt, "--out",
                         str(out)], check=True, capture_output=True)
-        assert len(list(can.LogReader(str(out)))) == 18000
+        assert len(list(can.LogReader(str(out)))) == 16000

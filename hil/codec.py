@@ -4,6 +4,7 @@ E2E alive counter and CRC-8 SAE J1850 (as in AUTOSAR E2E profile 1) checked on r
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -16,6 +17,7 @@ DBC_PATH = Path(__file__).with_name("spacecraft.dbc")
 FRAME_BYTES = 8
 COUNTER_MODULO = 16
 MAX_COUNTER_JUMP = 8  # a larger jump is taken as a stale (old, replayed) frame
+E2E_SIGNALS = ("alive_counter", "crc")
 
 
 def _crc8_table(polynomial: int) -> tuple[int, ...]:
@@ -31,16 +33,25 @@ def _crc8_table(polynomial: int) -> tuple[int, ...]:
 _J1850 = _crc8_table(0x1D)
 
 
-def crc8_j1850(data: bytes) -> int:
-    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF (table driven)."""
-    crc = 0xFF
+def _crc_update(crc: int, data: bytes) -> int:
     for byte in data:
         crc = _J1850[crc ^ byte]
-    return crc ^ 0xFF
+    return crc
+
+
+def crc8_j1850(data: bytes) -> int:
+    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF (table driven)."""
+    return _crc_update(0xFF, data) ^ 0xFF
+
+
+@functools.cache
+def _after_id(frame_id: int) -> int:
+    return _crc_update(0xFF, frame_id.to_bytes(2, "little"))
 
 
 def frame_crc(frame_id: int, payload: bytes) -> int:
-    return crc8_j1850(frame_id.to_bytes(2, "little") + payload[: FRAME_BYTES - 1])
+    """The CRC over the frame id (2 bytes, little endian) and bytes 0-6; the id part is computed once."""
+    return _crc_update(_after_id(frame_id), payload[: FRAME_BYTES - 1]) ^ 0xFF
 
 
 class Frame(can.Message):
@@ -85,6 +96,10 @@ class Codec:
 
     def __init__(self, dbc_path: Path = DBC_PATH) -> None:
         self.db = cantools.database.load_file(str(dbc_path))
+        self._by_name = {m.name: m for m in self.db.messages}
+        self._by_id = {m.frame_id: m for m in self.db.messages}
+        self._ranges = {m.frame_id: tuple((s.name, s.minimum, s.maximum) for s in m.signals
+                                          if s.name not in E2E_SIGNALS) for m in self.db.messages}
         self._tx_counter: Counter = Counter()
         self._rx_counter: dict[int, int] = {}
         self.last_encoded: dict[str, can.Message] = {}
@@ -92,18 +107,15 @@ class Codec:
 
     def encode(self, name: str, signals: dict[str, float], clamp: bool = False) -> can.Message:
         """A frame with the next alive counter and its CRC. Values outside the DBC range raise unless clamp."""
-        message = self.db.get_message_by_name(name)
+        message = self._by_name[name]
         values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO, "crc": 0}
-        for signal in message.signals:
-            if signal.name in ("alive_counter", "crc"):
-                continue
-            value = float(signals[signal.name])
+        for signal, minimum, maximum in self._ranges[message.frame_id]:
+            value = float(signals[signal])
             if clamp:
-                value = min(max(value, signal.minimum), signal.maximum)
-            elif not signal.minimum <= value <= signal.maximum:  # what cantools' strict mode checks, once
-                raise cantools.database.EncodeError(f"{name}: {signal.name} = {value} is outside "
-                                                    f"[{signal.minimum}, {signal.maximum}]")
-            values[signal.name] = value
+                value = min(max(value, minimum), maximum)
+            elif not minimum <= value <= maximum:  # what cantools' strict mode checks, once
+                raise cantools.database.EncodeError(f"{name}: {signal} = {value} is outside [{minimum}, {maximum}]")
+            values[signal] = value
         payload = message.encode(values, scaling=True, padding=False, strict=False)
         payload = payload[: FRAME_BYTES - 1] + bytes([frame_crc(message.frame_id, payload)])
         self._tx_counter[name] += 1
@@ -114,12 +126,12 @@ class Codec:
         """The frame's physical signals, or None (counted with its reason) if it must be rejected."""
         reason = self._check(message)
         if reason is None:
-            definition = self.db.get_message_by_frame_id(message.arbitration_id)
+            definition = self._by_id[message.arbitration_id]
             signals = definition.decode(bytes(message.data), decode_choices=False, scaling=True)
-            bad = [s.name for s in definition.signals
-                   if not math.isfinite(signals[s.name]) or not s.minimum - 1e-9 <= signals[s.name] <= s.maximum + 1e-9]
+            bad = [name for name, minimum, maximum in self._ranges[definition.frame_id]
+                   if not (math.isfinite(signals[name]) and minimum - 1e-9 <= signals[name] <= maximum + 1e-9)]
             if not bad:
-                return Decoded(definition.name, {k: float(v) for k, v in signals.items()}, message)
+                return Decoded(definition.name, signals, message)
             reason = f"out of range: {', '.join(bad)}"
         self.rejected.add(reason, message)
         return None
@@ -127,13 +139,11 @@ class Codec:
     def _check(self, message: can.Message) -> str | None:
         if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
             return "not a classic data frame"
-        try:
-            definition = self.db.get_message_by_frame_id(message.arbitration_id)
-        except KeyError:
+        if message.arbitration_id not in self._by_id:
             return "unknown id"
         if len(message.data) != FRAME_BYTES or message.dlc != FRAME_BYTES:
             return f"wrong length {len(message.data)}"
-        if message.data[FRAME_BYTES - 1] != frame_crc(definition.frame_id, bytes(message.data)):
+        if message.data[FRAME_BYTES - 1] != frame_crc(message.arbitration_id, message.data):
             return "bad CRC"
         counter = message.data[6] >> 4  # alive_counter occupies bits 52-55
         last = self._rx_counter.get(message.arbitration_id)

@@ -1,6 +1,8 @@
 """The paper's scenario through the whole bench: real-time factor per bus mode, wall time against the
-bare cost of the same work (FMU steps alone plus firmware steps alone), and real-time pacing at 100 Hz.
-All figures come from one run of this script, side by side."""
+bare cost of the same work (FMU steps alone plus firmware steps alone) and against the cost of its
+frames alone (encode, virtual bus, decode: what the two required libraries charge), and real-time
+pacing at 100 Hz. All figures come from one run of this script, side by side; each timed figure is the
+best of --repeat runs (the least disturbed by this noisy machine), after one warm-up run."""
 
 import argparse
 import dataclasses
@@ -8,11 +10,15 @@ import tempfile
 import time
 from pathlib import Path
 
+import can
 import numpy as np
 
 from firmware_model.autopilot import Autopilot, Measurement
 from hil.autopilot_node import autopilot_config
+from hil.bus import bus_config, open_bus
+from hil.codec import Codec
 from hil.fmu_build import build_fmu
+from hil.mcap_log import read_run
 from hil.plant import Plant
 from hil.runner import plant_parameters, run_scenario
 from hil.scenario import load_scenario
@@ -36,6 +42,30 @@ def bare_cost(scenario) -> tuple[float, float]:
     return fmu_time, firmware_time
 
 
+def frames_alone(log_path: Path) -> float:
+    """The frames of a recorded run and nothing else: each one encoded (E2E counter and CRC included),
+    sent on a virtual bus with two other nodes (the receiver and the recorder), received by both and
+    decoded by the receiver. No plant, no firmware, no MCAP. Returns seconds."""
+    reader = Codec()
+    frames = []
+    for frame in read_run(log_path).frames:
+        decoded = reader.decode(can.Message(arbitration_id=frame["arbitration_id"], data=bytes.fromhex(frame["data"]),
+                                             is_extended_id=False))
+        frames.append((decoded.name, decoded.signals))
+    config = bus_config("virtual")
+    sender, receiver, recorder = (open_bus(config) for _ in range(3))
+    tx, rx = Codec(), Codec()
+    start = time.perf_counter()
+    for name, signals in frames:
+        sender.send(tx.encode(name, signals))
+        rx.decode(receiver.recv(timeout=0))
+        recorder.recv(timeout=0)
+    elapsed = time.perf_counter() - start
+    for bus in (sender, receiver, recorder):
+        bus.shutdown()
+    return elapsed
+
+
 def machine_jitter(seconds: float, period: float, busy: float) -> tuple[float, float, float, int]:
     """The same pacing with no bench at all: sleep to each deadline, then spin for `busy` seconds. What
     this shows is the machine's own scheduling noise, the floor under the bench's figures."""
@@ -57,19 +87,26 @@ def machine_jitter(seconds: float, period: float, busy: float) -> tuple[float, f
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--realtime-seconds", type=float, default=100.0, help="length of the 100 Hz real-time run")
+    parser.add_argument("--repeat", type=int, default=3, help="timed runs per figure; the best is shown")
     args = parser.parse_args()
     scenario = load_scenario(PAPER)
     build_fmu()
-    fmu_time, firmware_time = bare_cost(scenario)
+    bare_cost(scenario)  # warm-up
+    fmu_time, firmware_time = min((bare_cost(scenario) for _ in range(args.repeat)), key=sum)
     bare = fmu_time + firmware_time
     print(f"bare cost of {scenario.duration:.0f} s at {scenario.autopilot.rate_hz:.0f} Hz: FMU {fmu_time:.3f} s + "
           f"firmware {firmware_time:.3f} s = {bare:.3f} s ({scenario.duration / bare:.0f}x real time)")
     with tempfile.TemporaryDirectory() as tmp:
         for mode in ("virtual", "processes"):
-            summary = run_scenario(scenario, Path(tmp) / mode, bus_mode=mode).summary
+            run_scenario(scenario, Path(tmp) / "warm-up", bus_mode=mode)
+            summary = min((run_scenario(scenario, Path(tmp) / mode, bus_mode=mode).summary
+                           for _ in range(args.repeat)), key=lambda s: s["wall_time_s"])
             wall = summary["wall_time_s"]
             print(f"{mode:9s}: wall {wall:.3f} s, {summary['real_time_factor']:6.1f}x real time, "
                   f"{wall / bare:5.1f}x the bare cost, {summary['frames_logged']} frames recorded")
+        frames = min(frames_alone(Path(tmp) / "virtual" / "run.mcap") for _ in range(args.repeat))
+        print(f"the same {summary['frames_logged']} frames alone (encode, virtual bus to two nodes, decode): "
+              f"{frames:.3f} s; with the bare cost {bare + frames:.3f} s = {(bare + frames) / bare:.1f}x the bare cost")
         fast = dataclasses.replace(scenario, duration=args.realtime_seconds,
                                    autopilot=dataclasses.replace(scenario.autopilot, rate_hz=100.0),
                                    bus=dataclasses.replace(scenario.bus, pacing="realtime"))

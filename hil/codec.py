@@ -104,15 +104,18 @@ class Codec:
         self._rx_counter: dict[int, int] = {}
         self.last_encoded: dict[str, can.Message] = {}
         self.rejected = RejectionLog()
+        self.clamped: Counter = Counter()  # signal name: values sent at a range limit (encode with clamp)
 
     def encode(self, name: str, signals: dict[str, float], clamp: bool = False) -> can.Message:
-        """A frame with the next alive counter and its CRC. Values outside the DBC range raise unless clamp."""
+        """A frame with the next alive counter and its CRC. Values outside the DBC range raise, or with
+        clamp are sent at the range limit and counted in `clamped`."""
         message = self._by_name[name]
         values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO, "crc": 0}
         for signal, minimum, maximum in self._ranges[message.frame_id]:
             value = float(signals[signal])
-            if clamp:
+            if clamp and not minimum <= value <= maximum:
                 value = min(max(value, minimum), maximum)
+                self.clamped[signal] += 1
             elif not minimum <= value <= maximum:  # what cantools' strict mode checks, once
                 raise cantools.database.EncodeError(f"{name}: {signal} = {value} is outside [{minimum}, {maximum}]")
             values[signal] = value

@@ -28,6 +28,7 @@ class RigReport:
     autopilot_status: dict[str, float] = field(default_factory=dict)
     first_x2: dict[str, float] = field(default_factory=dict)  # the firmware's gamma_dot(0), from its telemetry
     frames_received: int = 0
+    sensor_saturated_cycles: int = 0  # cycles with a gyro or tachometer reading beyond the ICD's range
 
 
 class Rig:
@@ -50,21 +51,28 @@ class Rig:
         self._period_us = round(period * 1e6)
         self._sample = plant.sample()
 
-    def _send(self, name: str, signals: dict[str, float]) -> None:
-        message = self.codec.encode(name, signals)
+    def _send(self, name: str, signals: dict[str, float], clamp: bool = False) -> None:
+        message = self.codec.encode(name, signals, clamp=clamp)
         if self.faults and self.faults.drop(name):
             return
         self.bus.send(message)
         self.report.frames_sent += 1
 
     def _send_sensors(self, cycle: int, s: PlantSample) -> None:
-        self._send("GYRO_1", {"rate_x": s.gyro[0], "rate_y": s.gyro[1]})
-        self._send("GYRO_2", {"rate_z": s.gyro[2]})
-        self._send("TACH_1", {"speed_1": s.tach[0], "speed_2": s.tach[1]})
-        self._send("TACH_2", {"speed_3": s.tach[2]})
+        """Sensor frames; a reading beyond the ICD's range goes out at the limit, as a sensor saturates."""
+        clamped_before = self.codec.clamped.total()
+        self._send("GYRO_1", {"rate_x": s.gyro[0], "rate_y": s.gyro[1]}, clamp=True)
+        self._send("GYRO_2", {"rate_z": s.gyro[2]}, clamp=True)
+        self._send("TACH_1", {"speed_1": s.tach[0], "speed_2": s.tach[1]}, clamp=True)
+        self._send("TACH_2", {"speed_3": s.tach[2]}, clamp=True)
         if s.st_valid:
             self._send("ATTITUDE_1", {"q0": s.st_beta[0], "q1": s.st_beta[1]})
             self._send("ATTITUDE_2", {"q2": s.st_beta[2], "q3": s.st_beta[3]})
+        if self.codec.clamped.total() > clamped_before:
+            if not self.report.sensor_saturated_cycles:
+                self.report.events.append(f"t={s.time:.3f} s sensor reading beyond the ICD range, sent at the "
+                                          f"limit: {', '.join(sorted(self.codec.clamped))}")
+            self.report.sensor_saturated_cycles += 1
         if self.faults:
             for message in self.faults.bad_frames(cycle, self.codec):
                 self.bus.send(message)

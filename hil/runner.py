@@ -200,6 +200,7 @@ def _summary(s: Scenario, history: History, report, node, recorder: RecorderProc
         "frames_rejected": node.rejected + rig_rejected,
         "rejected_by_reason": node.rejected_by_reason,
         "watchdog_trips": report.watchdog_trips,
+        "sensor_saturated_cycles": report.sensor_saturated_cycles,
         "bus_load_percent": 100.0 * sent / max(history.time[-1], s.period) * FRAME_BITS_WORST / s.bus.bitrate,
         "sim_time_s": history.time[-1],
         "wall_time_s": wall,

@@ -78,6 +78,19 @@ def test_injected_bad_frames_are_rejected_and_the_run_goes_on(tmp_path, fmu_path
     assert result.summary["sim_time_s"] == pytest.approx(60.0)
 
 
+def test_a_rate_beyond_the_gyro_range_goes_out_at_the_limit_and_is_reported(tmp_path, fmu_path):
+    paper = load_scenario(PAPER)
+    tumbling = dataclasses.replace(paper, duration=1.0,
+                                   initial=dataclasses.replace(paper.initial, omega=[1.0, 0.0, 0.0]),
+                                   autopilot=dataclasses.replace(paper.autopilot, fallback=True))
+    result = run_scenario(tumbling, tmp_path)
+    assert result.summary["sensor_saturated_cycles"] == 10  # every cycle of the run
+    assert any("beyond the ICD range" in e and "rate_x" in e for e in result.events)
+    gyro_x = [int.from_bytes(bytes.fromhex(d)[:3], "little", signed=True) for i, d in frames(tmp_path / "run.mcap")
+              if i == 0x020]
+    assert gyro_x == [2**23 - 1] * 10  # the largest count the ICD's 24-bit signal holds
+
+
 def test_flight_side_imports_nothing_of_the_plant():
     code = ("import sys, hil.autopilot_process, hil.autopilot_node, firmware_model.autopilot; "
             "bad = [m for m in sys.modules if m.startswith(('fmpy', 'hil.plant', 'hil.rig', 'hil.fmu_build'))]; "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections import Counter
 from pathlib import Path
@@ -11,7 +12,7 @@ from hil.bus import BusSetupError
 from hil.fmu_build import FmuBuildError, build_fmu
 from hil.mcap_log import LogError
 from hil.recorder_process import RecorderError
-from hil.scenario import ScenarioError, load_scenario, quaternion_from_axis_angle
+from hil.scenario import Scenario, ScenarioError, load_scenario, quaternion_from_axis_angle
 
 
 def _fmu_build(args: argparse.Namespace) -> int:
@@ -35,15 +36,26 @@ def _autopilot(args: argparse.Namespace) -> int:
     return serve_autopilot(load_scenario(args.scenario), bus_config(args.bus))
 
 
+def _overridden(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with the command line's --pacing and --duration, where given."""
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise ScenarioError(f"--duration must be positive, got {args.duration}")
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    if args.pacing is not None:
+        scenario = dataclasses.replace(scenario, bus=dataclasses.replace(scenario.bus, pacing=args.pacing))
+    return scenario
+
+
 def _run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import Progress
     from rich.table import Table
 
-    from hil.report import write_plots, write_summary
+    from hil.report import write_plots, write_summary, write_timing_plot
     from hil.runner import run_scenario
 
-    scenario = load_scenario(args.scenario)
+    scenario = _overridden(load_scenario(args.scenario), args)
     out = Path(args.out or Path("runs") / scenario.name)
     console = Console(stderr=True)
     build_fmu()
@@ -55,6 +67,8 @@ def _run(args: argparse.Namespace) -> int:
     write_summary(summary, out)
     target = quaternion_from_axis_angle(scenario.manoeuvre.target_axis, scenario.manoeuvre.target_angle_deg)
     write_plots(result.history, target, out, scenario.name)
+    if result.rig.jitter and result.rig.latencies:
+        write_timing_plot(result.rig.jitter, result.rig.latencies, scenario.period, out, scenario.name)
     table = Table(title=f"{scenario.name}: {'PASS' if summary['passed'] else 'FAIL'}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -192,6 +206,9 @@ def parser() -> argparse.ArgumentParser:
     rig.add_argument("--bus", required=True, help="INTERFACE:CHANNEL, e.g. socketcan:can0 or remote:ws://HOST:PORT/")
     rig.add_argument("--out", help="output directory (default runs/NAME)")
     rig.set_defaults(run=_run, external=True)
+    for command in (run, rig):
+        command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
+        command.add_argument("--duration", type=float, help="seconds to run (overrides the scenario's duration)")
     autopilot = commands.add_parser("autopilot", help="the emulated flight computer alone, on a bus")
     autopilot.add_argument("scenario", help="scenario TOML file (the firmware's configuration comes from it)")
     autopilot.add_argument("--bus", required=True, help="virtual:CHANNEL or INTERFACE:CHANNEL")

@@ -1,4 +1,5 @@
-"""Run reports: summary.json and the plots (the paper's Figs. D1-D3, wheel speeds, voltages)."""
+"""Run reports: summary.json and the plots (the paper's Figs. D1-D3, wheel speeds, voltages, and for a
+real-time run its timing)."""
 
 from __future__ import annotations
 
@@ -46,3 +47,30 @@ def write_plots(history, target: np.ndarray, out_dir: Path, title: str) -> list[
         plt.close(fig)
         paths.append(out_dir / filename)
     return paths
+
+
+def write_timing_plot(jitter: list[float], latencies: list[float], period: float, out_dir: Path,
+                      title: str) -> Path:
+    """A real-time run: how late each cycle started (against the deadline-miss line at half a period)
+    and the distribution of command latency (SYNC sent to its command received)."""
+    late_ms, latency_ms = np.array(jitter) * 1e3, np.array(latencies) * 1e3
+    fig, (ax_late, ax_latency) = plt.subplots(1, 2, figsize=(10, 4), dpi=110)
+    ax_late.plot(np.arange(late_ms.size) * period, np.maximum(late_ms, 1e-3), ".", markersize=2)
+    ax_late.axhline(0.5 * period * 1e3, color="C3", label="deadline miss")
+    ax_late.set_yscale("log")
+    ax_late.set_xlabel("cycle start (s)")
+    ax_late.set_ylabel("lateness (ms)")
+    ax_late.legend()
+    ax_latency.hist(latency_ms, bins=np.logspace(np.log10(max(latency_ms.min(), 1e-3)),
+                                                 np.log10(latency_ms.max() * 1.01), 40))
+    ax_latency.set_xscale("log")
+    ax_latency.set_xlabel("command latency (ms)")
+    ax_latency.set_ylabel("cycles")
+    for ax in (ax_late, ax_latency):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Real-time pacing at {1 / period:.0f} Hz: {title}", fontsize=10)
+    fig.tight_layout()
+    path = out_dir / "timing.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path

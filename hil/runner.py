@@ -21,7 +21,7 @@ from hil.faults import FaultInjector
 from hil.fmu_build import FMU_SOURCE_DIR, build_fmu
 from hil.plant import Plant
 from hil.recorder_process import RecorderError, RecorderProcess
-from hil.rig import Rig
+from hil.rig import Rig, RigReport
 from hil.scenario import Scenario, initial_quaternion, quaternion_from_axis_angle
 
 FRAME_BITS_WORST = 8 * 8 + 44 + (34 + 8 * 8 - 1) // 4 + 3  # 8-byte classic frame, worst-case stuffing, IFS
@@ -48,6 +48,7 @@ class RunResult:
     summary: dict
     history: History
     events: list[str]
+    rig: RigReport  # per-cycle timing among it
 
 
 def plant_parameters(s: Scenario) -> dict[str, float]:
@@ -160,7 +161,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
     summary = _summary(s, history, report, node, recorder, wall, target, rig.codec.rejected.total)
     summary["failures"] = failed_criteria(s, summary)
     summary["passed"] = not summary["failures"]
-    return RunResult(summary, history, report.events + node.events)
+    return RunResult(summary, history, report.events + node.events, report)
 
 
 def _drain(recorder: RecorderProcess, expected: int, feed: Callable[[], None], timeout: float = 10.0) -> None:

@@ -86,3 +86,21 @@ def test_failed_criteria_exit_1(tmp_path):
     assert run.returncode == 1
     assert "FAIL: terminal_attitude_error_rad" in run.stdout
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["passed"] is False
+
+
+def test_real_time_run_from_the_cli_plots_its_timing(tmp_path):
+    out = tmp_path / "rt"
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", "scenarios/rest_to_rest.toml", "--pacing", "realtime",
+                          "--duration", "1.5", "--out", str(out)], capture_output=True, text=True,
+                         cwd=Path(__file__).parents[1])
+    assert run.returncode == 1, run.stderr  # 1.5 s of an 80 s slew: far from the target, as it should be
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sim_time_s"] == pytest.approx(1.5)
+    assert len(summary["cycle_jitter_ms_p50_p99_max"]) == 3
+    assert (out / "timing.png").stat().st_size > 10_000
+
+
+def test_bad_duration_on_the_command_line_exits_2(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "run", "scenarios/rest_to_rest.toml", "--duration", "0"],
+                         capture_output=True, text=True, cwd=Path(__file__).parents[1])
+    assert run.returncode == 2 and "--duration must be positive" in run.stderr and "Traceback" not in run.stderr

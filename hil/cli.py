@@ -241,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     except (FmuBuildError, ScenarioError, BusSetupError, LogError, RecorderError) as error:
         print(f"hil: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("hil: interrupted; what was recorded is in the log", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ reads to the end of the pipe and finishes the file."""
 from __future__ import annotations
 
 import contextlib
+import signal
 import socket
 import subprocess
 import sys
@@ -124,4 +125,5 @@ class RecorderProcess(can.Listener):
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the bench too; it says when to finish
     _serve(Connection(int(sys.argv[1])))

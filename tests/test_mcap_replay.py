@@ -159,6 +159,18 @@ def test_writer_process_loss_is_an_error_not_a_short_file(tmp_path):
         recorder.stop()
 
 
+def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
+    run = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", str(PAPER), "--pacing", "realtime", "--duration",
+                            "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(3)
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=30)
+    assert run.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    log = read_run(tmp_path / "run.mcap")
+    assert log.complete and len(log.frames) > 100
+    assert log.topic_counts["/plant/state"] >= len(log.frames) // 16
+
+
 @pytest.mark.parametrize("whole_group", [False, True], ids=["rig-only", "rig-and-writer"])
 def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_group):
     """The rig and autopilot as their own processes (`hil rig`, `hil autopilot`) on a server the test

@@ -113,11 +113,12 @@ class Codec:
         values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO, "crc": 0}
         for signal, minimum, maximum in self._ranges[message.frame_id]:
             value = float(signals[signal])
-            if clamp and not minimum <= value <= maximum:
+            if not minimum <= value <= maximum:  # what cantools' strict mode checks, once
+                if not clamp or math.isnan(value):
+                    raise cantools.database.EncodeError(f"{name}: {signal} = {value} is outside "
+                                                        f"[{minimum}, {maximum}]")
                 value = min(max(value, minimum), maximum)
                 self.clamped[signal] += 1
-            elif not minimum <= value <= maximum:  # what cantools' strict mode checks, once
-                raise cantools.database.EncodeError(f"{name}: {signal} = {value} is outside [{minimum}, {maximum}]")
             values[signal] = value
         payload = message.encode(values, scaling=True, padding=False, strict=False)
         payload = payload[: FRAME_BYTES - 1] + bytes([frame_crc(message.frame_id, payload)])

@@ -41,9 +41,15 @@ def test_bad_frames_are_rejected_by_reason():
     assert rx.decode(tx.encode("GYRO_2", {"rate_z": 0.02})) is not None  # the node goes on
 
 
-def test_out_of_range_value_is_refused_when_encoding():
+def test_out_of_range_value_is_refused_or_sent_at_the_limit_when_encoding():
     with pytest.raises(cantools.database.EncodeError, match="GYRO_2: rate_z = 2.0 is outside"):
         Codec().encode("GYRO_2", {"rate_z": 2.0})
+    codec = Codec()
+    at_limit = codec.encode("GYRO_2", {"rate_z": -2.0}, clamp=True)
+    assert at_limit.data[:3] == (-(2**23)).to_bytes(3, "little", signed=True)
+    assert codec.clamped == {"rate_z": 1}
+    with pytest.raises(cantools.database.EncodeError, match="rate_z = nan"):
+        codec.encode("GYRO_2", {"rate_z": float("nan")}, clamp=True)  # no limit to clamp a NaN to
 
 
 def test_frame_deep_copy_is_the_python_can_deep_copy():

@@ -163,8 +163,8 @@ def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     run = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", str(PAPER), "--pacing", "realtime", "--duration",
                             "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     log_file, end = tmp_path / "run.mcap", time.monotonic() + 30
-    while (not log_file.exists() or log_file.stat().st_size < 20_000) and time.monotonic() < end:
-        time.sleep(0.1)  # interrupt a run that is going, however slowly this machine started it
+    while not (log_file.exists() and len(read_run(log_file).frames) > 100) and time.monotonic() < end:
+        time.sleep(0.2)  # interrupt a run that is going, however slowly this machine started it
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=30)
     assert run.returncode == 130 and "interrupted" in err and "Traceback" not in err

@@ -3,12 +3,12 @@ frames over in batches; decoding, JSON, MCAP records and zstd run on the other c
 
 Nothing is lost on the way: a full pipe makes the bench wait, the writer reports how many frames it
 wrote and `stop` checks that against the number handed over. If the bench process dies, the writer
-reads to the end of the pipe and finishes the file."""
+reads to the end of the pipe and finishes the file; it runs in a session of its own, so a Ctrl-C
+meant for the bench does not cut it short."""
 
 from __future__ import annotations
 
 import contextlib
-import signal
 import socket
 import subprocess
 import sys
@@ -66,9 +66,10 @@ class RecorderProcess(can.Listener):
         self._lock = threading.Lock()
         self._batch: list[tuple] = []
         ours, theirs = socket.socketpair()
-        with theirs:  # a fresh interpreter: it inherits no FMU handle, no thread, no bus
+        with theirs:  # a fresh interpreter (no FMU handle, thread or bus), in its own session: Ctrl-C
+            # reaches the bench alone, which then tells the writer to finish
             self._process = subprocess.Popen([sys.executable, "-m", "hil.recorder_process", str(theirs.fileno())],
-                                             pass_fds=[theirs.fileno()])
+                                             pass_fds=[theirs.fileno()], start_new_session=True)
         self._pipe = Connection(ours.detach())
         self._pipe.send((str(self.path), metadata, {name: str(p) for name, p in (attachments or {}).items()}))
         self._ready = False
@@ -76,7 +77,10 @@ class RecorderProcess(can.Listener):
     def wait_ready(self) -> None:
         """Block until the writer has opened the file; raises RecorderError saying why it could not."""
         if not self._ready:
-            said = self._pipe.recv() if self._pipe.poll(self._timeout) else "no answer"
+            try:
+                said = self._pipe.recv() if self._pipe.poll(self._timeout) else "no answer"
+            except EOFError:
+                said = f"it exited with code {self._process.wait()}"
             if said != READY:
                 self._pipe.close()  # nothing to stop
                 self._process.kill()
@@ -125,5 +129,4 @@ class RecorderProcess(can.Listener):
 
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the bench too; it says when to finish
     _serve(Connection(int(sys.argv[1])))

@@ -1,6 +1,7 @@
 """MCAP recording and replay: nothing lost, python-can reads and writes our files, firmware regression
 replay, and a recording that survives SIGKILL."""
 
+import contextlib
 import json
 import os
 import signal
@@ -173,12 +174,22 @@ def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     assert log.topic_counts["/plant/state"] >= len(log.frames) // 16
 
 
-@pytest.mark.parametrize("whole_group", [False, True], ids=["rig-only", "rig-and-writer"])
-def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_group):
+def children(pid: int) -> list[int]:
+    """Processes whose parent is pid (from /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError):
+            if int(stat.read_text().rpartition(")")[2].split()[1]) == pid:
+                found.append(int(stat.parent.name))
+    return found
+
+
+@pytest.mark.parametrize("with_writer", [False, True], ids=["rig-only", "rig-and-writer"])
+def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, with_writer):
     """The rig and autopilot as their own processes (`hil rig`, `hil autopilot`) on a server the test
     hosts; the test counts the frames on the bus, kills the rig with SIGKILL half-way and reads back.
-    Killed alone, the rig leaves its MCAP writer process to finish the file; killed with its process
-    group, the writer dies too and the file ends at its last flushed chunk."""
+    Killed alone, the rig leaves its MCAP writer process to finish the file; killed with its writer,
+    the file ends at its last flushed chunk."""
     with remote_virtual_bus() as config:
         spec = f"remote:{config['channel']}"
         counter_bus = can.Bus(**config)
@@ -188,14 +199,15 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_grou
                                      stdout=subprocess.PIPE, text=True)
         assert autopilot.stdout.readline().strip() == "autopilot node ready"
         rig = subprocess.Popen([sys.executable, "-m", "hil.cli", "rig", str(PAPER), "--bus", spec, "--out",
-                                str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               start_new_session=True)
+                                str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         while counter.count < 8000 and rig.poll() is None:
             time.sleep(0.001)
-        if whole_group:
-            os.killpg(rig.pid, signal.SIGKILL)
-        else:
-            rig.send_signal(signal.SIGKILL)
+        writer = children(rig.pid)
+        assert len(writer) == 1, "the rig runs one MCAP writer process"
+        rig.send_signal(signal.SIGKILL)
+        if with_writer:
+            for pid in writer:
+                os.kill(pid, signal.SIGKILL)
         rig.wait()
         time.sleep(0.5)
         sent_before_kill = counter.count
@@ -206,10 +218,10 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, whole_grou
     assert 8000 <= sent_before_kill < 16000, "the rig must die half-way"
     log = read_run(tmp_path / "run.mcap")
     end = time.monotonic() + 10
-    while not whole_group and not log.complete and time.monotonic() < end:  # the orphaned writer finishing
+    while not with_writer and not log.complete and time.monotonic() < end:  # the orphaned writer finishing
         time.sleep(0.1)
         log = read_run(tmp_path / "run.mcap")
-    assert log.complete != whole_group
+    assert log.complete != with_writer
     assert len(log.frames) >= 0.99 * sent_before_kill
 
 

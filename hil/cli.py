@@ -21,6 +21,17 @@ def _fmu_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive(text: str) -> float:
+    """An argparse type: a finite number above zero."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
 def _shown(value: object) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
@@ -39,8 +50,6 @@ def _autopilot(args: argparse.Namespace) -> int:
 def _overridden(scenario: Scenario, args: argparse.Namespace) -> Scenario:
     """The scenario with the command line's --pacing and --duration, where given."""
     if args.duration is not None:
-        if not args.duration > 0:
-            raise ScenarioError(f"--duration must be positive, got {args.duration}")
         scenario = dataclasses.replace(scenario, duration=args.duration)
     if args.pacing is not None:
         scenario = dataclasses.replace(scenario, bus=dataclasses.replace(scenario.bus, pacing=args.pacing))
@@ -208,7 +217,7 @@ def parser() -> argparse.ArgumentParser:
     rig.set_defaults(run=_run, external=True)
     for command in (run, rig):
         command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
-        command.add_argument("--duration", type=float, help="seconds to run (overrides the scenario's duration)")
+        command.add_argument("--duration", type=_positive, help="seconds to run (overrides the scenario's duration)")
     autopilot = commands.add_parser("autopilot", help="the emulated flight computer alone, on a bus")
     autopilot.add_argument("scenario", help="scenario TOML file (the firmware's configuration comes from it)")
     autopilot.add_argument("--bus", required=True, help="virtual:CHANNEL or INTERFACE:CHANNEL")
@@ -217,7 +226,7 @@ def parser() -> argparse.ArgumentParser:
     replay.add_argument("log", help="run.mcap")
     replay.add_argument("--bus", help="virtual:CHANNEL or INTERFACE:CHANNEL to play onto")
     pace = replay.add_mutually_exclusive_group()
-    pace.add_argument("--speed", type=float, default=1.0, help="time scale (2 = twice as fast)")
+    pace.add_argument("--speed", type=_positive, default=1.0, help="time scale (2 = twice as fast)")
     pace.add_argument("--as-fast-as-possible", action="store_true")
     replay.add_argument("--sender", choices=["RIG", "AUTOPILOT", "unknown"], help="only this node's frames")
     replay.add_argument("--check-firmware", action="store_true",
@@ -240,6 +249,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.run(args)
     except (FmuBuildError, ScenarioError, BusSetupError, LogError, RecorderError) as error:
         print(f"hil: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a file or device the command was pointed at
+        print(f"hil: {error.strerror or error}: {error.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hil: interrupted; what was recorded is in the log", file=sys.stderr)

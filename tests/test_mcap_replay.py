@@ -231,6 +231,9 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, with_write
     (["run", str(PAPER), "--bus", "nosuch:chan"], "Unknown interface type"),
     (["replay", "{paper}"], "replay needs --bus"),
     (["run", str(PAPER), "--out", "{paper}"], "cannot write the run to"),
+    (["replay", "{paper}", "--bus", "virtual", "--speed", "-1"], "--speed: must be a positive number"),
+    (["export", "{paper}", "--format", "csv", "--out", "/nonexistent/dir/x.csv"],
+     "No such file or directory: /nonexistent/dir/x.csv"),
 ])
 def test_bad_cli_input_exits_2_with_one_line(tmp_path, paper_log, args, said):
     garbage = tmp_path / "garbage.mcap"

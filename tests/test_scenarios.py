@@ -103,4 +103,4 @@ def test_real_time_run_from_the_cli_plots_its_timing(tmp_path):
 def test_bad_duration_on_the_command_line_exits_2(tmp_path):
     run = subprocess.run([sys.executable, "-m", "hil.cli", "run", "scenarios/rest_to_rest.toml", "--duration", "0"],
                          capture_output=True, text=True, cwd=Path(__file__).parents[1])
-    assert run.returncode == 2 and "--duration must be positive" in run.stderr and "Traceback" not in run.stderr
+    assert run.returncode == 2 and "--duration: must be a positive number, got '0'" in run.stderr

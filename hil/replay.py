@@ -14,7 +14,7 @@ import cantools
 
 from hil.autopilot_node import AutopilotNode, autopilot_config
 from hil.codec import DBC_PATH
-from hil.mcap_log import RunLog, to_can_message
+from hil.mcap_log import LogError, RunLog, to_can_message
 from hil.scenario import ScenarioError, load_scenario
 
 
@@ -70,6 +70,12 @@ def _describe(db: cantools.database.Database, recorded: can.Message | None, repl
     return "data", bytes(recorded.data).hex(), bytes(replayed.data).hex()
 
 
+def _layout(db: cantools.database.Database) -> set[tuple]:
+    """What frames mean on the wire: ids, names and every signal's bits and scaling."""
+    return {(m.frame_id, m.name, m.length, tuple((s.name, s.start, s.length, s.byte_order, s.is_signed, s.scale,
+                                                   s.offset) for s in m.signals)) for m in db.messages}
+
+
 def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
     """Feed the recorded rig-side frames, in order, to a fresh autopilot node configured from the
     scenario attached to the log; compare each frame it sends with the recorded autopilot frames.
@@ -81,6 +87,11 @@ def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
         path.write_bytes(log.attachments["scenario.toml"])
         scenario = load_scenario(path)
     db = cantools.database.load_file(str(DBC_PATH))
+    if "spacecraft.dbc" in log.attachments:
+        recorded_icd = cantools.database.load_string(log.attachments["spacecraft.dbc"].decode(), database_format="dbc")
+        if _layout(recorded_icd) != _layout(db):
+            raise LogError("the log was recorded with another ICD (its spacecraft.dbc lays frames out differently "
+                           "from this bench's hil/spacecraft.dbc); check it with the bench version that recorded it")
     recorded = [f for f in log.frames if f["sender"] == "AUTOPILOT"]
     inputs = [f for f in log.frames if f["sender"] != "AUTOPILOT"]
     channel = f"check-firmware-{id(log)}"

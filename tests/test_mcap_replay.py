@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from hil.bus import remote_virtual_bus
-from hil.mcap_log import read_run
+from hil.mcap_log import LogError, read_run
 from hil.recorder_process import RecorderError, RecorderProcess
 from hil.replay import check_firmware
 from hil.runner import run_scenario
@@ -61,6 +61,16 @@ def test_python_can_log_reader_reads_our_file(paper_log):
 def test_check_firmware_passes_on_the_fresh_run(paper_log):
     compared, difference = check_firmware(read_run(paper_log[0]))
     assert difference is None and compared == 8000
+
+
+def test_check_firmware_refuses_a_log_of_another_icd(paper_log):
+    log = read_run(paper_log[0])
+    icd = log.attachments["spacecraft.dbc"].decode()
+    coarser = icd.replace("voltage_1 : 0|16@1- (0.001,0)", "voltage_1 : 0|16@1- (0.002,0)")
+    assert coarser != icd
+    log.attachments["spacecraft.dbc"] = coarser.encode()
+    with pytest.raises(LogError, match="recorded with another ICD"):
+        check_firmware(log)
 
 
 def copy_with_one_byte_changed(source: Path, target: Path, frame_index: int) -> None:

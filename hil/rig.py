@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ class Rig:
     def __init__(self, bus: can.BusABC, plant: Plant, period: float, lockstep: bool = True,
                  command_timeout: float = 2.0, watchdog_cycles: int = 3,
                  external_torque: np.ndarray | None = None, faults: FaultInjector | None = None,
+                 command_delay_cycles: int = 0,
                  on_cycle: Callable[[PlantSample, np.ndarray, np.ndarray], None] | None = None,
                  pump: Callable[[], None] | None = None) -> None:
         self.bus, self.plant, self.period = bus, plant, period
@@ -46,6 +48,8 @@ class Rig:
         self.codec = Codec()
         self.report = RigReport()
         self.voltages = np.zeros(3)
+        self._delay = command_delay_cycles
+        self._in_transit = collections.deque([np.zeros(3)] * command_delay_cycles)  # received, not yet applied
         self._missed = 0
         self._state = RUNNING
         self._period_us = round(period * 1e6)
@@ -116,6 +120,9 @@ class Rig:
         if self.pump:
             self.pump()
         command = self._await_command(cycle, sync_time, deadline)
+        if self._delay:  # a delay line: what arrived (or failed to) N cycles ago is applied now
+            self._in_transit.append(command)
+            command = self._in_transit.popleft()
         if command is not None:
             self.voltages, self._missed = command, 0
             if self._state == WATCHDOG:

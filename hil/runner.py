@@ -146,7 +146,8 @@ def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
             with Plant(fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period) as plant:
                 rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
                           command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
-                          external_torque=np.asarray(s.disturbance.torque), faults=faults, on_cycle=record,
+                          external_torque=np.asarray(s.disturbance.torque), faults=faults,
+                          command_delay_cycles=s.faults.command_delay_cycles, on_cycle=record,
                           pump=pump if lockstep else None)
                 report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
                 record(plant.sample(), rig.voltages, rig.external_torque)  # the state the run ends in

@@ -96,6 +96,7 @@ class Faults:
     frame_loss: float = 0.0  # probability that a sensor frame is dropped
     corrupt_every: int = 0  # every n-th cycle a corrupted, a truncated, a stale and an unknown frame are injected
     autopilot_crash_at: float | None = None  # s
+    command_delay_cycles: int = 0  # the wheel driver applies each command this many cycles after it arrives
 
 
 @dataclass(frozen=True)
@@ -231,6 +232,7 @@ def _validate(s: Scenario, source: str) -> None:
     _require(s.bus.pacing in ("lockstep", "realtime"), source,
              f"bus.pacing must be 'lockstep' or 'realtime', got {s.bus.pacing!r}")
     _require(0 <= s.faults.frame_loss < 1, source, "faults.frame_loss must be in [0, 1)")
+    _require(s.faults.command_delay_cycles >= 0, source, "faults.command_delay_cycles must not be negative")
     if not s.manoeuvre.waypoints and not s.autopilot.fallback:
         _require_appendix_c(s, source)
 

@@ -91,6 +91,19 @@ def test_a_rate_beyond_the_gyro_range_goes_out_at_the_limit_and_is_reported(tmp_
     assert gyro_x == [2**23 - 1] * 10  # the largest count the ICD's 24-bit signal holds
 
 
+def test_command_delay_applies_each_command_that_many_cycles_late(tmp_path, fmu_path):
+    paper = load_scenario(PAPER)
+    delayed = dataclasses.replace(paper, duration=3.0, faults=dataclasses.replace(paper.faults, command_delay_cycles=2))
+    run_scenario(delayed, tmp_path)
+    with open(tmp_path / "run.mcap", "rb") as stream:
+        commands = [[json.loads(m.data)[f"voltage_{i}"] for i in (1, 2, 3)]
+                    for _, _, m in make_reader(stream).iter_messages(topics=["/can/WHEEL_CMD"])]
+    applied = [state["voltage_command"] for state in truth(tmp_path / "run.mcap")][:30]
+    assert len(commands) == len(applied) == 30
+    assert applied[:2] == [[0.0, 0.0, 0.0]] * 2
+    assert np.allclose(applied[2:], commands[:-2], rtol=0, atol=1e-12)
+
+
 def test_flight_side_imports_nothing_of_the_plant():
     code = ("import sys, hil.autopilot_process, hil.autopilot_node, firmware_model.autopilot; "
             "bad = [m for m in sys.modules if m.startswith(('fmpy', 'hil.plant', 'hil.rig', 'hil.fmu_build'))]; "

@@ -46,6 +46,8 @@ def test_paper_scenario_through_the_cli(tmp_path, fmu_path):
     ("[spacecraft]\nI0 = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]",
      "spacecraft.I0 must be positive definite"),
     ("[autopilot]\nguidance = \"magic\"", "autopilot.guidance must be"),
+    ("[faults]\ncommand_delay_cycles = -1", "faults.command_delay_cycles must not be negative"),
+    ("[faults]\ncommand_delay_cycles = 1.5", "command_delay_cycles must be int"),
 ])
 def test_malformed_scenarios_exit_2_naming_the_field(tmp_path, edit, named):
     bad = tmp_path / "bad.toml"

@@ -12,7 +12,7 @@ from hil.bus import BusSetupError
 from hil.fmu_build import FmuBuildError, build_fmu
 from hil.mcap_log import LogError
 from hil.recorder_process import RecorderError
-from hil.scenario import Scenario, ScenarioError, load_scenario, quaternion_from_axis_angle
+from hil.scenario import Scenario, ScenarioError, load_scenario
 
 
 def _fmu_build(args: argparse.Namespace) -> int:
@@ -61,7 +61,7 @@ def _run(args: argparse.Namespace) -> int:
     from rich.progress import Progress
     from rich.table import Table
 
-    from hil.report import write_plots, write_summary, write_timing_plot
+    from hil.report import write_report
     from hil.runner import run_scenario
 
     scenario = _overridden(load_scenario(args.scenario), args)
@@ -73,11 +73,7 @@ def _run(args: argparse.Namespace) -> int:
         result = run_scenario(scenario, out, bus_mode=args.bus, external_autopilot=args.external,
                               progress=lambda k, n: bar.update(task, completed=k))
     summary = result.summary
-    write_summary(summary, out)
-    target = quaternion_from_axis_angle(scenario.manoeuvre.target_axis, scenario.manoeuvre.target_angle_deg)
-    write_plots(result.history, target, out, scenario.name)
-    if result.rig.jitter and result.rig.latencies:
-        write_timing_plot(result.rig.jitter, result.rig.latencies, scenario.period, out, scenario.name)
+    write_report(result, scenario, out)
     table = Table(title=f"{scenario.name}: {'PASS' if summary['passed'] else 'FAIL'}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -91,6 +87,48 @@ def _run(args: argparse.Namespace) -> int:
         print(f"FAIL: {failure}")
     print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
     return 0 if summary["passed"] else 1
+
+
+def _suite(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import Progress
+    from rich.table import Table
+
+    from hil.suite import ERROR, FAIL, junit_xml, run_suite, scenario_files
+
+    files = scenario_files([Path(p) for p in args.paths])
+    out = Path(args.out)
+    build_fmu()
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        suite = bar.add_task("suite", total=len(files))
+        run = bar.add_task("", total=1)
+
+        def started(index: int, name: str, cycles: int) -> None:
+            bar.update(suite, completed=index)
+            bar.reset(run, total=cycles, description=name)
+
+        verdicts = run_suite(files, out, bus_mode=args.bus, started=started,
+                             progress=lambda k, n: bar.update(run, completed=k))
+    table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == 'pass' for v in verdicts)} passed")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("verdict")
+    for column in ("angle err rad", "rate err rad/s", "peak torque N m", "wall s"):
+        table.add_column(column, justify="right")
+    for v in verdicts:
+        s = v.summary or {}
+        table.add_row(v.name, v.status.upper(), *(f"{s[k]:.3g}" if k in s else "-" for k in (
+            "terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm")),
+            f"{v.wall_time_s:.2f}")
+    Console().print(table)
+    for v in verdicts:
+        if v.message:
+            print(f"{v.status.upper()} {v.name}: {v.message}")
+    if args.junit:
+        Path(args.junit).write_text(junit_xml(verdicts))
+        print(f"wrote {args.junit}")
+    print(f"runs in {out}")
+    statuses = {v.status for v in verdicts}
+    return 2 if ERROR in statuses else 1 if FAIL in statuses else 0
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -209,6 +247,14 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output directory (default runs/NAME)")
     run.add_argument("--bus", help="virtual, processes, or INTERFACE:CHANNEL (overrides the scenario)")
     run.set_defaults(run=_run, external=False)
+    suite = commands.add_parser("suite", help="run scenario files (a directory: its *.toml) one after another; "
+                                              "a verdict table and JUnit XML")
+    suite.add_argument("paths", nargs="*", default=["scenarios"], help="scenario files or directories "
+                                                                        "(default: scenarios)")
+    suite.add_argument("--out", default="runs", help="each run goes to OUT/NAME (default runs)")
+    suite.add_argument("--bus", help="virtual, processes, or INTERFACE:CHANNEL (overrides the scenarios)")
+    suite.add_argument("--junit", help="write a JUnit XML report here")
+    suite.set_defaults(run=_suite)
     rig = commands.add_parser("rig", help="the plant side alone: FMU, rig and recorder, facing whatever "
                                           "flight computer answers on the bus")
     rig.add_argument("scenario")

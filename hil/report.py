@@ -13,6 +13,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from firmware_model.attitude import reduced_attitude, relative_to_target  # noqa: E402
+from hil.scenario import quaternion_from_axis_angle  # noqa: E402
+
+
+def write_report(result, scenario, out_dir: Path) -> None:
+    """Everything a run leaves beside its run.mcap: summary.json, the plots, and for a real-time run
+    its timing."""
+    write_summary(result.summary, out_dir)
+    target = quaternion_from_axis_angle(scenario.manoeuvre.target_axis, scenario.manoeuvre.target_angle_deg)
+    write_plots(result.history, target, out_dir, scenario.name)
+    if result.rig.jitter and result.rig.latencies:
+        write_timing_plot(result.rig.jitter, result.rig.latencies, scenario.period, out_dir, scenario.name)
 
 
 def write_summary(summary: dict, out_dir: Path) -> Path:

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 from mcap.reader import make_reader
@@ -106,3 +107,27 @@ def test_bad_duration_on_the_command_line_exits_2(tmp_path):
     run = subprocess.run([sys.executable, "-m", "hil.cli", "run", "scenarios/rest_to_rest.toml", "--duration", "0"],
                          capture_output=True, text=True, cwd=Path(__file__).parents[1])
     assert run.returncode == 2 and "--duration: must be a positive number, got '0'" in run.stderr
+
+
+def test_suite_runs_each_scenario_and_writes_junit(tmp_path, fmu_path):
+    """`hil suite DIR`: a verdict per file, the runs under --out, JUnit XML; one broken file is an error
+    verdict and the suite goes on."""
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    slew = "duration = 30.0\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\nt_final = 30.0\n"
+    (scenarios / "good.toml").write_text(slew + "[criteria]\nterminal_attitude_error_rad = 1e-6\n")
+    (scenarios / "strict.toml").write_text(slew.replace("duration = 30.0", "duration = 5.0")
+                                           + "[criteria]\nterminal_attitude_error_rad = 1e-9\n")
+    (scenarios / "broken.toml").write_text("duration = \"x\"\n")
+    junit = tmp_path / "junit.xml"
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "suite", str(scenarios), "--out", str(tmp_path / "runs"),
+                          "--junit", str(junit)], capture_output=True, text=True)
+    assert run.returncode == 2, run.stderr  # an error verdict outranks a failure
+    assert "FAIL strict: terminal_attitude_error_rad" in run.stdout
+    assert "ERROR broken:" in run.stdout and "duration must be a finite number" in run.stdout
+    suite = ElementTree.parse(junit).getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("3", "1", "1")
+    cases = {case.get("name"): case for case in suite.iter("testcase")}
+    assert cases["good"].find("failure") is None and cases["strict"].find("failure") is not None
+    assert json.loads((tmp_path / "runs" / "good" / "summary.json").read_text())["passed"] is True
+    assert (tmp_path / "runs" / "strict" / "run.mcap").exists()

@@ -1,0 +1,83 @@
+"""A suite of HIL tests: scenario files through the whole bench one after another, a verdict for each,
+and a JUnit XML report that CI dashboards read. A scenario that cannot be loaded or run is an error
+verdict; the suite goes on with the next."""
+
+from __future__ import annotations
+
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from hil.bus import BusSetupError
+from hil.plant import PlantError
+from hil.recorder_process import RecorderError
+from hil.report import write_report
+from hil.runner import run_scenario
+from hil.scenario import ScenarioError, load_scenario
+
+PASS, FAIL, ERROR = "pass", "fail", "error"
+
+
+@dataclass
+class Verdict:
+    name: str
+    path: Path
+    status: str  # pass | fail | error
+    wall_time_s: float
+    summary: dict | None  # None when the scenario did not run
+    message: str  # the failed criteria, or the error
+
+
+def scenario_files(paths: list[Path]) -> list[Path]:
+    """The scenario files named, a directory standing for the *.toml files in it, in name order."""
+    files = []
+    for path in paths:
+        if path.is_dir():
+            files.extend(sorted(path.glob("*.toml")))
+        elif path.exists():
+            files.append(path)
+        else:
+            raise ScenarioError(f"{path}: no such file or directory")
+    if not files:
+        raise ScenarioError(f"no scenario files in {', '.join(map(str, paths))}")
+    return files
+
+
+def run_suite(files: list[Path], out_dir: Path, bus_mode: str | None = None,
+              started: Callable[[int, str, int], None] | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[Verdict]:
+    """Run each file into out_dir/<scenario name>/; `started(index, name, cycles)` announces each run."""
+    verdicts = []
+    for index, path in enumerate(files):
+        begin = time.perf_counter()
+        try:
+            scenario = load_scenario(path)
+            if started:
+                started(index, scenario.name, round(scenario.duration / scenario.period))
+            result = run_scenario(scenario, out_dir / scenario.name, bus_mode=bus_mode, progress=progress)
+            write_report(result, scenario, out_dir / scenario.name)
+        except (ScenarioError, BusSetupError, PlantError, RecorderError) as error:
+            verdicts.append(Verdict(path.stem, path, ERROR, time.perf_counter() - begin, None, str(error)))
+            continue
+        summary = result.summary
+        verdicts.append(Verdict(scenario.name, path, PASS if summary["passed"] else FAIL,
+                                time.perf_counter() - begin, summary, "; ".join(summary["failures"])))
+    return verdicts
+
+
+def junit_xml(verdicts: list[Verdict], suite: str = "spacecraft-hil") -> str:
+    """The verdicts as a JUnit XML document: one testcase per scenario."""
+    root = ET.Element("testsuites")
+    cases = ET.SubElement(root, "testsuite", name=suite, tests=str(len(verdicts)),
+                          failures=str(sum(v.status == FAIL for v in verdicts)),
+                          errors=str(sum(v.status == ERROR for v in verdicts)),
+                          time=f"{sum(v.wall_time_s for v in verdicts):.3f}")
+    for verdict in verdicts:
+        case = ET.SubElement(cases, "testcase", classname=suite, name=verdict.name, file=str(verdict.path),
+                             time=f"{verdict.wall_time_s:.3f}")
+        if verdict.status != PASS:
+            ET.SubElement(case, "failure" if verdict.status == FAIL else "error", message=verdict.message)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"

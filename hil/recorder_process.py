@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 from multiprocessing.connection import Connection
 from pathlib import Path
 
@@ -21,6 +22,7 @@ import can
 from hil.recorder import Recorder, frame_record, truth_payload
 
 READY = "ready"
+POLL_PERIOD = 0.002  # s; on this VM waking a reader costs the writing side ~50 us per write
 
 
 class RecorderError(RuntimeError):
@@ -37,6 +39,9 @@ def _serve(pipe: Connection) -> None:
     pipe.send(READY)
     try:
         while True:
+            if not pipe.poll(0):  # sleep rather than wait in a read, so that the bench's write wakes nobody
+                time.sleep(POLL_PERIOD)
+                continue
             try:
                 batch = pipe.recv()
             except EOFError:  # the bench is gone: finish what arrived

@@ -87,7 +87,7 @@ def machine_jitter(seconds: float, period: float, busy: float) -> tuple[float, f
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--realtime-seconds", type=float, default=100.0, help="length of the 100 Hz real-time run")
-    parser.add_argument("--repeat", type=int, default=3, help="timed runs per figure; the best is shown")
+    parser.add_argument("--repeat", type=int, default=5, help="timed runs per figure; the best is shown")
     args = parser.parse_args()
     scenario = load_scenario(PAPER)
     build_fmu()

@@ -38,6 +38,7 @@ class AutopilotNode:
         self.bus = bus
         self.firmware = Autopilot(config)
         self.codec = Codec()
+        self._own_ids = self.codec.sent_by("AUTOPILOT")
         self.events: list[str] = []
         self.sent = 0
         self.received = 0
@@ -46,6 +47,8 @@ class AutopilotNode:
         self._drain = True
 
     def handle(self, message: can.Message) -> None:
+        if message.arbitration_id in self._own_ids:
+            return  # our own frame, echoed by an interface that loops sent frames back (udp_multicast)
         self.received += 1
         decoded = self.codec.decode(message)
         if decoded is None:

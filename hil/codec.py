@@ -106,6 +106,10 @@ class Codec:
         self.rejected = RejectionLog()
         self.clamped: Counter = Counter()  # signal name: values sent at a range limit (encode with clamp)
 
+    def sent_by(self, node: str) -> frozenset[int]:
+        """The frame ids the DBC gives to `node` (RIG or AUTOPILOT) to send."""
+        return frozenset(m.frame_id for m in self.db.messages if node in m.senders)
+
     def encode(self, name: str, signals: dict[str, float], clamp: bool = False) -> can.Message:
         """A frame with the next alive counter and its CRC. Values outside the DBC range raise, or with
         clamp are sent at the range limit and counted in `clamped`."""

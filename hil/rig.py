@@ -46,6 +46,7 @@ class Rig:
         self.on_cycle = on_cycle
         self.pump = pump  # cooperative scheduling: lets the other in-process nodes run after each burst
         self.codec = Codec()
+        self._own_ids = self.codec.sent_by("RIG")
         self.report = RigReport()
         self.voltages = np.zeros(3)
         self._delay = command_delay_cycles
@@ -95,6 +96,8 @@ class Rig:
             message = self.bus.recv(timeout=max(0.0, end - time.perf_counter()))
             if message is None:
                 return command
+            if message.arbitration_id in self._own_ids:
+                continue  # our own frame, echoed by an interface that loops sent frames back (udp_multicast)
             self.report.frames_received += 1
             decoded = self.codec.decode(message)
             if decoded is None:

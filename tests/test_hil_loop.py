@@ -14,7 +14,9 @@ from mcap.reader import make_reader
 
 from hil.autopilot_node import AutopilotNode, autopilot_config
 from hil.codec import Codec
-from hil.runner import run_scenario
+from hil.plant import Plant
+from hil.rig import Rig
+from hil.runner import plant_parameters, run_scenario
 from hil.scenario import load_scenario
 
 ROOT = Path(__file__).parents[1]
@@ -102,6 +104,27 @@ def test_command_delay_applies_each_command_that_many_cycles_late(tmp_path, fmu_
     assert len(commands) == len(applied) == 30
     assert applied[:2] == [[0.0, 0.0, 0.0]] * 2
     assert np.allclose(applied[2:], commands[:-2], rtol=0, atol=1e-12)
+
+
+def test_frames_an_interface_echoes_back_are_not_taken_for_the_other_nodes(fmu_path):
+    """Some interfaces (udp_multicast) hand a node its own frames back: neither side counts or uses them."""
+    scenario = load_scenario(PAPER)
+    rig_bus, node_bus = (can.Bus(interface="virtual", channel="echoing", receive_own_messages=True) for _ in range(2))
+    node = AutopilotNode(node_bus, autopilot_config(scenario))
+
+    def pump():
+        while (message := node_bus.recv(timeout=0)) is not None:
+            node.handle(message)
+
+    with Plant(fmu_path, plant_parameters(scenario), step=scenario.period) as plant:
+        rig = Rig(rig_bus, plant, scenario.period, pump=pump)
+        report = rig.run(20)
+    pump()
+    rig_bus.shutdown()
+    node_bus.shutdown()
+    assert report.frames_received == node.sent == 20 * 8
+    assert node.received == report.frames_sent == 20 * 8
+    assert rig.codec.rejected.total == node.codec.rejected.total == 0 and report.watchdog_trips == 0
 
 
 def test_flight_side_imports_nothing_of_the_plant():

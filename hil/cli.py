@@ -94,7 +94,7 @@ def _suite(args: argparse.Namespace) -> int:
     from rich.progress import Progress
     from rich.table import Table
 
-    from hil.suite import ERROR, FAIL, junit_xml, run_suite, scenario_files
+    from hil.suite import ERROR, FAIL, PASS, junit_xml, run_suite, scenario_files
 
     files = scenario_files([Path(p) for p in args.paths])
     out = Path(args.out)
@@ -109,7 +109,7 @@ def _suite(args: argparse.Namespace) -> int:
 
         verdicts = run_suite(files, out, bus_mode=args.bus, started=started,
                              progress=lambda k, n: bar.update(run, completed=k))
-    table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == 'pass' for v in verdicts)} passed")
+    table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == PASS for v in verdicts)} passed")
     table.add_column("scenario", no_wrap=True)
     table.add_column("verdict")
     for column in ("angle err rad", "rate err rad/s", "peak torque N m", "wall s"):

@@ -207,7 +207,7 @@ class Autopilot:
             return CommandGenerator(x1, x2, time, self.t_final)
         why = f"Appendix C rejects the direct slew (gamma0 would fall to {report.min_gamma0:.3g})"
         # braking nearer the singularity leaves more room but needs more torque: take the first margin that fits
-        for margin in sorted({cfg.min_gamma0, *BRAKING_MARGINS} - {m for m in BRAKING_MARGINS if m < cfg.min_gamma0}):
+        for margin in sorted({cfg.min_gamma0, *(m for m in BRAKING_MARGINS if m >= cfg.min_gamma0)}):
             trajectory = detumble_first(x1, x2, time, self.t_final, margin)
             if self._feasible(trajectory):
                 self._note(time, f"{why}; detumbling first, keeping gamma0 >= {margin}")

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from firmware_model.attitude import scalar_part
 from firmware_model.terminal import GuidanceRefusedError
 from firmware_model.trajectory import Trajectory, quintic
 
@@ -25,8 +26,8 @@ def path_trajectory(gamma: np.ndarray, gamma_dot: np.ndarray, start: float,
     segments = tuple(quintic(times[k], times[k + 1], (points[k], rates[k], zero), (points[k + 1], rates[k + 1], zero))
                      for k in range(len(points) - 1))
     trajectory = Trajectory(segments)
-    worst = float(np.max(np.sum(trajectory.sample(400) ** 2, axis=1)))
-    if np.sqrt(max(0.0, 1.0 - worst)) <= min_gamma0:
-        raise GuidanceRefusedError(f"the path through the waypoints brings gamma0* down to "
-                              f"{np.sqrt(max(0.0, 1 - worst)):.3g} (limit {min_gamma0})")
+    lowest = scalar_part(max(trajectory.sample(400), key=lambda x1: x1 @ x1))  # the smallest gamma0* on the path
+    if lowest <= min_gamma0:
+        raise GuidanceRefusedError(f"the path through the waypoints brings gamma0* down to {lowest:.3g} "
+                                   f"(limit {min_gamma0})")
     return trajectory

@@ -81,7 +81,7 @@ def detumble_first(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: 
     speed2 = gamma_dot @ gamma_dot
     if gamma @ gamma >= radius2:
         raise GuidanceRefusedError(f"the initial attitude already has gamma0 = {np.sqrt(1 - gamma @ gamma):.3g} "
-                              f"<= {min_gamma0} (Eq. 11)")
+                                   f"<= {min_gamma0} (Eq. 11)")
     along = gamma @ gamma_dot
     reach = (-along + np.sqrt(along**2 - speed2 * (gamma @ gamma - radius2))) / speed2  # |gamma + gamma_dot phi| = r
     brake = min(2.0 * reach, (end - start) / 2.0)

@@ -7,9 +7,9 @@ import time
 from pathlib import Path
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
-from hil.autopilot_node import autopilot_config
-from hil.fmu_build import build_fmu
-from hil.plant import Plant
+from hil.flight.node import autopilot_config
+from hil.plant.build import build_fmu
+from hil.plant.plant import Plant
 from hil.runner import plant_parameters
 from hil.scenario import load_scenario
 

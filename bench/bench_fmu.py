@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hil.fmu_build import FMU_SOURCE_DIR, build_fmu
-from hil.plant import Plant
+from hil.plant.build import FMU_SOURCE_DIR, build_fmu
+from hil.plant.plant import Plant
 
 STEPS = 20000
 

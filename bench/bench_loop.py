@@ -14,12 +14,12 @@ import can
 import numpy as np
 
 from firmware_model.autopilot import Autopilot, Measurement
-from hil.autopilot_node import autopilot_config
-from hil.bus import bus_config, open_bus
-from hil.codec import Codec
-from hil.fmu_build import build_fmu
-from hil.mcap_log import read_run
-from hil.plant import Plant
+from hil.flight.node import autopilot_config
+from hil.icd.bus import bus_config, open_bus
+from hil.icd.codec import Codec
+from hil.log.reader import read_run
+from hil.plant.build import build_fmu
+from hil.plant.plant import Plant
 from hil.runner import plant_parameters, run_scenario
 from hil.scenario import load_scenario
 

@@ -10,9 +10,9 @@ from pathlib import Path
 import can
 from mcap.writer import CompressionType, Writer
 
-from hil.mcap_log import read_run, to_can_message
-from hil.recorder import CHUNK_BYTES, Recorder
-from hil.replay import play
+from hil.log.reader import read_run, to_can_message
+from hil.log.replay import play
+from hil.log.writer import CHUNK_BYTES, Recorder
 from hil.runner import run_scenario
 from hil.scenario import load_scenario
 

@@ -8,10 +8,10 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from hil.bus import BusSetupError
-from hil.fmu_build import FmuBuildError, build_fmu
-from hil.mcap_log import LogError
-from hil.recorder_process import RecorderError
+from hil.icd.bus import BusSetupError
+from hil.log.reader import LogError
+from hil.log.writer_process import RecorderError
+from hil.plant.build import FmuBuildError, build_fmu
 from hil.scenario import Scenario, ScenarioError, load_scenario
 
 
@@ -41,8 +41,8 @@ def _shown(value: object) -> str:
 
 
 def _autopilot(args: argparse.Namespace) -> int:
-    from hil.autopilot_process import serve_autopilot
-    from hil.bus import bus_config
+    from hil.flight.hosts import serve_autopilot
+    from hil.icd.bus import bus_config
 
     return serve_autopilot(load_scenario(args.scenario), bus_config(args.bus))
 
@@ -135,9 +135,9 @@ def _replay(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import Progress
 
-    from hil.bus import bus_config, open_bus
-    from hil.mcap_log import read_run
-    from hil.replay import check_firmware, play
+    from hil.icd.bus import bus_config, open_bus
+    from hil.log.reader import read_run
+    from hil.log.replay import check_firmware, play
 
     log = _read_log(args.log, read_run)
     if args.check_firmware:
@@ -178,7 +178,7 @@ def _inspect(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from hil.mcap_log import read_run
+    from hil.log.reader import read_run
     from hil.runner import FRAME_BITS_WORST
 
     log = _read_log(args.log, read_run)
@@ -212,7 +212,7 @@ def _inspect(args: argparse.Namespace) -> int:
 def _last_signal(log, message: str, signal: str) -> int:
     import cantools
 
-    from hil.codec import DBC_PATH
+    from hil.icd.codec import DBC_PATH
 
     definition = cantools.database.load_file(str(DBC_PATH)).get_message_by_name(message)
     for frame in reversed(log.frames):
@@ -224,7 +224,7 @@ def _last_signal(log, message: str, signal: str) -> int:
 def _export(args: argparse.Namespace) -> int:
     import can
 
-    from hil.mcap_log import read_run, to_can_message
+    from hil.log.reader import read_run, to_can_message
 
     log = _read_log(args.log, read_run)
     out = Path(args.out or Path(args.log).with_suffix(f".{args.format}"))

@@ -14,14 +14,14 @@ import can
 import numpy as np
 
 from firmware_model.attitude import compose, conjugate, rotation_angle
-from hil.autopilot_process import AutopilotInline, AutopilotProcess, AutopilotThread, ExternalAutopilot
-from hil.bus import bus_config, open_bus, remote_virtual_bus
-from hil.codec import DBC_PATH
-from hil.faults import FaultInjector
-from hil.fmu_build import FMU_SOURCE_DIR, build_fmu
-from hil.plant import Plant
-from hil.recorder_process import RecorderError, RecorderProcess
-from hil.rig import Rig, RigReport
+from hil.flight.hosts import AutopilotInline, AutopilotProcess, AutopilotThread, ExternalAutopilot
+from hil.icd.bus import bus_config, open_bus, remote_virtual_bus
+from hil.icd.codec import DBC_PATH
+from hil.log.writer_process import RecorderError, RecorderProcess
+from hil.plant.build import FMU_SOURCE_DIR, build_fmu
+from hil.plant.faults import FaultInjector
+from hil.plant.plant import Plant
+from hil.plant.rig import Rig, RigReport
 from hil.scenario import Scenario, initial_quaternion, quaternion_from_axis_angle
 
 FRAME_BITS_WORST = 8 * 8 + 44 + (34 + 8 * 8 - 1) // 4 + 3  # 8-byte classic frame, worst-case stuffing, IFS

@@ -10,9 +10,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil.bus import BusSetupError
-from hil.plant import PlantError
-from hil.recorder_process import RecorderError
+from hil.icd.bus import BusSetupError
+from hil.log.writer_process import RecorderError
+from hil.plant.plant import PlantError
 from hil.report import write_report
 from hil.runner import run_scenario
 from hil.scenario import ScenarioError, load_scenario

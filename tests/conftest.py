@@ -2,7 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.fmu_build import build_fmu
+from hil.plant.build import build_fmu
 from tests.reference_plant import PAPER_BETA, PAPER_OMEGA
 
 

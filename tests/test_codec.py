@@ -6,7 +6,7 @@ import can
 import cantools
 import pytest
 
-from hil.codec import Codec, crc8_j1850
+from hil.icd.codec import Codec, crc8_j1850
 
 
 def test_crc8_sae_j1850_check_value():

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from hil.autopilot_node import AutopilotNode, autopilot_config
-from hil.codec import Codec
-from hil.plant import Plant
-from hil.rig import Rig
+from hil.flight.node import AutopilotNode, autopilot_config
+from hil.icd.codec import Codec
+from hil.plant.plant import Plant
+from hil.plant.rig import Rig
 from hil.runner import plant_parameters, run_scenario
 from hil.scenario import load_scenario
 
@@ -128,8 +128,8 @@ def test_frames_an_interface_echoes_back_are_not_taken_for_the_other_nodes(fmu_p
 
 
 def test_flight_side_imports_nothing_of_the_plant():
-    code = ("import sys, hil.autopilot_process, hil.autopilot_node, firmware_model.autopilot; "
-            "bad = [m for m in sys.modules if m.startswith(('fmpy', 'hil.plant', 'hil.rig', 'hil.fmu_build'))]; "
+    code = ("import sys, hil.flight.hosts, hil.flight.node, firmware_model.autopilot; "
+            "bad = [m for m in sys.modules if m.startswith(('fmpy', 'hil.plant'))]; "
             "print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"

@@ -15,10 +15,10 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from hil.bus import remote_virtual_bus
-from hil.mcap_log import LogError, read_run
-from hil.recorder_process import RecorderError, RecorderProcess
-from hil.replay import check_firmware
+from hil.icd.bus import remote_virtual_bus
+from hil.log.reader import LogError, read_run
+from hil.log.replay import check_firmware
+from hil.log.writer_process import RecorderError, RecorderProcess
 from hil.runner import run_scenario
 from hil.scenario import load_scenario
 

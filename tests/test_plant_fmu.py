@@ -10,8 +10,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from hil.fmu_build import build_fmu
-from hil.plant import Plant
+from hil.plant.build import build_fmu
+from hil.plant.plant import Plant
 from tests.conftest import paper_initial_state
 from tests.reference_plant import IA, K_M, PAPER_I0, R_W, hold_step, wheel_torque
 

@@ -6,7 +6,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from hil.plant import Plant, PlantError
+from hil.plant.plant import Plant, PlantError
 
 
 @pytest.mark.parametrize(

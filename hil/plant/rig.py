@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from hil.codec import Codec
-from hil.faults import FaultInjector
-from hil.plant import Plant, PlantSample
+from hil.icd.codec import Codec
+from hil.plant.faults import FaultInjector
+from hil.plant.plant import Plant, PlantSample
 
 RUNNING, WATCHDOG = 0, 1
 

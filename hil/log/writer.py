@@ -17,7 +17,7 @@ import numpy as np
 from can.io.generic import MessageWriter
 from mcap.writer import CompressionType, Writer
 
-from hil.codec import DBC_PATH
+from hil.icd.codec import DBC_PATH
 
 FRAME_SCHEMA = {"type": "object", "properties": {
     "timestamp": {"type": "number"}, "arbitration_id": {"type": "integer"}, "is_extended_id": {"type": "boolean"},

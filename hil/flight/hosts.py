@@ -10,8 +10,8 @@ import threading
 from dataclasses import dataclass, field
 
 from firmware_model.autopilot import Mode
-from hil.autopilot_node import AutopilotNode, autopilot_config
-from hil.bus import BusSetupError, open_bus
+from hil.flight.node import AutopilotNode, autopilot_config
+from hil.icd.bus import BusSetupError, open_bus
 from hil.scenario import Scenario
 
 READY = "autopilot node ready"

@@ -12,9 +12,9 @@ from pathlib import Path
 import can
 import cantools
 
-from hil.autopilot_node import AutopilotNode, autopilot_config
-from hil.codec import DBC_PATH
-from hil.mcap_log import LogError, RunLog, to_can_message
+from hil.flight.node import AutopilotNode, autopilot_config
+from hil.icd.codec import DBC_PATH
+from hil.log.reader import LogError, RunLog, to_can_message
 from hil.scenario import ScenarioError, load_scenario
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import can
 
-from hil.recorder import Recorder, frame_record, truth_payload
+from hil.log.writer import Recorder, frame_record, truth_payload
 
 READY = "ready"
 POLL_PERIOD = 0.002  # s; on this VM waking a reader costs the writing side ~50 us per write
@@ -73,7 +73,7 @@ class RecorderProcess(can.Listener):
         ours, theirs = socket.socketpair()
         with theirs:  # a fresh interpreter (no FMU handle, thread or bus), in its own session: Ctrl-C
             # reaches the bench alone, which then tells the writer to finish
-            self._process = subprocess.Popen([sys.executable, "-m", "hil.recorder_process", str(theirs.fileno())],
+            self._process = subprocess.Popen([sys.executable, "-m", "hil.log.writer_process", str(theirs.fileno())],
                                              pass_fds=[theirs.fileno()], start_new_session=True)
         self._pipe = Connection(ours.detach())
         self._pipe.send((str(self.path), metadata, {name: str(p) for name, p in (attachments or {}).items()}))

@@ -6,7 +6,7 @@ import random
 
 import can
 
-from hil.codec import Codec
+from hil.icd.codec import Codec
 
 LOSSY_FRAMES = ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2")
 

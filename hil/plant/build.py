@@ -12,7 +12,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-FMU_SOURCE_DIR = Path(__file__).resolve().parents[1] / "fmu"
+FMU_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
 MODEL_IDENTIFIER = "Spacecraft"
 # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`.
 CMAKE_OPTIONS = {"CMAKE_SHARED_LINKER_FLAGS:STRING": "-Wl,--no-as-needed -lm"}

@@ -10,7 +10,7 @@ import numpy as np
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Guidance, Measurement
 from firmware_model.wheels import WheelModel
-from hil.codec import Codec
+from hil.icd.codec import Codec
 from hil.scenario import Scenario, quaternion_from_axis_angle
 
 SENSOR_FRAMES = ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2")

@@ -1,0 +1,1 @@
+"""The interface control document: the DBC, the E2E codec and the CAN buses built from python-can configuration."""

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Spacecraft" guid="{5b7c1e2a-8f4d-4c39-9a61-3d2f0e7b1c55}"
+<fmiModelDescription fmiVersion="2.0" modelName="Spacecraft" guid="@GUID@"
   description="Rigid spacecraft with three voltage-driven reaction wheels, gyro, tachometers and star tracker"
-  generationTool="spacecraft-hil" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  generationTool="spacecraft-hil @VERSION@" generationDateAndTime="@DATE@" version="@VERSION@" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Spacecraft" canHandleVariableCommunicationStepSize="true" canNotUseMemoryManagementFunctions="false">
     <SourceFiles>
       <File name="model.c"/>
@@ -11,22 +11,29 @@
   </CoSimulation>
   <UnitDefinitions>
     <Unit name="1"/>
-    <Unit name="A"/>
-    <Unit name="Hz"/>
-    <Unit name="J"/>
-    <Unit name="N.m"/>
-    <Unit name="N.m.s"/>
-    <Unit name="N.m.s/rad"/>
-    <Unit name="N.m/A"/>
-    <Unit name="Ohm"/>
-    <Unit name="V"/>
-    <Unit name="arcsec"/>
-    <Unit name="kg.m2"/>
-    <Unit name="rad/s"/>
+    <Unit name="A"><BaseUnit A="1"/></Unit>
+    <Unit name="Hz"><BaseUnit s="-1"/></Unit>
+    <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="N.m.s"><BaseUnit kg="1" m="2" s="-1"/></Unit>
+    <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
+    <Unit name="N.m/A"><BaseUnit kg="1" m="2" s="-2" A="-1"/></Unit>
+    <Unit name="Ohm"><BaseUnit kg="1" m="2" s="-3" A="-2"/></Unit>
+    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
+    <Unit name="arcsec"><BaseUnit rad="1" factor="4.84813681109536e-06"/></Unit>
+    <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
+    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="deg/s" factor="57.29577951308232"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
+    </Unit>
     <Unit name="rad/s/sqrt(Hz)"/>
     <Unit name="rad/s/sqrt(s)"/>
-    <Unit name="s"/>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
   </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="refused calls and bad values: the call, the variable, the reason"/>
+    <Category name="logAll" description="everything else (with debug logging on)"/>
+  </LogCategories>
   <DefaultExperiment startTime="0" stopTime="100" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="V[1]" valueReference="1" causality="input" variability="continuous" description="wheel motor voltage command"><Real unit="V" start="0.0"/></ScalarVariable>
@@ -122,49 +129,49 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="47"/>
-      <Unknown index="48"/>
-      <Unknown index="49"/>
-      <Unknown index="50"/>
-      <Unknown index="51"/>
-      <Unknown index="52"/>
-      <Unknown index="53"/>
-      <Unknown index="54"/>
-      <Unknown index="55"/>
-      <Unknown index="56"/>
-      <Unknown index="57"/>
-      <Unknown index="58"/>
-      <Unknown index="59"/>
-      <Unknown index="60"/>
-      <Unknown index="61"/>
-      <Unknown index="62"/>
-      <Unknown index="63"/>
-      <Unknown index="64"/>
-      <Unknown index="65"/>
-      <Unknown index="66"/>
-      <Unknown index="67"/>
-      <Unknown index="68"/>
-      <Unknown index="69"/>
-      <Unknown index="70"/>
-      <Unknown index="71"/>
-      <Unknown index="72"/>
-      <Unknown index="73"/>
-      <Unknown index="74"/>
-      <Unknown index="75"/>
-      <Unknown index="76"/>
-      <Unknown index="77"/>
-      <Unknown index="78"/>
-      <Unknown index="79"/>
-      <Unknown index="80"/>
-      <Unknown index="81"/>
-      <Unknown index="82"/>
-      <Unknown index="83"/>
-      <Unknown index="84"/>
-      <Unknown index="85"/>
-      <Unknown index="87"/>
-      <Unknown index="88"/>
-      <Unknown index="89"/>
-      <Unknown index="90"/>
+      <Unknown index="47" dependencies=""/>
+      <Unknown index="48" dependencies=""/>
+      <Unknown index="49" dependencies=""/>
+      <Unknown index="50" dependencies=""/>
+      <Unknown index="51" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
+      <Unknown index="57" dependencies=""/>
+      <Unknown index="58" dependencies=""/>
+      <Unknown index="59" dependencies=""/>
+      <Unknown index="60" dependencies=""/>
+      <Unknown index="61" dependencies=""/>
+      <Unknown index="62" dependencies=""/>
+      <Unknown index="63" dependencies=""/>
+      <Unknown index="64" dependencies=""/>
+      <Unknown index="65" dependencies=""/>
+      <Unknown index="66" dependencies=""/>
+      <Unknown index="67" dependencies=""/>
+      <Unknown index="68" dependencies=""/>
+      <Unknown index="69" dependencies=""/>
+      <Unknown index="70" dependencies=""/>
+      <Unknown index="71" dependencies=""/>
+      <Unknown index="72" dependencies=""/>
+      <Unknown index="73" dependencies=""/>
+      <Unknown index="74" dependencies=""/>
+      <Unknown index="75" dependencies=""/>
+      <Unknown index="76" dependencies=""/>
+      <Unknown index="77" dependencies=""/>
+      <Unknown index="78" dependencies=""/>
+      <Unknown index="79" dependencies=""/>
+      <Unknown index="80" dependencies=""/>
+      <Unknown index="81" dependencies=""/>
+      <Unknown index="82" dependencies=""/>
+      <Unknown index="83" dependencies=""/>
+      <Unknown index="84" dependencies=""/>
+      <Unknown index="85" dependencies=""/>
+      <Unknown index="87" dependencies=""/>
+      <Unknown index="88" dependencies=""/>
+      <Unknown index="89" dependencies=""/>
+      <Unknown index="90" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="47"/>

@@ -1,7 +1,6 @@
 """The plant FMU against an independent scipy integration, conservation laws, FMI validation and a C host."""
 
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -10,10 +9,10 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from hil.plant.build import build_fmu
-from hil.plant.plant import Plant
-from tests.conftest import paper_initial_state
-from tests.reference_plant import IA, K_M, PAPER_I0, R_W, hold_step, wheel_torque
+from hil.plant.build import FMU_SOURCE_DIR, build_fmu, guid, unpacked
+from hil.plant.plant import Plant, vector
+from tests.conftest import hil, paper_initial_state
+from tests.support.reference_plant import IA, K_M, PAPER_I0, R_W, hold_step, wheel_torque
 
 
 def voltage_profile(t):
@@ -111,7 +110,49 @@ def test_ideal_sensors_equal_truth(fmu_path):
 def test_fmpy_validates_the_fmu(fmu_path):
     assert validate_fmu(str(fmu_path)) == []
     names = zipfile.ZipFile(fmu_path).namelist()
-    assert {"sources/model.c", "sources/sensors.c", "sources/fmi2.c", "sources/model.h"} <= set(names)
+    assert {"sources/model.c", "sources/sensors.c", "sources/fmi2.c", "sources/model.h", "sources/guid.h"} <= set(names)
+
+
+def test_the_fmu_describes_itself(fmu_path):
+    md = read_model_description(str(fmu_path))
+    assert md.guid == guid() and md.generationTool.startswith("spacecraft-hil ") and md.generationDateAndTime
+    units = {u.name: u for u in md.unitDefinitions}
+    assert units["N.m"].baseUnit.kg == 1 and units["N.m"].baseUnit.m == 2 and units["N.m"].baseUnit.s == -2
+    assert {d.name for d in units["rad/s"].displayUnits} == {"deg/s", "rpm"}
+    assert {"logStatusError", "logAll"} <= {c.name for c in md.logCategories}
+    assert md.outputs and all(o.dependencies == [] for o in md.outputs)  # no output feeds straight through
+
+
+def test_no_output_moves_when_an_input_changes_until_the_next_step(fmu_path):
+    """What the declared dependencies say: outputs depend on inputs only through the step."""
+    outputs = [o.variable.name for o in read_model_description(str(fmu_path)).outputs
+               if o.variable.type == "Real"]
+    with Plant(fmu_path, paper_initial_state()) as plant:
+        plant.step(np.array([1.0, -1.0, 0.5]))
+        before = plant.read(outputs)
+        for name in vector("V") + vector("T_ext"):
+            plant.set_real(name, 3.0)
+            assert plant.read(outputs) == before, f"an output moved when {name} was set"
+        after = plant.step(np.full(3, 3.0), np.full(3, 3.0))
+    assert not np.allclose(after.tau, [before[outputs.index(n)] for n in vector("tau")])
+
+
+def test_only_the_fmi_functions_are_exported(fmu_path):
+    library = unpacked(fmu_path) / "binaries" / "linux64" / "Spacecraft.so"
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True,
+                             check=True).stdout.split()
+    exported = {s for s in symbols if s[0].isalpha() and s.isidentifier() and len(s) > 1}
+    assert exported and all(s.startswith("fmi2") for s in exported), sorted(exported - {"fmi2"})
+
+
+def test_the_sources_compile_warning_free(tmp_path):
+    import fmpy
+
+    (tmp_path / "guid.h").write_text(f'#define MODEL_GUID "{guid()}"\n')
+    sources = sorted((FMU_SOURCE_DIR / "sources").glob("*.c"))
+    subprocess.run(["cc", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fsyntax-only",
+                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-I", str(tmp_path), *map(str, sources)],
+                   check=True)
 
 
 def test_build_is_cached(fmu_path):
@@ -128,9 +169,9 @@ def test_plain_c_host_runs_the_fmu(fmu_path, tmp_path):
     host = tmp_path / "host"
     include = Path(fmpy.__file__).parent / "c-code"
     subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", str(include), "-o", str(host),
-                    str(Path(__file__).parent / "c_host" / "host.c"), "-ldl"], check=True)
-    guid = read_model_description(str(fmu_path)).guid
-    out = subprocess.run([str(host), str(tmp_path / "fmu/binaries/linux64/Spacecraft.so"), guid, "50"],
+                    str(Path(__file__).parent / "support" / "c_host" / "host.c"), "-ldl"], check=True)
+    guid_ = read_model_description(str(fmu_path)).guid
+    out = subprocess.run([str(host), str(tmp_path / "fmu/binaries/linux64/Spacecraft.so"), guid_, "50"],
                          check=True, capture_output=True, text=True).stdout.split()
     with Plant(fmu_path, {"omega_init[1]": 0.01, "omega_init[2]": 0.005, "omega_init[3]": 0.001}) as plant:
         for _ in range(50):
@@ -140,7 +181,8 @@ def test_plain_c_host_runs_the_fmu(fmu_path, tmp_path):
 
 
 def test_hil_fmu_build_prints_the_path_last_and_does_not_rebuild(fmu_path):
-    runs = [subprocess.run([sys.executable, "-m", "hil.cli", "fmu", "build"], capture_output=True, text=True,
-                           check=True) for _ in range(2)]
+    before = fmu_path.stat().st_mtime_ns
+    runs = [hil("fmu", "build") for _ in range(2)]
     paths = [Path(run.stdout.strip().splitlines()[-1]) for run in runs]
     assert paths[0] == paths[1] == fmu_path and paths[0].is_file()
+    assert fmu_path.stat().st_mtime_ns == before  # the same file, not built again

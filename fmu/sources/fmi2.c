@@ -1,17 +1,40 @@
 /* FMI 2.0 co-simulation glue around model.c: call order, argument checks and
- * logging live here; physics does not. */
+ * logging live here; physics does not. Every entry point asserts the call is
+ * legal in the instance's state (one mask per function, as in the FMI
+ * standard's state machine), checks its pointers, and names the variable in
+ * every message. Freed instances are forgotten, so a second free, or a call
+ * on a freed instance, is refused rather than crashing the importer. */
 #include <math.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "guid.h"
 #include "model.h"
 
-#define GUID "{5b7c1e2a-8f4d-4c39-9a61-3d2f0e7b1c55}"
-
 typedef enum { INSTANTIATED = 1, INIT_MODE = 2, STEP_MODE = 4, TERMINATED = 8, FAILED = 16 } Phase;
+
+#define ANY (INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED)
+/* The states in which each function may be called. */
+#define MASK_fmi2SetDebugLogging ANY
+#define MASK_fmi2SetupExperiment INSTANTIATED
+#define MASK_fmi2EnterInitializationMode INSTANTIATED
+#define MASK_fmi2ExitInitializationMode INIT_MODE
+#define MASK_fmi2Terminate (INIT_MODE | STEP_MODE)
+#define MASK_fmi2Reset ANY
+#define MASK_fmi2GetReal ANY
+#define MASK_fmi2GetInteger ANY
+#define MASK_fmi2GetBoolean ANY
+#define MASK_fmi2GetString ANY
+#define MASK_fmi2SetReal (INSTANTIATED | INIT_MODE | STEP_MODE)
+#define MASK_fmi2SetInteger (INSTANTIATED | INIT_MODE)
+#define MASK_fmi2SetBoolean (INSTANTIATED | INIT_MODE | STEP_MODE)
+#define MASK_fmi2SetString (INSTANTIATED | INIT_MODE | STEP_MODE)
+#define MASK_fmi2DoStep STEP_MODE
+#define MASK_fmi2GetStatus (STEP_MODE | TERMINATED | FAILED)
 
 typedef struct {
     Model model;
@@ -23,47 +46,77 @@ typedef struct {
     fmi2CallbackFunctions cb;
 } Instance;
 
-static void log_message(Instance *c, fmi2Status status, const char *category, const char *fmt, ...) {
+/* The live instances. A spin lock guards the table: instances may live in several threads. */
+#define MAX_INSTANCES 256
+static Instance *live[MAX_INSTANCES];
+static atomic_flag table_lock = ATOMIC_FLAG_INIT;
+
+static void lock_table(void) {
+    while (atomic_flag_test_and_set_explicit(&table_lock, memory_order_acquire)) {
+    }
+}
+static void unlock_table(void) { atomic_flag_clear_explicit(&table_lock, memory_order_release); }
+
+/* Adds (add) or removes an instance; true if it was done. */
+static bool registry(Instance *c, bool add) {
+    bool done = false;
+    lock_table();
+    for (int k = 0; k < MAX_INSTANCES && !done; k++)
+        if (live[k] == (add ? NULL : c)) {
+            live[k] = add ? c : NULL;
+            done = true;
+        }
+    unlock_table();
+    return done;
+}
+
+static bool is_live(Instance *c) {
+    bool found = false;
+    lock_table();
+    for (int k = 0; k < MAX_INSTANCES && !found; k++) found = live[k] == c;
+    unlock_table();
+    return found;
+}
+
+static void log_message(Instance *c, fmi2Status status, const char *fmt, ...) {
     if (!c->cb.logger || (!c->logging && status == fmi2OK)) return;
     char buf[512];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof(buf), fmt, ap);
     va_end(ap);
-    c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", buf);
+    c->cb.logger(c->cb.componentEnvironment, c->name, status, status == fmi2OK ? "logAll" : "logStatusError", "%s",
+                 buf);
 }
 
-/* Is `call` legal in the instance's current phase? */
+static fmi2Status refuse(Instance *c, const char *call, const char *fmt, ...) {
+    char buf[400];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof(buf), fmt, ap);
+    va_end(ap);
+    log_message(c, fmi2Error, "%s: %s", call, buf);
+    return fmi2Error;
+}
+
+/* Is `call` legal for this instance in its current state? */
 static bool allowed(Instance *c, const char *call, int phases) {
-    if (!c) return false;
+    if (!c || !is_live(c)) return false;  /* nothing to log to: the instance is gone */
     if (c->phase & phases) return true;
-    log_message(c, fmi2Error, "logStatusError", "%s: illegal call sequence (not allowed in the current state)", call);
+    refuse(c, call, "illegal call sequence (not allowed in the current state)");
     c->phase = FAILED;
     return false;
 }
 
-/* Variable names, for messages that name the offending variable. */
-static void variable_name(fmi2ValueReference vr, char *out, size_t n) {
-    static const struct { unsigned first, count; const char *name; } groups[] = {
-        {VR_V, 3, "V"}, {VR_T_EXT, 3, "T_ext"}, {VR_BETA0_INIT, 1, "beta0_init"}, {VR_BETA_INIT, 3, "beta_init"},
-        {VR_OMEGA_INIT, 3, "omega_init"}, {VR_WHEEL_INIT, 3, "Omega_init"}, {VR_IA, 3, "IA"}, {VR_K_M, 1, "k_m"},
-        {VR_R, 1, "R"}, {VR_I_MAX, 1, "i_max"}, {VR_V_BUS, 1, "V_bus"}, {VR_FRICTION_C, 1, "friction_coulomb"},
-        {VR_FRICTION_V, 1, "friction_viscous"}, {VR_FRICTION_W, 1, "friction_speed"},
-        {VR_WHEEL_MAX, 1, "Omega_max"}, {VR_GYRO_ND, 1, "gyro_noise_density"}, {VR_GYRO_BIAS, 3, "gyro_bias"},
-        {VR_GYRO_RW, 1, "gyro_bias_random_walk"}, {VR_GYRO_Q, 1, "gyro_quantum"},
-        {VR_TACH_Q, 1, "tach_resolution"}, {VR_ST_NOISE, 1, "st_noise"}, {VR_ST_RATE, 1, "st_rate"},
-        {VR_H_STEP, 1, "h_step"}};
-    if (vr >= VR_I0 && vr < VR_I0 + 9) {
-        snprintf(out, n, "I0[%u,%u]", (vr - VR_I0) / 3 + 1, (vr - VR_I0) % 3 + 1);
-        return;
-    }
-    for (size_t k = 0; k < sizeof(groups) / sizeof(groups[0]); k++)
-        if (vr >= groups[k].first && vr < groups[k].first + groups[k].count) {
-            if (groups[k].count == 1) snprintf(out, n, "%s", groups[k].name);
-            else snprintf(out, n, "%s[%u]", groups[k].name, vr - groups[k].first + 1);
-            return;
-        }
-    snprintf(out, n, "value reference %u", vr);
+#define ASSERT_STATE(F) \
+    Instance *inst = (Instance *)c; \
+    if (!allowed(inst, #F, MASK_##F)) return fmi2Error
+#define ASSERT_ARRAYS(F, vr, value) \
+    if (nvr > 0 && (!(vr) || !(value))) return refuse(inst, #F, "a NULL array for %zu values", nvr)
+
+static const char *name_of(fmi2ValueReference vr, char *out, int n) {
+    model_variable_name(vr, out, n);
+    return out;
 }
 
 static bool is_input(fmi2ValueReference vr) { return vr >= VR_V && vr < VR_T_EXT + 3; }
@@ -73,10 +126,11 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String categories[]) {
-    (void)n;
-    (void)categories;
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2SetDebugLogging", INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED)) return fmi2Error;
+    ASSERT_STATE(fmi2SetDebugLogging);
+    if (n > 0 && !categories) return refuse(inst, "fmi2SetDebugLogging", "a NULL category array");
+    for (size_t k = 0; k < n; k++)
+        if (!categories[k] || (strcmp(categories[k], "logAll") != 0 && strcmp(categories[k], "logStatusError") != 0))
+            return refuse(inst, "fmi2SetDebugLogging", "unknown log category %s", categories[k] ? categories[k] : "NULL");
     inst->logging = loggingOn;
     return fmi2OK;
 }
@@ -99,9 +153,11 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strcpy(copy, name);
     c->name = copy;
     if (type != fmi2CoSimulation) {
-        log_message(c, fmi2Error, "logStatusError", "fmi2Instantiate: only co-simulation is supported");
-    } else if (!guid || strcmp(guid, GUID) != 0) {
-        log_message(c, fmi2Error, "logStatusError", "fmi2Instantiate: GUID %s does not match %s", guid ? guid : "(null)", GUID);
+        refuse(c, "fmi2Instantiate", "only co-simulation is supported");
+    } else if (!guid || strcmp(guid, MODEL_GUID) != 0) {
+        refuse(c, "fmi2Instantiate", "GUID %s does not match %s", guid ? guid : "(null)", MODEL_GUID);
+    } else if (!registry(c, true)) {
+        refuse(c, "fmi2Instantiate", "more than %d live instances", MAX_INSTANCES);
     } else {
         model_set_defaults(&c->model);
         c->phase = INSTANTIATED;
@@ -114,7 +170,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 
 void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
-    if (!inst) return;
+    if (!inst || !registry(inst, false)) return;  /* NULL, or freed already: nothing to do */
     inst->cb.freeMemory((void *)inst->name);
     inst->cb.freeMemory(inst);
 }
@@ -125,156 +181,132 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)tolerance;
     (void)stopTimeDefined;
     (void)stopTime;
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2SetupExperiment", INSTANTIATED)) return fmi2Error;
-    if (!isfinite(startTime)) {
-        log_message(inst, fmi2Error, "logStatusError", "fmi2SetupExperiment: startTime must be finite");
-        return fmi2Error;
-    }
+    ASSERT_STATE(fmi2SetupExperiment);
+    if (!isfinite(startTime)) return refuse(inst, "fmi2SetupExperiment", "startTime must be finite, got %g", startTime);
     inst->start_time = inst->time = startTime;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2EnterInitializationMode", INSTANTIATED)) return fmi2Error;
+    ASSERT_STATE(fmi2EnterInitializationMode);
     inst->phase = INIT_MODE;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2ExitInitializationMode", INIT_MODE)) return fmi2Error;
+    ASSERT_STATE(fmi2ExitInitializationMode);
     char why[256];
     const char *bad = model_initialize(&inst->model, inst->time, why, sizeof(why));
     if (bad) {
-        log_message(inst, fmi2Error, "logStatusError", "fmi2ExitInitializationMode: %s %s", bad, why);
         inst->phase = FAILED;
-        return fmi2Error;
+        return refuse(inst, "fmi2ExitInitializationMode", "%s %s", bad, why);
     }
     inst->phase = STEP_MODE;
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2Terminate", STEP_MODE | INIT_MODE)) return fmi2Error;
+    ASSERT_STATE(fmi2Terminate);
     inst->phase = TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2Reset", INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED)) return fmi2Error;
+    ASSERT_STATE(fmi2Reset);
     model_set_defaults(&inst->model);
     inst->time = inst->start_time = 0.0;
     inst->phase = INSTANTIATED;
     return fmi2OK;
 }
 
-#define ANY_PHASE (INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED)
-
-static bool valid_vr(Instance *inst, const char *call, fmi2ValueReference vr, unsigned first, unsigned end) {
+static bool known(Instance *inst, const char *call, fmi2ValueReference vr, unsigned first, unsigned end) {
     if (vr >= first && vr < end) return true;
-    log_message(inst, fmi2Error, "logStatusError", "%s: unknown value reference %u", call, vr);
+    refuse(inst, call, "unknown value reference %u", vr);
     return false;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2GetReal", ANY_PHASE)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    ASSERT_STATE(fmi2GetReal);
+    ASSERT_ARRAYS(fmi2GetReal, vr, value);
     for (size_t k = 0; k < nvr; k++) {
-        if (!valid_vr(inst, "fmi2GetReal", vr[k], 1, VR_REAL_END)) return fmi2Error;
+        if (!known(inst, "fmi2GetReal", vr[k], 1, VR_REAL_END)) return fmi2Error;
         value[k] = inst->model.real[vr[k]];
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2SetReal", INSTANTIATED | INIT_MODE | STEP_MODE)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    ASSERT_STATE(fmi2SetReal);
+    ASSERT_ARRAYS(fmi2SetReal, vr, value);
     for (size_t k = 0; k < nvr; k++) {
         char name[48];
-        variable_name(vr[k], name, sizeof(name));
-        if (!is_input(vr[k]) && !(is_parameter(vr[k]) && inst->phase != STEP_MODE)) {
-            log_message(inst, fmi2Error, "logStatusError", "fmi2SetReal: %s cannot be set %s", name,
-                        is_parameter(vr[k]) ? "after initialization" : "(not an input or parameter)");
-            return fmi2Error;
-        }
-        if (!isfinite(value[k])) {
-            log_message(inst, fmi2Error, "logStatusError", "fmi2SetReal: %s must be finite, got %g", name, value[k]);
-            return fmi2Error;
-        }
+        name_of(vr[k], name, sizeof(name));
+        if (!is_input(vr[k]) && !(is_parameter(vr[k]) && inst->phase != STEP_MODE))
+            return refuse(inst, "fmi2SetReal", "%s cannot be set %s", name,
+                          is_parameter(vr[k]) ? "after initialization" : "(not an input or parameter)");
+        if (!isfinite(value[k])) return refuse(inst, "fmi2SetReal", "%s must be finite, got %g", name, value[k]);
         inst->model.real[vr[k]] = value[k];
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2GetInteger", ANY_PHASE)) return fmi2Error;
+    ASSERT_STATE(fmi2GetInteger);
+    ASSERT_ARRAYS(fmi2GetInteger, vr, value);
     for (size_t k = 0; k < nvr; k++) {
-        if (!valid_vr(inst, "fmi2GetInteger", vr[k], VR_SEED, VR_SEED + 1)) return fmi2Error;
+        if (!known(inst, "fmi2GetInteger", vr[k], VR_SEED, VR_SEED + 1)) return fmi2Error;
         value[k] = inst->model.seed;
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2SetInteger", INSTANTIATED | INIT_MODE)) return fmi2Error;
+    ASSERT_STATE(fmi2SetInteger);
+    ASSERT_ARRAYS(fmi2SetInteger, vr, value);
     for (size_t k = 0; k < nvr; k++) {
-        if (!valid_vr(inst, "fmi2SetInteger", vr[k], VR_SEED, VR_SEED + 1)) return fmi2Error;
+        if (!known(inst, "fmi2SetInteger", vr[k], VR_SEED, VR_SEED + 1)) return fmi2Error;
+        if (value[k] < 0) return refuse(inst, "fmi2SetInteger", "seed must not be negative, got %d", value[k]);
         inst->model.seed = value[k];
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2GetBoolean", ANY_PHASE)) return fmi2Error;
+    ASSERT_STATE(fmi2GetBoolean);
+    ASSERT_ARRAYS(fmi2GetBoolean, vr, value);
     for (size_t k = 0; k < nvr; k++) {
-        if (!valid_vr(inst, "fmi2GetBoolean", vr[k], VR_SATURATED, VR_ST_VALID + 1)) return fmi2Error;
+        if (!known(inst, "fmi2GetBoolean", vr[k], VR_SATURATED, VR_ST_VALID + 1)) return fmi2Error;
         value[k] = vr[k] == VR_ST_VALID ? inst->model.st_valid : inst->model.saturated[vr[k] - VR_SATURATED];
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    (void)vr;
-    (void)value;
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2SetBoolean", ANY_PHASE)) return fmi2Error;
+    ASSERT_STATE(fmi2SetBoolean);
+    ASSERT_ARRAYS(fmi2SetBoolean, vr, value);
+    char name[48];
     if (nvr == 0) return fmi2OK;
-    log_message(inst, fmi2Error, "logStatusError", "fmi2SetBoolean: the model has no Boolean inputs or parameters");
-    return fmi2Error;
+    return refuse(inst, "fmi2SetBoolean", "%s cannot be set: the model has no Boolean inputs or parameters",
+                  name_of(vr[0], name, sizeof(name)));
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    (void)vr;
-    (void)value;
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2GetString", ANY_PHASE)) return fmi2Error;
+    ASSERT_STATE(fmi2GetString);
+    ASSERT_ARRAYS(fmi2GetString, vr, value);
     if (nvr == 0) return fmi2OK;
-    log_message(inst, fmi2Error, "logStatusError", "fmi2GetString: the model has no String variables");
-    return fmi2Error;
+    return refuse(inst, "fmi2GetString", "the model has no String variables (value reference %u)", vr[0]);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    (void)vr;
-    (void)value;
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2SetString", ANY_PHASE)) return fmi2Error;
+    ASSERT_STATE(fmi2SetString);
+    ASSERT_ARRAYS(fmi2SetString, vr, value);
     if (nvr == 0) return fmi2OK;
-    log_message(inst, fmi2Error, "logStatusError", "fmi2SetString: the model has no String variables");
-    return fmi2Error;
+    return refuse(inst, "fmi2SetString", "the model has no String variables (value reference %u)", vr[0]);
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *call) {
     Instance *inst = (Instance *)c;
-    if (inst) log_message(inst, fmi2Error, "logStatusError", "%s is not supported by this FMU", call);
+    if (inst && is_live(inst)) refuse(inst, call, "not supported by this FMU");
     return fmi2Error;
 }
 
@@ -334,29 +366,18 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return unsupported(c, "fmi2GetRealOutputDerivatives");
 }
 
-/* Fixed-step RK4 up to the next communication point: n equal sub-steps no
- * longer than h_step, time recomputed from the sub-step count. */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real H, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    Instance *inst = (Instance *)c;
-    if (!allowed(inst, "fmi2DoStep", STEP_MODE)) return fmi2Error;
-    if (!(H > 0) || !isfinite(H)) {
-        log_message(inst, fmi2Error, "logStatusError", "fmi2DoStep: communicationStepSize must be positive, got %g", H);
-        return fmi2Error;
+    ASSERT_STATE(fmi2DoStep);
+    if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time)))
+        return refuse(inst, "fmi2DoStep", "currentCommunicationPoint %.17g is not the expected %.17g", t, inst->time);
+    char why[256];
+    const char *bad = model_do_step(&inst->model, t, H, why, sizeof(why));
+    if (bad) {
+        if (strcmp(bad, "communicationStepSize") != 0) inst->phase = FAILED;  /* the state is lost */
+        return refuse(inst, "fmi2DoStep", "%s %s", bad, why);
     }
-    if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time))) {
-        log_message(inst, fmi2Error, "logStatusError",
-                    "fmi2DoStep: currentCommunicationPoint %.17g is not the expected %.17g", t, inst->time);
-        return fmi2Error;
-    }
-    Model *m = &inst->model;
-    long n = (long)ceil(H / m->real[VR_H_STEP] - 1e-9);
-    double h = H / (double)n;
-    for (int i = 0; i < 3; i++) m->saturated[i] = false;
-    for (long k = 0; k < n; k++) model_rk4_step(m, h);
     inst->time = t + H;
-    model_update_outputs(m);
-    sensors_sample(m, inst->time, H);
     return fmi2OK;
 }
 
@@ -364,7 +385,7 @@ fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelSt
 
 static fmi2Status no_status(fmi2Component c, const char *call) {
     Instance *inst = (Instance *)c;
-    if (inst) log_message(inst, fmi2Error, "logStatusError", "%s: doStep never runs asynchronously", call);
+    if (inst && is_live(inst)) refuse(inst, call, "doStep never runs asynchronously");
     return fmi2Discard;
 }
 
@@ -374,8 +395,8 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v)
     return no_status(c, "fmi2GetStatus");
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
-    Instance *inst = (Instance *)c;
-    if (inst && s == fmi2LastSuccessfulTime) {
+    ASSERT_STATE(fmi2GetStatus);
+    if (s == fmi2LastSuccessfulTime && v) {
         *v = inst->time;
         return fmi2OK;
     }

@@ -6,6 +6,36 @@
 
 #define R(vr) (m->real[(vr)])
 
+const char *model_variable_name(unsigned vr, char *out, int n) {
+    static const struct { unsigned first, count; const char *name; } groups[] = {
+        {VR_V, 3, "V"}, {VR_T_EXT, 3, "T_ext"}, {VR_BETA0_INIT, 1, "beta0_init"}, {VR_BETA_INIT, 3, "beta_init"},
+        {VR_OMEGA_INIT, 3, "omega_init"}, {VR_WHEEL_INIT, 3, "Omega_init"}, {VR_IA, 3, "IA"}, {VR_K_M, 1, "k_m"},
+        {VR_R, 1, "R"}, {VR_I_MAX, 1, "i_max"}, {VR_V_BUS, 1, "V_bus"}, {VR_FRICTION_C, 1, "friction_coulomb"},
+        {VR_FRICTION_V, 1, "friction_viscous"}, {VR_FRICTION_W, 1, "friction_speed"},
+        {VR_WHEEL_MAX, 1, "Omega_max"}, {VR_GYRO_ND, 1, "gyro_noise_density"}, {VR_GYRO_BIAS, 3, "gyro_bias"},
+        {VR_GYRO_RW, 1, "gyro_bias_random_walk"}, {VR_GYRO_Q, 1, "gyro_quantum"},
+        {VR_TACH_Q, 1, "tach_resolution"}, {VR_ST_NOISE, 1, "st_noise"}, {VR_ST_RATE, 1, "st_rate"},
+        {VR_H_STEP, 1, "h_step"}, {VR_BETA0, 1, "beta0"}, {VR_BETA, 3, "beta"}, {VR_OMEGA, 3, "omega"},
+        {VR_WHEEL, 3, "Omega"}, {VR_TAU, 3, "tau"}, {VR_I_MOTOR, 3, "i_motor"}, {VR_H_BODY, 3, "h_body"},
+        {VR_H_INERTIAL, 3, "h_inertial"}, {VR_V_APPLIED, 3, "V_applied"}, {VR_GYRO, 3, "gyro"},
+        {VR_TACH, 3, "tach"}, {VR_ST_BETA0, 1, "st_beta0"}, {VR_ST_BETA, 3, "st_beta"},
+        {VR_E_ELECTRICAL, 1, "E_electrical"}, {VR_E_RESISTIVE, 1, "E_resistive"}, {VR_E_FRICTION, 1, "E_friction"},
+        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_SEED, 1, "seed"}, {VR_SATURATED, 3, "saturated"},
+        {VR_ST_VALID, 1, "st_valid"}};
+    if (vr >= VR_I0 && vr < VR_I0 + 9) {
+        snprintf(out, n, "I0[%u,%u]", (vr - VR_I0) / 3 + 1, (vr - VR_I0) % 3 + 1);
+        return out;
+    }
+    for (size_t k = 0; k < sizeof(groups) / sizeof(groups[0]); k++)
+        if (vr >= groups[k].first && vr < groups[k].first + groups[k].count) {
+            if (groups[k].count == 1) snprintf(out, n, "%s", groups[k].name);
+            else snprintf(out, n, "%s[%u]", groups[k].name, vr - groups[k].first + 1);
+            return out;
+        }
+    snprintf(out, n, "value reference %u", vr);
+    return NULL;
+}
+
 void model_set_defaults(Model *m) {
     memset(m, 0, sizeof(*m));
     R(VR_BETA0_INIT) = 1.0;
@@ -63,7 +93,7 @@ const char *model_initialize(Model *m, double start_time, char *why, int why_siz
     static const struct { int vr; const char *name; } positive[] = {
         {VR_IA, "IA[1]"}, {VR_IA + 1, "IA[2]"}, {VR_IA + 2, "IA[3]"}, {VR_K_M, "k_m"}, {VR_R, "R"},
         {VR_I_MAX, "i_max"}, {VR_V_BUS, "V_bus"}, {VR_FRICTION_W, "friction_speed"},
-        {VR_WHEEL_MAX, "Omega_max"}, {VR_H_STEP, "h_step"}};
+        {VR_WHEEL_MAX, "Omega_max"}};
     static const struct { int vr; const char *name; } non_negative[] = {
         {VR_FRICTION_C, "friction_coulomb"}, {VR_FRICTION_V, "friction_viscous"},
         {VR_GYRO_ND, "gyro_noise_density"}, {VR_GYRO_RW, "gyro_bias_random_walk"},
@@ -75,6 +105,8 @@ const char *model_initialize(Model *m, double start_time, char *why, int why_siz
     for (size_t k = 0; k < sizeof(non_negative) / sizeof(non_negative[0]); k++)
         if (!(R(non_negative[k].vr) >= 0) || !isfinite(R(non_negative[k].vr)))
             FAIL(non_negative[k].name, "must be non-negative and finite, got %g", R(non_negative[k].vr));
+    if (!(R(VR_H_STEP) >= H_STEP_MIN && R(VR_H_STEP) <= H_STEP_MAX))
+        FAIL("h_step", "must be from %g to %g s, got %g", H_STEP_MIN, H_STEP_MAX, R(VR_H_STEP));
 
     const double *I0 = &R(VR_I0);
     double scale = fabs(I0[0]) + fabs(I0[4]) + fabs(I0[8]);
@@ -131,6 +163,15 @@ static WheelDrive drive(const Model *m, double V_cmd, double Omega) {
     return d;
 }
 
+/* h = I0 omega + IA Omega (Eq. 1); I0 omega alone in `I0w`, for the kinetic energy. */
+static void momentum(const Model *m, const double *w, const double *W, double I0w[3], double h[3]) {
+    const double *I0 = &R(VR_I0);
+    for (int i = 0; i < 3; i++) {
+        I0w[i] = I0[3 * i] * w[0] + I0[3 * i + 1] * w[1] + I0[3 * i + 2] * w[2];
+        h[i] = I0w[i] + R(VR_IA + i) * W[i];
+    }
+}
+
 static void cross(const double a[3], const double b[3], double c[3]) {
     c[0] = a[1] * b[2] - a[2] * b[1];
     c[1] = a[2] * b[0] - a[0] * b[2];
@@ -139,8 +180,7 @@ static void cross(const double a[3], const double b[3], double c[3]) {
 
 static void derivatives(Model *m, const double *x, double *dx) {
     const double *beta = &x[X_BETA], *w = &x[X_OMEGA], *W = &x[X_WHEEL];
-    const double *I0 = &R(VR_I0);
-    double tau[3], h[3], hxw[3], rhs[3];
+    double tau[3], I0w[3], h[3], hxw[3], rhs[3];
     dx[X_E_ELEC] = dx[X_E_RES] = dx[X_E_FRIC] = 0.0;
     for (int i = 0; i < 3; i++) {
         WheelDrive d = drive(m, R(VR_V + i), W[i]);
@@ -149,8 +189,8 @@ static void derivatives(Model *m, const double *x, double *dx) {
         dx[X_E_ELEC] += d.V * d.i;
         dx[X_E_RES] += d.i * d.i * R(VR_R);
         dx[X_E_FRIC] += d.friction * W[i];
-        h[i] = I0[3 * i] * w[0] + I0[3 * i + 1] * w[1] + I0[3 * i + 2] * w[2] + R(VR_IA + i) * W[i]; /* Eq. 1 */
     }
+    momentum(m, w, W, I0w, h);
     cross(h, w, hxw);
     for (int i = 0; i < 3; i++) rhs[i] = hxw[i] - tau[i] + R(VR_T_EXT + i); /* Eq. 4 */
     for (int i = 0; i < 3; i++) {
@@ -192,8 +232,9 @@ static void direction_cosines(const double *b, double C[9]) {
 }
 
 void model_update_outputs(Model *m) {
-    const double *w = &m->x[X_OMEGA], *W = &m->x[X_WHEEL], *I0 = &R(VR_I0);
-    double C[9], kinetic = 0.0;
+    const double *w = &m->x[X_OMEGA], *W = &m->x[X_WHEEL];
+    double C[9], I0w[3], kinetic = 0.0;
+    momentum(m, w, W, I0w, &R(VR_H_BODY));
     for (int k = 0; k < 4; k++) R(VR_BETA0 + k) = m->x[X_BETA + k];
     for (int i = 0; i < 3; i++) {
         WheelDrive d = drive(m, R(VR_V + i), W[i]);
@@ -202,10 +243,8 @@ void model_update_outputs(Model *m) {
         R(VR_TAU + i) = d.tau;
         R(VR_I_MOTOR + i) = d.i;
         R(VR_V_APPLIED + i) = d.V;
-        double I0w = I0[3 * i] * w[0] + I0[3 * i + 1] * w[1] + I0[3 * i + 2] * w[2];
-        R(VR_H_BODY + i) = I0w + R(VR_IA + i) * W[i]; /* Eq. 1 */
         /* body with locked wheels plus each wheel's absolute spin */
-        kinetic += 0.5 * w[i] * (I0w - R(VR_IA + i) * w[i]) + 0.5 * R(VR_IA + i) * (w[i] + W[i]) * (w[i] + W[i]);
+        kinetic += 0.5 * w[i] * (I0w[i] - R(VR_IA + i) * w[i]) + 0.5 * R(VR_IA + i) * (w[i] + W[i]) * (w[i] + W[i]);
     }
     direction_cosines(&m->x[X_BETA], C);
     for (int i = 0; i < 3; i++)
@@ -214,4 +253,27 @@ void model_update_outputs(Model *m) {
     R(VR_E_RESISTIVE) = m->x[X_E_RES];
     R(VR_E_FRICTION) = m->x[X_E_FRIC];
     R(VR_E_KINETIC) = kinetic;
+}
+
+const char *model_do_step(Model *m, double t, double H, char *why, int why_size) {
+    if (!(H > 0) || !isfinite(H))
+        FAIL("communicationStepSize", "must be positive and finite, got %g", H);
+    double steps = ceil(H / R(VR_H_STEP) - 1e-9);
+    if (steps > (double)MAX_SUBSTEPS)
+        FAIL("communicationStepSize", "%g s would take %.3g sub-steps of h_step = %g s, more than the %ld allowed",
+             H, steps, R(VR_H_STEP), MAX_SUBSTEPS);
+    long n = steps < 1 ? 1 : (long)steps;
+    double h = H / (double)n;
+    for (int i = 0; i < 3; i++) m->saturated[i] = false;
+    for (long k = 0; k < n; k++) model_rk4_step(m, h);
+    for (int j = 0; j < N_STATES; j++)
+        if (!isfinite(m->x[j])) {  /* the states are the outputs beta0 ... Omega[3], then the energies */
+            model_variable_name(j < X_E_ELEC ? VR_BETA0 + j : VR_E_ELECTRICAL + (j - X_E_ELEC), m->bad_name,
+                                sizeof(m->bad_name));
+            FAIL(m->bad_name, "is no longer finite after the step from t = %g s (an input or parameter out of any "
+                 "physical range?)", t);
+        }
+    model_update_outputs(m);
+    sensors_sample(m, t + H, H);
+    return NULL;
 }

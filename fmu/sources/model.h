@@ -72,7 +72,16 @@ typedef struct {
     uint64_t rng;
     double gyro_bias[3];        /* current bias, drifting by random walk */
     long st_samples;            /* star-tracker samples taken so far */
+    char bad_name[32];          /* the variable a failed step names */
 } Model;
+
+/* Bounds of the internal solver: the RK4 sub-step, and how many sub-steps one communication step may take. */
+#define H_STEP_MIN 1e-6
+#define H_STEP_MAX 1.0
+#define MAX_SUBSTEPS 100000L
+
+/* The name of a variable by value reference: "omega[2]", "I0[1,3]", "k_m"; NULL if there is none. */
+const char *model_variable_name(unsigned vr, char *out, int n);
 
 void model_set_defaults(Model *m);
 /* Checks parameters and sets up the state; returns the name of the first bad
@@ -80,6 +89,10 @@ void model_set_defaults(Model *m);
 const char *model_initialize(Model *m, double start_time, char *why, int why_size);
 /* Advances by `h` with one RK4 step (the driver's clamps are re-evaluated at each stage). */
 void model_rk4_step(Model *m, double h);
+/* Advances from t to t + H in equal RK4 sub-steps no longer than h_step, then updates the outputs and
+ * samples the sensors: the fixed-step solver any FMI glue shares. Returns NULL, or the name of what
+ * went wrong (a bad step, a state that is no longer finite) with the reason in `why`. */
+const char *model_do_step(Model *m, double t, double H, char *why, int why_size);
 /* Updates the truth outputs from the state. */
 void model_update_outputs(Model *m);
 /* Samples gyro, tachometers and (at its own rate) the star tracker at time t after a step of length dt. */

@@ -1,24 +1,40 @@
-"""Build `Spacecraft.fmu` from `fmu/` with fmpy's source-FMU build, cached by a hash of the sources."""
+"""Build `Spacecraft.fmu` from its sources (package data `hil.plant.fmu`, the checkout's fmu/) with fmpy's
+source-FMU build, cached by a hash of the sources in the user cache directory; and unpack an FMU once
+per content into the same cache, where every plant instance loads it from."""
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
+import uuid
 import zipfile
+from datetime import UTC, datetime
+from importlib.metadata import version
+from importlib.resources import files
 from pathlib import Path
 
-FMU_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
+import platformdirs
+
+from hil.errors import BenchError
+
+FMU_SOURCE_DIR = Path(str(files("hil.plant.fmu")))
 MODEL_IDENTIFIER = "Spacecraft"
-# fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`.
-CMAKE_OPTIONS = {"CMAKE_SHARED_LINKER_FLAGS:STRING": "-Wl,--no-as-needed -lm"}
+CACHE_DIR = "HIL_CACHE_DIR"  # environment variable: where built and unpacked FMUs are kept
+CMAKE_OPTIONS = {
+    # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`
+    "CMAKE_SHARED_LINKER_FLAGS:STRING": "-Wl,--no-as-needed -lm",
+    # warnings are errors; only the FMI functions (FMI2_Export) leave the library
+    "CMAKE_C_FLAGS:STRING": "-Wall -Wextra -Werror -fvisibility=hidden",
+}
 
 
-class FmuBuildError(RuntimeError):
+class FmuBuildError(BenchError):
     """CMake or the C compiler failed; the message carries their output."""
 
 
@@ -40,7 +56,7 @@ def _output_to(log: Path):
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("HIL_CACHE_DIR", FMU_SOURCE_DIR.parent / "build"))
+    return Path(os.environ.get(CACHE_DIR) or platformdirs.user_cache_path("spacecraft-hil"))
 
 
 def source_files() -> list[Path]:
@@ -65,9 +81,7 @@ def build_fmu(force: bool = False) -> Path:
     with tempfile.TemporaryDirectory(dir=target.parent) as work:
         unzipdir = Path(work).resolve() / "unzipped"
         (unzipdir / "sources").mkdir(parents=True)
-        shutil.copy(FMU_SOURCE_DIR / "modelDescription.xml", unzipdir)
-        for path in source_files()[1:]:
-            shutil.copy(path, unzipdir / "sources")
+        _stamped_sources(unzipdir)
         build_dir = Path(work) / "cmake"
         build_dir.mkdir()
         log = Path(work) / "build.log"
@@ -82,4 +96,45 @@ def build_fmu(force: bool = False) -> Path:
                 if path.is_file():
                     archive.write(path, path.relative_to(unzipdir).as_posix())
         partial.replace(target)
+    return target
+
+
+def guid() -> str:
+    """The FMU's GUID, derived from its sources: a rebuild of the same sources is the same FMU."""
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"spacecraft-hil/fmu/{source_hash()}")) + "}"
+
+
+def _stamped_sources(unzipdir: Path) -> None:
+    """The sources as the FMU ships them: modelDescription.xml with its GUID, tool and date filled in, and
+    guid.h, which gives fmi2.c the same GUID (any importer rebuilding from these sources gets it too)."""
+    stamp = {"@GUID@": guid(), "@VERSION@": version("spacecraft-hil"),
+             "@DATE@": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
+    text = (FMU_SOURCE_DIR / "modelDescription.xml").read_text()
+    for key, value in stamp.items():
+        text = text.replace(key, value)
+    (unzipdir / "modelDescription.xml").write_text(text)
+    for path in source_files()[1:]:
+        shutil.copy(path, unzipdir / "sources")
+    (unzipdir / "sources" / "guid.h").write_text("/* Written by the build from a hash of the sources. */\n"
+                                                 f'#define MODEL_GUID "{stamp["@GUID@"]}"\n')
+
+
+def unpacked(fmu: Path | bytes) -> Path:
+    """The FMU (a file, or its bytes as shipped to a campaign worker) unpacked into the cache, once per
+    content: plant instances load its binary from there, and nothing is left in the temp directory,
+    however the process ends."""
+    data = fmu if isinstance(fmu, bytes) else Path(fmu).read_bytes()
+    target = cache_dir() / "unpacked" / hashlib.sha256(data).hexdigest()[:16]
+    if not target.is_dir():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = Path(tempfile.mkdtemp(dir=target.parent, prefix=".partial-"))
+        try:
+            with zipfile.ZipFile(io.BytesIO(data)) as archive:
+                archive.extractall(partial)
+            partial.rename(target)  # atomic: another process unpacking the same FMU finds it whole or not at all
+        except OSError:
+            if not target.is_dir():
+                raise
+        finally:
+            shutil.rmtree(partial, ignore_errors=True)
     return target

@@ -1,68 +1,103 @@
-"""Buses from python-can configuration: virtual in one process, a python-can-remote server on
-127.0.0.1 hosting a virtual bus for separate processes, or any python-can INTERFACE:CHANNEL."""
+"""Buses from python-can configuration: `virtual` (one process), `processes` (the confined bus server
+of `bus_server`, for nodes in separate processes), or any python-can interface, named as
+INTERFACE:CHANNEL or resolved the way python-can resolves it (-i/-c/-b/--bus-kwargs on the command line,
+then the CAN_* environment variables, then ~/.canrc and its kin)."""
 
 from __future__ import annotations
 
-import contextlib
-import socket
-import subprocess
-import sys
-import time
-import uuid
-from collections.abc import Iterator
+import secrets
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 import can
 
+from hil.errors import BadInputError
 
-class BusSetupError(RuntimeError):
+VIRTUAL, PROCESSES, INTERFACE = "virtual", "processes", "interface"
+
+
+class BusSetupError(BadInputError):
     """A bus could not be opened or its server did not start."""
 
 
-def bus_config(spec: str) -> dict:
-    """python-can keyword arguments for `virtual`, `virtual:CHANNEL` or `INTERFACE:CHANNEL`."""
+@dataclass(frozen=True)
+class BusChoice:
+    """Where a run's frames go: `mode` is virtual, processes or interface; `config` the python-can
+    configuration of an interface (empty for the other two)."""
+
+    mode: str
+    config: Mapping[str, object] = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        if self.mode != INTERFACE:
+            return self.mode
+        return f"{self.config.get('interface')}:{self.config.get('channel')}"
+
+
+def parse_bus(spec: str) -> BusChoice:
+    """`virtual`, `processes` or `INTERFACE:CHANNEL` (the channel may itself hold colons: a URL)."""
+    if spec in (VIRTUAL, PROCESSES):
+        return BusChoice(spec)
     interface, _, channel = spec.partition(":")
-    if interface == "virtual":
-        return {"interface": "virtual", "channel": channel or f"hil-{uuid.uuid4().hex[:8]}"}
-    if not channel:
-        raise BusSetupError(f"bus {spec!r}: expected virtual, processes or INTERFACE:CHANNEL")
-    return {"interface": interface, "channel": channel}
+    if interface not in can.VALID_INTERFACES or not channel:
+        raise BusSetupError(f"bus {spec!r}: expected virtual, processes or INTERFACE:CHANNEL with INTERFACE one "
+                            f"of python-can's ({', '.join(sorted(can.VALID_INTERFACES))})")
+    return BusChoice(INTERFACE, {"interface": interface, "channel": channel})
 
 
-def open_bus(config: dict) -> can.BusABC:
+PYTHON_CAN_OPTIONS = ("interface", "channel", "bitrate", "fd", "data_bitrate", "timing")
+
+
+def choice_from_options(options: Mapping[str, object]) -> BusChoice | None:
+    """The bus python-can's command-line options name (`can.cli.add_bus_arguments`: -i, -c, -b,
+    --bus-kwargs), or None when none was given."""
+    config = {key: options[key] for key in PYTHON_CAN_OPTIONS if key in options}
+    config.update(options.get("bus_kwargs") or {})  # type: ignore[call-overload]
+    return BusChoice(INTERFACE, config) if config else None
+
+
+def python_can_default() -> BusChoice:
+    """The bus python-can itself would open with no arguments (CAN_* variables, ~/.canrc, can.ini)."""
+    sources = [can.util.load_environment_config(), can.util.load_file_config()]
+    if not any(source.get("interface") or source.get("bustype") for source in sources):
+        raise BusSetupError("no bus given: use --bus, or -i/-c, or a python-can configuration (CAN_INTERFACE and "
+                            "CAN_CHANNEL, or ~/.canrc)")
+    try:
+        config = dict(can.util.load_config())
+    except (can.CanInterfaceNotImplementedError, ValueError) as error:
+        raise BusSetupError(f"the python-can configuration names no usable interface: {error}") from error
+    return BusChoice(INTERFACE, config)
+
+
+def virtual_config(channel: str | None = None) -> dict:
+    """A virtual bus: in-process only; the sender's timestamps travel with the frames."""
+    return {"interface": "virtual", "channel": channel or f"hil-{secrets.token_hex(4)}",
+            "preserve_timestamps": True}
+
+
+def open_bus(config: Mapping[str, Any]) -> can.BusABC:
+    """`can.Bus(**config)`; whatever stops an interface from opening (a missing driver library, a refused
+    connection, a bad channel) is one BusSetupError saying so."""
     try:
         return can.Bus(**config)
-    except (can.CanError, OSError, ValueError, ImportError) as error:
-        raise BusSetupError(f"cannot open bus {config}: {error}") from error
+    except Exception as error:  # interfaces raise what they like: NameError, AssertionError, OSError, ...
+        shown = {k: ("…" if k == "channel" and "://" in str(v) else v) for k, v in config.items()}
+        raise BusSetupError(f"cannot open bus {shown}: {type(error).__name__}: {error}") from error
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-@contextlib.contextmanager
-def remote_virtual_bus(timeout: float = 10.0) -> Iterator[dict]:
-    """A python-can-remote server bound to 127.0.0.1 (never 0.0.0.0) hosting a virtual bus; yields
-    the client configuration and stops the server on exit."""
-    port = _free_port()
-    server = subprocess.Popen([sys.executable, "-m", "can_remote", "-i", "virtual", "-c", f"hil-{port}",
-                               "-H", "127.0.0.1", "-p", str(port), "-v"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def close_bus(bus: can.BusABC) -> None:
+    """Shut a bus down; one whose peer is already gone (a server that died) is marked shut all the same."""
     try:
-        end = time.monotonic() + timeout
-        while True:
-            if server.poll() is not None:
-                raise BusSetupError(f"the python-can-remote server exited with {server.returncode}")
-            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                break
-            if time.monotonic() > end:
-                raise BusSetupError(f"the python-can-remote server did not listen on 127.0.0.1:{port}")
-            time.sleep(0.05)
-        yield {"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"}
-    finally:
-        server.terminate()
-        try:
-            server.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            server.kill()
+        bus.shutdown()
+    except Exception:  # the interface could not say goodbye
+        can.BusABC.shutdown(bus)
+
+
+def drain(bus: can.BusABC, handle: Callable[[can.Message], object]) -> int:
+    """Hand every frame already waiting on `bus` to `handle`; returns how many there were."""
+    count = 0
+    while (message := bus.recv(timeout=0)) is not None:
+        handle(message)
+        count += 1
+    return count

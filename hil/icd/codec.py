@@ -8,16 +8,15 @@ import functools
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import can
 import cantools
 
-DBC_PATH = Path(__file__).with_name("spacecraft.dbc")
+from hil.icd.database import database, frame_ids, payload_signals, signals
+
 FRAME_BYTES = 8
 COUNTER_MODULO = 16
 MAX_COUNTER_JUMP = 8  # a larger jump is taken as a stale (old, replayed) frame
-E2E_SIGNALS = ("alive_counter", "crc")
 
 
 def _crc8_table(polynomial: int) -> tuple[int, ...]:
@@ -30,6 +29,8 @@ def _crc8_table(polynomial: int) -> tuple[int, ...]:
     return tuple(table)
 
 
+# Table driven here rather than crccheck's Crc8SaeJ1850 (the same values, tested): that costs 4.5 us a
+# CRC against 0.3 us, and every frame is checked three times (bench/bench_codec.py).
 _J1850 = _crc8_table(0x1D)
 
 
@@ -40,7 +41,7 @@ def _crc_update(crc: int, data: bytes) -> int:
 
 
 def crc8_j1850(data: bytes) -> int:
-    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF (table driven)."""
+    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF."""
     return _crc_update(0xFF, data) ^ 0xFF
 
 
@@ -91,31 +92,50 @@ class RejectionLog:
         return sum(self.counts.values())
 
 
-class Codec:
-    """One node's view of the bus protocol: it stamps counters on what it sends and checks what it receives."""
+@dataclass(frozen=True)
+class _Layout:
+    """What the codec needs of one frame, computed once: its definition, E2E signal names, ranges."""
 
-    def __init__(self, dbc_path: Path = DBC_PATH) -> None:
-        self.db = cantools.database.load_file(str(dbc_path))
-        self._by_name = {m.name: m for m in self.db.messages}
-        self._by_id = {m.frame_id: m for m in self.db.messages}
-        self._ranges = {m.frame_id: tuple((s.name, s.minimum, s.maximum) for s in m.signals
-                                          if s.name not in E2E_SIGNALS) for m in self.db.messages}
+    definition: cantools.database.can.Message
+    counter: str
+    crc: str
+    ranges: tuple[tuple[str, float, float], ...]
+
+
+@functools.cache
+def _layouts() -> dict[int, _Layout]:
+    layouts = {}
+    for m in database().messages:
+        payload = payload_signals(m)
+        ranges = tuple((s.name, float(s.minimum or 0), float(s.maximum or 0)) for s in m.signals if s.name in payload)
+        layouts[m.frame_id] = _Layout(m, f"{m.name}_counter", f"{m.name}_crc", ranges)
+    return layouts
+
+
+@functools.cache
+def _ids_by_name() -> dict[str, int]:
+    return {m.name: m.frame_id for m in database().messages}
+
+
+class Codec:
+    """One node's view of the bus protocol: it stamps counters on what it sends and checks what it
+    receives. `node` (RIG or AUTOPILOT) names whose frames these are: an interface that echoes a node's
+    own frames back (udp_multicast does) has them skipped, neither decoded nor counted."""
+
+    def __init__(self, node: str | None = None) -> None:
+        self._own_ids = frame_ids(node) if node else frozenset()
         self._tx_counter: Counter = Counter()
         self._rx_counter: dict[int, int] = {}
         self.last_encoded: dict[str, can.Message] = {}
         self.rejected = RejectionLog()
         self.clamped: Counter = Counter()  # signal name: values sent at a range limit (encode with clamp)
 
-    def sent_by(self, node: str) -> frozenset[int]:
-        """The frame ids the DBC gives to `node` (RIG or AUTOPILOT) to send."""
-        return frozenset(m.frame_id for m in self.db.messages if node in m.senders)
-
-    def encode(self, name: str, signals: dict[str, float], clamp: bool = False) -> can.Message:
+    def encode(self, name: str, signals: dict[str, float], clamp: bool = False, timestamp: float = 0.0) -> Frame:
         """A frame with the next alive counter and its CRC. Values outside the DBC range raise, or with
         clamp are sent at the range limit and counted in `clamped`."""
-        message = self._by_name[name]
-        values = {"alive_counter": self._tx_counter[name] % COUNTER_MODULO, "crc": 0}
-        for signal, minimum, maximum in self._ranges[message.frame_id]:
+        layout = _layouts()[_ids_by_name()[name]]
+        values: dict[str, float] = {layout.counter: self._tx_counter[name] % COUNTER_MODULO, layout.crc: 0}
+        for signal, minimum, maximum in layout.ranges:
             value = float(signals[signal])
             if not minimum <= value <= maximum:  # what cantools' strict mode checks, once
                 if not clamp or math.isnan(value):
@@ -124,36 +144,52 @@ class Codec:
                 value = min(max(value, minimum), maximum)
                 self.clamped[signal] += 1
             values[signal] = value
-        payload = message.encode(values, scaling=True, padding=False, strict=False)
-        payload = payload[: FRAME_BYTES - 1] + bytes([frame_crc(message.frame_id, payload)])
+        frame_id = layout.definition.frame_id
+        payload = layout.definition.encode(values, scaling=True, padding=False, strict=False)
+        payload = payload[: FRAME_BYTES - 1] + bytes([frame_crc(frame_id, payload)])
         self._tx_counter[name] += 1
-        self.last_encoded[name] = Frame(arbitration_id=message.frame_id, data=payload, is_extended_id=False)
-        return self.last_encoded[name]
+        frame = Frame(timestamp=timestamp, arbitration_id=frame_id, data=payload, is_extended_id=False)
+        self.last_encoded[name] = frame
+        return frame
+
+    def is_own(self, message: can.Message) -> bool:
+        return message.arbitration_id in self._own_ids
 
     def decode(self, message: can.Message) -> Decoded | None:
-        """The frame's physical signals, or None (counted with its reason) if it must be rejected."""
-        reason = self._check(message)
-        if reason is None:
-            definition = self._by_id[message.arbitration_id]
-            signals = definition.decode(bytes(message.data), decode_choices=False, scaling=True)
-            bad = [name for name, minimum, maximum in self._ranges[definition.frame_id]
-                   if not (math.isfinite(signals[name]) and minimum - 1e-9 <= signals[name] <= maximum + 1e-9)]
-            if not bad:
-                return Decoded(definition.name, signals, message)
-            reason = f"out of range: {', '.join(bad)}"
-        self.rejected.add(reason, message)
-        return None
+        """The frame's physical signals, or None: an own frame echoed back, or a frame that must be
+        rejected (counted with its reason)."""
+        if message.arbitration_id in self._own_ids:
+            return None
+        decoded = self.explain(message)
+        if isinstance(decoded, str):
+            self.rejected.add(decoded, message)
+            return None
+        return decoded
 
-    def _check(self, message: can.Message) -> str | None:
-        if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
+    def explain(self, message: can.Message) -> Decoded | str:
+        """The frame's physical signals, or why it must be rejected (not counted)."""
+        reason = self.check(message)
+        if reason is not None:
+            return reason
+        layout = _layouts()[message.arbitration_id]
+        values = signals(layout.definition, bytes(message.data))
+        bad = [name for name, minimum, maximum in layout.ranges
+               if not (math.isfinite(values[name]) and minimum - 1e-9 <= values[name] <= maximum + 1e-9)]
+        if bad:
+            return f"out of range: {', '.join(bad)}"
+        return Decoded(layout.definition.name, values, message)
+
+    def check(self, message: can.Message) -> str | None:
+        """Why the frame must be rejected, or None (its counter is then the latest seen for its id)."""
+        if message.is_error_frame or message.is_remote_frame or message.is_extended_id or message.is_fd:
             return "not a classic data frame"
-        if message.arbitration_id not in self._by_id:
+        if message.arbitration_id not in _layouts():
             return "unknown id"
         if len(message.data) != FRAME_BYTES or message.dlc != FRAME_BYTES:
             return f"wrong length {len(message.data)}"
-        if message.data[FRAME_BYTES - 1] != frame_crc(message.arbitration_id, message.data):
+        if message.data[FRAME_BYTES - 1] != frame_crc(message.arbitration_id, bytes(message.data)):
             return "bad CRC"
-        counter = message.data[6] >> 4  # alive_counter occupies bits 52-55
+        counter = message.data[6] >> 4  # the alive counter occupies bits 52-55 of every frame
         last = self._rx_counter.get(message.arbitration_id)
         if last is not None:
             jump = (counter - last) % COUNTER_MODULO

@@ -1,78 +1,178 @@
-"""Reading run.mcap: one pass over the records that survives a file cut short (a killed recorder), and a
-python-can MessageReader registered for `.mcap`, so `can.LogReader` and `python -m can.player` read it."""
+"""Reading run logs, streaming: one pass over an MCAP file's records that stops cleanly where the file is
+cut short or damaged (truncation, a flipped byte, a chunk that claims more than any log holds), saying
+where and why; the frames as python-can messages (the `.mcap` reader plug-in, so `can.LogReader`,
+`python -m can.player` and logconvert read our files); and a summary of a log for `hil inspect`."""
 
 from __future__ import annotations
 
 import json
+import os
+import typing
+import zlib
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, BinaryIO
 
 import can
-from can.io.generic import MessageReader
-from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Message, Metadata
-from mcap.stream_reader import StreamReader
+import zstandard
+from can.io.generic import BinaryIOMessageReader
+from mcap.records import Attachment, Channel, Chunk, McapRecord, Message, Metadata
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+from hil.log.record import FRAMES, TRUTH, LogError, message
+
+RECORD_LIMIT = 256 * 2**20  # bytes: no record of a run log is anywhere near this; a larger length is damage
+CHUNK_LIMIT = 128 * 2**20  # bytes a chunk may claim to hold uncompressed (the bench writes 16 KB chunks)
 
 
-class LogError(ValueError):
-    """A file that is not a run log; the message names it."""
+class Records:
+    """The records of an MCAP file in file order, chunks opened; iteration ends early, with `complete`
+    False and `problem` saying why, where the file is cut short or damaged."""
+
+    def __init__(self, source: str | os.PathLike | BinaryIO) -> None:
+        self.name = str(source) if isinstance(source, str | os.PathLike) else getattr(source, "name", "the log")
+        self._source = source
+        self.complete = True
+        self.problem = ""
+
+    def __iter__(self) -> Iterator[McapRecord]:
+        if isinstance(self._source, str | os.PathLike):
+            try:
+                with open(self._source, "rb") as stream:
+                    yield from self._read(stream)
+            except FileNotFoundError:
+                raise LogError(f"{self.name}: no such file") from None
+            except IsADirectoryError:
+                raise LogError(f"{self.name}: is a directory, not a log") from None
+        else:
+            yield from self._read(self._source)
+
+    def _read(self, stream: BinaryIO) -> Iterator[McapRecord]:
+        reader = StreamReader(stream, emit_chunks=True, validate_crcs=True, record_size_limit=RECORD_LIMIT)
+        seen = 0
+        try:
+            for record in reader.records:
+                seen += 1
+                if isinstance(record, Chunk):
+                    yield from _opened(record)
+                else:
+                    yield record
+        except Exception as error:  # the mcap library raises what it meets: struct, EOF, CRC, zstd, ...
+            if seen == 0:
+                raise LogError(f"{self.name}: not an MCAP file ({_why(error)})") from None
+            self.complete, self.problem = False, _why(error)
+
+
+def _opened(chunk: Chunk) -> list[McapRecord]:
+    if chunk.uncompressed_size > CHUNK_LIMIT:
+        raise ValueError(f"a chunk claims {chunk.uncompressed_size} bytes uncompressed")
+    if chunk.compression == "zstd":  # bounded by the size the chunk declares, checked above
+        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        crc = chunk.uncompressed_crc
+        if len(data) != chunk.uncompressed_size or (crc and zlib.crc32(data) != crc):
+            raise ValueError("a chunk's content does not match its size or CRC")
+        chunk = Chunk(compression="", data=data, message_start_time=chunk.message_start_time,
+                      message_end_time=chunk.message_end_time, uncompressed_crc=0,
+                      uncompressed_size=chunk.uncompressed_size)
+    return breakup_chunk(chunk, validate_crc=True)
+
+
+def _why(error: Exception) -> str:
+    text = str(error) or type(error).__name__
+    return f"{type(error).__name__}: {text}"[:200]
+
+
+def frames(source: str | os.PathLike | BinaryIO, records: Records | None = None) -> Iterator[can.Message]:
+    """The frames of a log (/can/frames) as python-can messages, in the order they were recorded."""
+    stream = records or Records(source)
+    channels: set[int] = set()
+    for item in stream:
+        if isinstance(item, Channel) and item.topic == FRAMES:
+            channels.add(item.id)
+        elif isinstance(item, Message) and item.channel_id in channels:
+            yield message(_json(item, stream.name))
+
+
+def _json(item: Message, name: str) -> Any:
+    try:
+        return json.loads(item.data)
+    except ValueError:
+        raise LogError(f"{name}: a message on {FRAMES} is not JSON: not a log of this bench") from None
+
+
+class McapReader(BinaryIOMessageReader):
+    """The frames of a `.mcap` log as python-can messages, read as they are iterated."""
+
+    def __init__(self, file: str | os.PathLike | BinaryIO, **_python_can_options: object) -> None:
+        super().__init__(file, mode="rb")
+        self.records = Records(typing.cast(BinaryIO, self.file))
+
+    def __iter__(self) -> Iterator[can.Message]:
+        return frames(typing.cast(BinaryIO, self.file), self.records)
 
 
 @dataclass
 class RunLog:
-    frames: list[dict] = field(default_factory=list)  # /can/frames payloads, in order
-    truth: list[dict] = field(default_factory=list)  # /plant/state payloads
+    """What `hil inspect`, replay and the firmware check need of a log."""
+
+    path: Path
+    frames: list[can.Message] = field(default_factory=list)  # in recorded order; empty unless asked for
+    truth: list[dict] = field(default_factory=list)
     topic_counts: Counter = field(default_factory=Counter)
     attachments: dict[str, bytes] = field(default_factory=dict)
+    media_types: dict[str, str] = field(default_factory=dict)
     metadata: dict[str, str] = field(default_factory=dict)
-    complete: bool = True  # False when the file ends before its footer
+    log_times: list[int] = field(default_factory=lambda: [0, 0])  # first and last frame, ns
+    publish_times: list[int] = field(default_factory=lambda: [0, 0])
+    senders: Counter = field(default_factory=Counter)
+    complete: bool = True
+    problem: str = ""
 
     @property
-    def duration(self) -> float:
-        return self.frames[-1]["timestamp"] - self.frames[0]["timestamp"] if len(self.frames) > 1 else 0.0
+    def frame_count(self) -> int:
+        return self.topic_counts[FRAMES]
+
+    def span(self, times: list[int]) -> float:
+        return (times[1] - times[0]) * 1e-9 if self.frame_count > 1 else 0.0
 
 
-def read_run(path: str | Path, topics: tuple[str, ...] = ("/can/frames", "/plant/state")) -> RunLog:
-    log = RunLog()
-    channels: dict[int, str] = {}
-    with open(path, "rb") as stream:
-        try:
-            for record in StreamReader(stream).records:
-                if isinstance(record, Channel):
-                    channels[record.id] = record.topic
-                elif isinstance(record, Message):
-                    topic = channels.get(record.channel_id, "?")
-                    log.topic_counts[topic] += 1
-                    if topic == "/can/frames" and topic in topics:
-                        log.frames.append(json.loads(record.data))
-                    elif topic == "/plant/state" and topic in topics:
-                        log.truth.append(json.loads(record.data))
-                elif isinstance(record, Attachment):
-                    log.attachments[record.name] = record.data
-                elif isinstance(record, Metadata):
-                    log.metadata.update(record.metadata)
-        except (McapError, EOFError, ValueError):
-            log.complete = False  # cut short: everything before the last whole chunk is kept
+def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool = False) -> RunLog:
+    """One pass over a log; the frames (and truth) kept only where asked for. LogError if the file is not
+    a log of this bench; a damaged one reads as far as it is intact (`complete` False, `problem` why)."""
+    log = RunLog(Path(path))
+    stream = Records(path)
+    topics: dict[int, str] = {}
+    for item in stream:
+        if isinstance(item, Channel):
+            topics[item.id] = item.topic
+        elif isinstance(item, Message):
+            topic = topics.get(item.channel_id, "?")
+            log.topic_counts[topic] += 1
+            if topic == FRAMES:
+                fields = _json(item, stream.name)
+                frame = message(fields)
+                log.senders[fields.get("sender", "unknown")] += 1
+                _span(log.log_times, item.log_time, log.frame_count)
+                _span(log.publish_times, item.publish_time, log.frame_count)
+                if keep_frames:
+                    log.frames.append(frame)
+            elif topic == TRUTH and keep_truth:
+                log.truth.append(_json(item, stream.name))
+        elif isinstance(item, Attachment):
+            log.attachments[item.name] = item.data
+            log.media_types[item.name] = item.media_type
+        elif isinstance(item, Metadata):
+            log.metadata.update(item.metadata)
+    log.complete, log.problem = stream.complete, stream.problem
+    if not log.frame_count and not log.topic_counts[TRUTH]:
+        raise LogError(f"{path}: not a run log (no {FRAMES} or {TRUTH} messages)"
+                       + (f"; it ends early: {log.problem}" if log.problem else ""))
     return log
 
 
-def to_can_message(frame: dict) -> can.Message:
-    return can.Message(timestamp=frame["timestamp"], arbitration_id=frame["arbitration_id"],
-                       is_extended_id=frame["is_extended_id"], is_fd=frame["is_fd"],
-                       is_remote_frame=frame["is_remote_frame"], is_error_frame=frame["is_error_frame"],
-                       dlc=frame["dlc"], data=bytes.fromhex(frame["data"]), channel=frame["channel"] or None)
-
-
-class McapReader(MessageReader):
-    """The raw frames of a run.mcap (topic /can/frames) as python-can messages."""
-
-    def __init__(self, file: str | Path, **_python_can_options: object) -> None:
-        self._log = read_run(file, topics=("/can/frames",))
-
-    def __iter__(self) -> Iterator[can.Message]:
-        return (to_can_message(frame) for frame in self._log.frames)
-
-    def stop(self) -> None:
-        """Nothing stays open: the file was read whole on construction."""
+def _span(times: list[int], stamp: int, count: int) -> None:
+    if count == 1:
+        times[0] = stamp
+    times[1] = stamp

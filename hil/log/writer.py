@@ -1,116 +1,199 @@
-"""MCAP recorder: a third node on the bus logging every frame raw and decoded, plus plant truth from the rig.
-JSON messages with JSON-schema channels, so Foxglove opens the file. It is a python-can MessageWriter,
-registered for the `.mcap` suffix, so `python -m can.logger -f run.mcap` writes the same format.
+"""The MCAP log writer, a python-can log format registered for the `.mcap` suffix (so `python -m
+can.logger -f x.mcap`, `can.Logger`, logconvert and the size-rotating logger write it). Every frame goes
+raw to /can/frames; a frame of the ICD also goes decoded to /can/<MESSAGE> when the E2E checks accept it,
+and to /can/rejected with the reason when they do not. The bench adds plant truth (/plant/state), the
+attitude as a foxglove.FrameTransform (/plant/attitude) and events as foxglove.Log (/events).
 
-Chunks are small and each is flushed to the file as soon as it is complete, so a killed process loses at
-most the chunk being filled."""
+JSON with JSON schemas for the bench's own types; the foxglove-sdk's protobuf schemas for the
+well-known ones, so Foxglove plots, lists and draws them. Chunks are small and each is flushed to the
+file as soon as it is complete: a killed writer loses at most the chunk being filled.
+
+Append mode: MCAP cannot be appended to in place (its summary and footer end the file), so an append
+copies the existing log into a new file beside it, goes on writing there, and replaces the old file
+when stopped; killed on the way, the old file is left as it was."""
 
 from __future__ import annotations
 
 import json
+import os
 import threading
+import time
+import typing
+from collections.abc import Callable, Mapping
+from importlib.metadata import version
 from pathlib import Path
+from typing import Any, BinaryIO
 
 import can
-import cantools
-import numpy as np
-from can.io.generic import MessageWriter
+from can.io.generic import BinaryIOMessageWriter
+from foxglove.messages import FrameTransform, Log, LogLevel, Quaternion, Timestamp, Vector3
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
-from hil.icd.codec import DBC_PATH
-
-FRAME_SCHEMA = {"type": "object", "properties": {
-    "timestamp": {"type": "number"}, "arbitration_id": {"type": "integer"}, "is_extended_id": {"type": "boolean"},
-    "is_fd": {"type": "boolean"}, "is_remote_frame": {"type": "boolean"}, "is_error_frame": {"type": "boolean"},
-    "dlc": {"type": "integer"}, "data": {"type": "string", "contentEncoding": "base16"}, "channel": {"type": "string"},
-    "sender": {"type": "string"}}}
-TRUTH_FIELDS = ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied", "voltage_command",
-                "external_torque")
-
+from hil.icd.codec import Codec, Decoded
+from hil.icd.database import database
+from hil.log import record
+from hil.log.reader import Records
+from hil.log.record import ATTITUDE, EVENTS, FRAMES, REJECTED, TRUTH, log_time
 
 CHUNK_BYTES = 16 * 1024
+MEDIA_TYPES = {".dbc": "text/x-dbc", ".xml": "application/xml", ".toml": "application/toml",
+               ".json": "application/json"}
+LEVELS = {"info": LogLevel.Info, "warning": LogLevel.Warning, "error": LogLevel.Error}
+TRUTH_VECTORS = ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied", "voltage_command",
+                 "external_torque")
+TRUTH_SCHEMA = {"type": "object", "title": "plant.State", "properties": {
+    "time": {"type": "number", "description": "s, simulated"},
+    "beta": {"type": "array", "items": {"type": "number"}, "description": "attitude quaternion, scalar first"},
+    **{name: {"type": "array", "items": {"type": "number"}} for name in TRUTH_VECTORS},
+    "saturated": {"type": "array", "items": {"type": "boolean"}}}}
+REJECTED_SCHEMA = {"type": "object", "title": "can.Rejected", "properties": {
+    "timestamp": {"type": "number"}, "arbitration_id": {"type": "integer"}, "name": {"type": "string"},
+    "reason": {"type": "string"}, "data": {"type": "string", "contentEncoding": "base64"}}}
 
 
-def frame_record(msg: can.Message) -> tuple:
-    """What the log keeps of a frame, as a plain tuple (cheap to hand to the writer process)."""
-    return (msg.timestamp, msg.arbitration_id, msg.is_extended_id, msg.is_fd, msg.is_remote_frame,
-            msg.is_error_frame, msg.dlc, bytes(msg.data), str(msg.channel))
+def _signal_schema(message: Any) -> dict:
+    properties = {}
+    for s in message.signals:
+        whole = not s.is_float and float(s.scale).is_integer() and float(s.offset).is_integer()
+        described = " ".join(filter(None, [s.unit and f"[{s.unit}]", s.comment]))
+        if s.choices:
+            described += " (" + ", ".join(f"{k} {v}" for k, v in s.choices.items()) + ")"
+        properties[s.name] = {"type": "integer" if whole else "number", "description": described}
+    return {"type": "object", "title": f"can.{message.name}", "properties": properties}
 
 
-def truth_payload(sample, voltage_command, external_torque) -> dict:
-    """The /plant/state message for one plant sample."""
-    payload = {"time": sample.time, "saturated": list(sample.saturated),
-               "voltage_command": np.asarray(voltage_command, float).tolist(),
-               "external_torque": np.asarray(external_torque, float).tolist()}
-    for name in TRUTH_FIELDS[:8]:
-        payload[name] = np.asarray(getattr(sample, name), float).tolist()
-    return payload
-
-
-class Recorder(MessageWriter):
-    def __init__(self, file: str | Path, metadata: dict[str, str] | None = None,
-                 attachments: dict[str, Path] | None = None, **_python_can_options: object) -> None:
-        self.path = Path(file)
-        self._file = open(self.path, "wb")  # noqa: SIM115 (closed in stop)
-        self._writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="spacecraft-hil")
+class McapWriter(BinaryIOMessageWriter):
+    def __init__(self, file: str | os.PathLike | BinaryIO, append: bool = False,
+                 metadata: Mapping[str, str] | None = None, attachments: Mapping[str, Path] | None = None,
+                 **_python_can_options: object) -> None:
+        self._target: Path | None = None
+        if append and isinstance(file, str | os.PathLike) and Path(file).exists() and Path(file).stat().st_size:
+            self._target = Path(file)
+            file = self._target.with_name(f".{self._target.name}.appending")
+        super().__init__(file, mode="wb")
+        self._writer = Writer(typing.cast(BinaryIO, self.file), chunk_size=CHUNK_BYTES,
+                              compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"spacecraft-hil {version('spacecraft-hil')}")
         self._lock = threading.Lock()
-        self.frames = 0
-        self.db = cantools.database.load_file(str(DBC_PATH))
-        self._senders = {m.frame_id: (m.senders[0] if m.senders else "unknown") for m in self.db.messages}
         self._channels: dict[str, int] = {}
-        self._frame_channel = self._channel("/can/frames", "can.Frame", FRAME_SCHEMA)
-        self._truth_channel = self._channel("/plant/state", "plant.State", {"type": "object", "properties": {
-            "time": {"type": "number"}, **{f: {"type": "array", "items": {"type": "number"}} for f in TRUTH_FIELDS},
-            "saturated": {"type": "array", "items": {"type": "boolean"}}}})
-        for message in self.db.messages:
-            self._channels[message.name] = self._channel(f"/can/{message.name}", f"can.{message.name}", {
-                "type": "object", "properties": {s.name: {"type": "number", "description": s.unit or ""}
-                                                 for s in message.signals}})
-        self._writer.add_metadata("run", metadata or {"source": "python-can logger"})
-        for name, attachment in (attachments or {}).items():
-            self._writer.add_attachment(log_time=0, create_time=0, name=name, media_type="text/plain",
-                                        data=attachment.read_bytes())
+        self._codec = Codec()
+        self._icd_ids = frozenset(m.frame_id for m in database().messages)
+        self._stopped = False
+        self.frames = 0
+        if self._target is not None:
+            self._copy(self._target)
+        self._writer.add_metadata("run", dict(metadata or {"source": "python-can logger"}))
+        for name, path in (attachments or {}).items():
+            self._writer.add_attachment(log_time=0, create_time=time.time_ns(), name=name,
+                                        media_type=MEDIA_TYPES.get(Path(name).suffix, "application/octet-stream"),
+                                        data=Path(path).read_bytes())
 
-    def _channel(self, topic: str, schema_name: str, schema: dict) -> int:
-        schema_id = self._writer.register_schema(schema_name, "jsonschema", json.dumps(schema).encode())
-        return self._writer.register_channel(topic, "json", schema_id)
+    def _channel(self, topic: str, schema_name: str, encoding: str, schema: bytes) -> int:
+        if topic not in self._channels:
+            schema_id = self._writer.register_schema(schema_name, "jsonschema" if encoding == "json" else encoding,
+                                                     schema)
+            self._channels[topic] = self._writer.register_channel(topic, encoding, schema_id)
+        return self._channels[topic]
 
-    def _write(self, channel: int, time_s: float, payload: dict) -> None:
-        stamp = int(time_s * 1e9)
-        self._writer.add_message(channel, log_time=stamp, publish_time=stamp, data=json.dumps(payload).encode())
-        self._file.flush()  # a chunk the writer just completed reaches the disk now, not at the next 8 KB
+    def _json_channel(self, topic: str, schema: Callable[[], dict]) -> int:
+        if topic not in self._channels:
+            kind = schema()
+            return self._channel(topic, kind["title"], "json", json.dumps(kind).encode())
+        return self._channels[topic]
+
+    def _write(self, channel: int, stamp: int, data: bytes, published: int | None = None) -> None:
+        self._writer.add_message(channel, log_time=stamp, publish_time=time.time_ns() if published is None
+                                 else published, data=data)
+        self.file.flush()  # a chunk the writer just completed reaches the disk now, not at the next 8 KB
 
     def on_message_received(self, msg: can.Message) -> None:
-        self.write_frame(*frame_record(msg))
+        self.write_frame(record.values(msg))
 
-    def write_frame(self, timestamp: float, arbitration_id: int, is_extended_id: bool, is_fd: bool,
-                    is_remote_frame: bool, is_error_frame: bool, dlc: int, data: bytes, channel: str) -> None:
-        """One frame, raw on /can/frames and decoded on /can/<MessageName>; the fields of `frame_record`."""
+    def write_frame(self, values: tuple, published: int | None = None) -> None:
+        """One frame given as `record.values(message)`: raw on /can/frames, decoded on its own topic or
+        on /can/rejected."""
+        frame = record.Values(*values)
+        stamp = log_time(frame.timestamp)  # a timestamp that cannot be a log time is refused here
+        fields = record.record(frame)
         with self._lock:
             self.frames += 1
-            self._write(self._frame_channel, timestamp, {
-                "timestamp": timestamp, "arbitration_id": arbitration_id, "is_extended_id": is_extended_id,
-                "is_fd": is_fd, "is_remote_frame": is_remote_frame, "is_error_frame": is_error_frame,
-                "dlc": dlc, "data": data.hex(), "channel": channel,
-                "sender": self._senders.get(arbitration_id, "unknown")})
-            try:
-                definition = self.db.get_message_by_frame_id(arbitration_id)
-                signals = definition.decode(data, decode_choices=False)
-            except (KeyError, ValueError, cantools.database.errors.DecodeError):
-                return  # logged raw; not decodable
-            self._write(self._channels[definition.name], timestamp, {k: float(v) for k, v in signals.items()})
+            self._write(self._json_channel(FRAMES, lambda: record.SCHEMA), stamp, json.dumps(fields).encode(),
+                        published)
+            if frame.arbitration_id not in self._icd_ids or frame.is_extended_id:
+                return  # not a frame of this ICD: kept raw only
+            decoded = self._codec.explain(frame)  # type: ignore[arg-type]
+            if isinstance(decoded, Decoded):
+                definition = database().get_message_by_name(decoded.name)
+                channel = self._json_channel(f"/can/{decoded.name}", lambda: _signal_schema(definition))
+                self._write(channel, stamp, json.dumps(decoded.signals).encode(), published)
+            else:
+                name = database().get_message_by_frame_id(frame.arbitration_id).name
+                self._write(self._json_channel(REJECTED, lambda: REJECTED_SCHEMA), stamp, json.dumps({
+                    "timestamp": frame.timestamp, "arbitration_id": frame.arbitration_id, "name": name,
+                    "reason": decoded, "data": fields["data"]}).encode(), published)
 
-    def write_truth(self, time_s: float, sample, voltage_command, external_torque) -> None:
-        self.write_truth_payload(time_s, truth_payload(sample, voltage_command, external_torque))
-
-    def write_truth_payload(self, time_s: float, payload: dict) -> None:
+    def write_truth(self, stamp_s: float, payload: dict) -> None:
+        """A plant truth record (/plant/state) and the attitude it holds as inertial -> body (/plant/attitude)."""
+        stamp = log_time(stamp_s)
+        b0, b1, b2, b3 = payload["beta"]
+        transform = FrameTransform(timestamp=_timestamp(stamp), parent_frame_id="inertial", child_frame_id="body",
+                                   translation=Vector3(x=0.0, y=0.0, z=0.0),
+                                   rotation=Quaternion(x=b1, y=b2, z=b3, w=b0))
         with self._lock:
-            self._write(self._truth_channel, time_s, payload)
+            self._write(self._json_channel(TRUTH, lambda: TRUTH_SCHEMA), stamp, json.dumps(payload).encode())
+            self._write(self._foxglove_channel(ATTITUDE, FrameTransform), stamp, transform.encode())
+
+    def write_event(self, stamp_s: float, level: str, source: str, text: str) -> None:
+        """A mode transition, a fault, a watchdog trip: a foxglove.Log on /events."""
+        stamp = log_time(stamp_s)
+        event = Log(timestamp=_timestamp(stamp), level=LEVELS[level], message=text, name=source)
+        with self._lock:
+            self._write(self._foxglove_channel(EVENTS, Log), stamp, event.encode())
+
+    def _foxglove_channel(self, topic: str, kind: type) -> int:
+        schema = kind.get_schema()  # type: ignore[attr-defined]
+        return self._channel(topic, schema.name, schema.encoding, schema.data)
+
+    def _copy(self, path: Path) -> None:
+        """The records of an existing log, for append mode; as much as is intact, if it was cut short."""
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, int] = {}
+        for item in Records(path):
+            if isinstance(item, Schema):
+                schemas[item.id] = item
+            elif isinstance(item, Channel) and item.topic not in self._channels:
+                schema = schemas.get(item.schema_id)
+                encoding = schema.encoding if schema else ""
+                schema_id = self._writer.register_schema(schema.name, encoding, schema.data) if schema else 0
+                self._channels[item.topic] = self._writer.register_channel(item.topic, item.message_encoding,
+                                                                           schema_id, dict(item.metadata))
+                channels[item.id] = self._channels[item.topic]
+            elif isinstance(item, Channel):
+                channels[item.id] = self._channels[item.topic]
+            elif isinstance(item, Message) and item.channel_id in channels:
+                self._writer.add_message(channels[item.channel_id], item.log_time, item.data, item.publish_time,
+                                         item.sequence)
+                if channels[item.channel_id] == self._channels.get(FRAMES):
+                    self.frames += 1
+            elif isinstance(item, Attachment):
+                self._writer.add_attachment(item.create_time, item.log_time, item.name, item.media_type, item.data)
+            elif isinstance(item, Metadata):
+                self._writer.add_metadata(item.name, dict(item.metadata))
 
     def stop(self) -> None:
         """Finish the file (python-can's Notifier calls this when it stops); safe to call twice."""
         with self._lock:
-            if not self._file.closed:
+            if self._stopped:
+                return
+            self._stopped = True
+            try:
                 self._writer.finish()
-                self._file.close()
+            finally:
+                self.file.close()
+            if self._target is not None:
+                os.replace(self._target.with_name(f".{self._target.name}.appending"), self._target)
+
+
+def _timestamp(stamp_ns: int) -> Timestamp:
+    return Timestamp(sec=stamp_ns // 1_000_000_000, nsec=stamp_ns % 1_000_000_000)

@@ -3,38 +3,44 @@ frames over in batches; decoding, JSON, MCAP records and zstd run on the other c
 
 Nothing is lost on the way: a full pipe makes the bench wait, the writer reports how many frames it
 wrote and `stop` checks that against the number handed over. If the bench process dies, the writer
-reads to the end of the pipe and finishes the file; it runs in a session of its own, so a Ctrl-C
-meant for the bench does not cut it short."""
+reads to the end of the pipe and finishes the file; it runs in a process group of its own, so a
+Ctrl-C meant for the bench does not cut it short."""
 
 from __future__ import annotations
 
 import contextlib
 import socket
-import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from multiprocessing.connection import Connection
 from pathlib import Path
 
 import can
 
-from hil.log.writer import Recorder, frame_record, truth_payload
+from hil import child_process
+from hil.errors import BenchError
+from hil.icd.database import sender_of
+from hil.log import record
 
 READY = "ready"
 POLL_PERIOD = 0.002  # s; on this VM waking a reader costs the writing side ~50 us per write
+FRAME, TRUTH, EVENT = 0, 1, 2  # what a handed-over item is
 
 
-class RecorderError(RuntimeError):
+class RecorderError(BenchError):
     """The writer process could not start, died, or wrote fewer frames than it was given."""
 
 
 def _serve(pipe: Connection) -> None:
+    from hil.log.writer import McapWriter  # the bench side need not import the MCAP and foxglove libraries
+
     path, metadata, attachments = pipe.recv()
     try:
-        recorder = Recorder(path, metadata, {name: Path(p) for name, p in attachments.items()})
+        writer = McapWriter(path, metadata=metadata, attachments={name: Path(p) for name, p in attachments.items()})
     except OSError as error:
-        pipe.send(f"cannot write {path}: {error}")
+        pipe.send(f"cannot write {path}: {error.strerror or error}")
         return
     pipe.send(READY)
     try:
@@ -48,33 +54,35 @@ def _serve(pipe: Connection) -> None:
                 break
             if batch is None:
                 break
-            for frame, truth in batch:
-                if frame is not None:
-                    recorder.write_frame(*frame)
+            for kind, *item in batch:
+                if kind == FRAME:
+                    writer.write_frame(*item)
+                elif kind == TRUTH:
+                    writer.write_truth(*item)
                 else:
-                    recorder.write_truth_payload(*truth)
+                    writer.write_event(*item)
     finally:
-        recorder.stop()
+        writer.stop()
     with contextlib.suppress(OSError):  # nobody left to tell
-        pipe.send(recorder.frames)
+        pipe.send(writer.frames)
 
 
 class RecorderProcess(can.Listener):
-    """Same interface as Recorder (a python-can Listener plus write_truth and stop); the MCAP file is
-    written by a child process. One batch goes over per plant-truth record, that is once per cycle."""
+    """The recorder node's side: a python-can Listener whose frames, with plant truth and events, go
+    to an MCAP writer in a child process, one batch per plant-truth record (once per cycle)."""
 
     def __init__(self, file: str | Path, metadata: dict[str, str] | None = None,
                  attachments: dict[str, Path] | None = None, timeout: float = 30.0) -> None:
         self.path = Path(file)
         self.frames = 0
+        self.by_sender: Counter = Counter()
         self._timeout = timeout
         self._lock = threading.Lock()
         self._batch: list[tuple] = []
         ours, theirs = socket.socketpair()
-        with theirs:  # a fresh interpreter (no FMU handle, thread or bus), in its own session: Ctrl-C
-            # reaches the bench alone, which then tells the writer to finish
-            self._process = subprocess.Popen([sys.executable, "-m", "hil.log.writer_process", str(theirs.fileno())],
-                                             pass_fds=[theirs.fileno()], start_new_session=True)
+        with theirs:  # a fresh interpreter (no FMU handle, thread or bus)
+            self._process = child_process.start("hil.log.writer_process", [str(theirs.fileno())],
+                                                pass_fds=[theirs.fileno()])
         self._pipe = Connection(ours.detach())
         self._pipe.send((str(self.path), metadata, {name: str(p) for name, p in (attachments or {}).items()}))
         self._ready = False
@@ -84,25 +92,28 @@ class RecorderProcess(can.Listener):
         if not self._ready:
             try:
                 said = self._pipe.recv() if self._pipe.poll(self._timeout) else "no answer"
-            except EOFError:
+            except (EOFError, OSError):
                 said = f"it exited with code {self._process.wait()}"
             if said != READY:
                 self._pipe.close()  # nothing to stop
-                self._process.kill()
-                self._process.wait()
+                child_process.stop(self._process)
                 raise RecorderError(f"the MCAP writer process did not start: {said}")
             self._ready = True
 
     def on_message_received(self, msg: can.Message) -> None:
         with self._lock:
-            self._batch.append((frame_record(msg), None))
+            self._batch.append((FRAME, record.values(msg), time.time_ns()))
             self.frames += 1
+            self.by_sender[sender_of(msg.arbitration_id)] += 1
 
-    def write_truth(self, time_s: float, sample, voltage_command, external_torque) -> None:
-        payload = truth_payload(sample, voltage_command, external_torque)
+    def write_truth(self, stamp: float, payload: dict) -> None:
         with self._lock:
-            self._batch.append((None, (time_s, payload)))
+            self._batch.append((TRUTH, stamp, payload))
             self._hand_over()
+
+    def write_event(self, stamp: float, level: str, source: str, text: str) -> None:
+        with self._lock:
+            self._batch.append((EVENT, stamp, level, source, text))
 
     def _hand_over(self) -> None:
         if self._batch:
@@ -110,7 +121,8 @@ class RecorderProcess(can.Listener):
             try:
                 self._pipe.send(self._batch)
             except OSError as error:
-                raise RecorderError(f"the MCAP writer process is gone ({error}); {self.path} ends early") from error
+                raise RecorderError(f"the MCAP writer process is gone ({error}); {self.path} ends at its last "
+                                    "complete chunk") from error
             self._batch = []
 
     def stop(self) -> None:
@@ -125,9 +137,7 @@ class RecorderProcess(can.Listener):
                 self._pipe.send(None)
                 written = self._pipe.recv() if self._pipe.poll(self._timeout) else None
             self._pipe.close()
-        if written is None:
-            self._process.kill()
-        code = self._process.wait()  # the file is finished once it has answered; it only exits now
+        code = child_process.stop(self._process, timeout=0.0 if written is None else 5.0)
         if written != self.frames:
             raise RecorderError(f"the MCAP writer wrote {written} of {self.frames} frames to {self.path} "
                                 f"(exit code {code})")

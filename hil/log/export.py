@@ -1,0 +1,52 @@
+"""`hil export`: a log's frames in any format python-can writes (ASC, BLF, CSV, SQLite, canutils, TRC,
+text, and the plug-ins), chosen by --format or the output's suffix."""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+
+import can
+from can.io.logger import MESSAGE_WRITERS, _update_writer_plugins
+
+from hil.log.reader import RunLog
+from hil.log.record import LogError
+
+
+def formats() -> dict[str, type]:
+    _update_writer_plugins()
+    return {suffix.lstrip("."): writer for suffix, writer in MESSAGE_WRITERS.items()}
+
+
+def export(log: RunLog, source: Path, fmt: str | None, out: Path | None, channel: int = 1) -> Path:
+    """Write the log's frames to `out` (default beside the source, with the format's suffix). Channel
+    numbers in formats that number channels (ASC, BLF, TRC) are `channel`, not digits read off the
+    recorded bus name. Never overwrites its own source."""
+    known = formats()
+    suffix = out.suffix.lower().lstrip(".") if out is not None and out.suffix else None
+    if fmt is not None and suffix is not None and fmt.lower() != suffix:
+        raise LogError(f"--format {fmt} but --out {out} ends in .{suffix}: say one format")
+    chosen = (fmt or suffix or "").lower()
+    if chosen not in known:
+        raise LogError(f"--format: one of {', '.join(sorted(known))} (or an --out with one of those suffixes), "
+                       f"got {fmt or out}")
+    target = out or source.with_suffix(f".{chosen}")
+    if target.exists() and target.resolve() == source.resolve():
+        raise LogError(f"{target}: is the log being exported; choose another --out")
+    writer_class = known[chosen]
+    options = {}
+    default = inspect.signature(writer_class).parameters.get("channel")
+    if default is not None and isinstance(default.default, int):
+        options["channel"] = channel
+    try:
+        writer = can.Logger(str(target), **options)
+    except (ImportError, NotImplementedError) as error:
+        raise LogError(f"cannot write .{chosen} here: {error}") from None
+    except OSError as error:
+        raise LogError(f"cannot write {target}: {error.strerror}") from None
+    with writer:
+        for frame in log.frames:
+            if "channel" in options:
+                frame.channel = None  # the format's own numbering, not the bus name's trailing digits
+            writer.on_message_received(frame)
+    return target

@@ -7,14 +7,14 @@ import time
 from pathlib import Path
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
-from hil.flight.node import autopilot_config
+from hil.flight.config import autopilot_config
 from hil.plant.build import build_fmu
 from hil.plant.plant import Plant
-from hil.runner import plant_parameters
-from hil.scenario import load_scenario
+from hil.plant.parameters import plant_parameters
+from hil.scenario import library, load_scenario
 
 REPEATS = 5  # the machine is shared: the best run is the firmware's cost, the median what noise adds
-PAPER = load_scenario(Path(__file__).parents[1] / "scenarios" / "vadali_junkins_100deg.toml")
+PAPER = load_scenario(library()["vadali_junkins_100deg"])
 
 
 def closed_loop_measurements(config: AutopilotConfig) -> list[Measurement]:

@@ -1,29 +1,32 @@
 """The paper's scenario through the whole bench: real-time factor per bus mode, wall time against the
 bare cost of the same work (FMU steps alone plus firmware steps alone) and against the cost of its
-frames alone (encode, virtual bus, decode: what the two required libraries charge), and real-time
-pacing at 100 Hz. All figures come from one run of this script, side by side; each timed figure is the
-best of --repeat runs (the least disturbed by this noisy machine), after one warm-up run."""
+frames alone (encode, virtual bus, decode: what the two required libraries charge), `hil run` as a
+whole process against its own loop (start-up, imports, plots), and real-time pacing at 100 Hz beside a
+bare pacing loop measured in the same run. Each timed figure is the best of --repeat runs (the least
+disturbed by this noisy machine), after one warm-up run."""
 
 import argparse
-import dataclasses
+import json
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import can
 import numpy as np
 
 from firmware_model.autopilot import Autopilot, Measurement
-from hil.flight.node import autopilot_config
-from hil.icd.bus import bus_config, open_bus
+from hil.flight.config import autopilot_config
+from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, close_bus, open_bus, virtual_config
 from hil.icd.codec import Codec
 from hil.log.reader import read_run
 from hil.plant.build import build_fmu
+from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant
-from hil.runner import plant_parameters, run_scenario
-from hil.scenario import load_scenario
+from hil.runner import run_scenario
+from hil.scenario import library, load_scenario
 
-PAPER = Path(__file__).parents[1] / "scenarios" / "vadali_junkins_100deg.toml"
+PAPER = library()["vadali_junkins_100deg"]
 
 
 def bare_cost(scenario) -> tuple[float, float]:
@@ -32,7 +35,7 @@ def bare_cost(scenario) -> tuple[float, float]:
     fmu_time = firmware_time = 0.0
     with Plant(build_fmu(), plant_parameters(scenario), step=scenario.period) as plant:
         sample = plant.sample()
-        for k in range(round(scenario.duration / scenario.period)):
+        for k in range(scenario.cycles):
             start = time.perf_counter()
             command = autopilot.step(Measurement(k * scenario.period, sample.gyro, sample.tach, sample.st_beta))
             middle = time.perf_counter()
@@ -47,12 +50,8 @@ def frames_alone(log_path: Path) -> float:
     sent on a virtual bus with two other nodes (the receiver and the recorder), received by both and
     decoded by the receiver. No plant, no firmware, no MCAP. Returns seconds."""
     reader = Codec()
-    frames = []
-    for frame in read_run(log_path).frames:
-        decoded = reader.decode(can.Message(arbitration_id=frame["arbitration_id"], data=bytes.fromhex(frame["data"]),
-                                             is_extended_id=False))
-        frames.append((decoded.name, decoded.signals))
-    config = bus_config("virtual")
+    frames = [(d.name, d.signals) for f in read_run(log_path).frames if (d := reader.decode(f))]
+    config = virtual_config()
     sender, receiver, recorder = (open_bus(config) for _ in range(3))
     tx, rx = Codec(), Codec()
     start = time.perf_counter()
@@ -62,8 +61,16 @@ def frames_alone(log_path: Path) -> float:
         recorder.recv(timeout=0)
     elapsed = time.perf_counter() - start
     for bus in (sender, receiver, recorder):
-        bus.shutdown()
+        close_bus(bus)
     return elapsed
+
+
+def whole_process(out: Path) -> tuple[float, float]:
+    """`hil run` of the paper's scenario as a user starts it: (process wall time, its loop's wall time)."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "hil", "run", str(PAPER), "--out", str(out)], check=True,
+                   capture_output=True)
+    return time.perf_counter() - start, json.loads((out / "summary.json").read_text())["wall_time_s"]
 
 
 def machine_jitter(seconds: float, period: float, busy: float) -> tuple[float, float, float, int]:
@@ -97,19 +104,22 @@ def main() -> None:
     print(f"bare cost of {scenario.duration:.0f} s at {scenario.autopilot.rate_hz:.0f} Hz: FMU {fmu_time:.3f} s + "
           f"firmware {firmware_time:.3f} s = {bare:.3f} s ({scenario.duration / bare:.0f}x real time)")
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in ("virtual", "processes"):
-            run_scenario(scenario, Path(tmp) / "warm-up", bus_mode=mode)
-            summary = min((run_scenario(scenario, Path(tmp) / mode, bus_mode=mode).summary
+        for mode in (VIRTUAL, PROCESSES):
+            run_scenario(scenario, Path(tmp) / "warm-up", bus=BusChoice(mode))
+            summary = min((run_scenario(scenario, Path(tmp) / mode, bus=BusChoice(mode)).summary
                            for _ in range(args.repeat)), key=lambda s: s["wall_time_s"])
             wall = summary["wall_time_s"]
             print(f"{mode:9s}: wall {wall:.3f} s, {summary['real_time_factor']:6.1f}x real time, "
                   f"{wall / bare:5.1f}x the bare cost, {summary['frames_logged']} frames recorded")
-        frames = min(frames_alone(Path(tmp) / "virtual" / "run.mcap") for _ in range(args.repeat))
+        frames = min(frames_alone(Path(tmp) / VIRTUAL / "run.mcap") for _ in range(args.repeat))
         print(f"the same {summary['frames_logged']} frames alone (encode, virtual bus to two nodes, decode): "
               f"{frames:.3f} s; with the bare cost {bare + frames:.3f} s = {(bare + frames) / bare:.1f}x the bare cost")
-        fast = dataclasses.replace(scenario, duration=args.realtime_seconds,
-                                   autopilot=dataclasses.replace(scenario.autopilot, rate_hz=100.0),
-                                   bus=dataclasses.replace(scenario.bus, pacing="realtime"))
+        process, loop = min((whole_process(Path(tmp) / f"cli{k}") for k in range(args.repeat)),
+                            key=lambda pair: pair[0] - pair[1])
+        print(f"`hil run` as a whole process: {process:.3f} s, of which its loop {loop:.3f} s: "
+              f"{process - loop:.3f} s beyond the loop (start-up, imports, FMU check, report and plots)")
+        fast = scenario.with_values({"duration": args.realtime_seconds, "autopilot.rate_hz": 100.0,
+                                     "bus.pacing": "realtime"})
         summary = run_scenario(fast, Path(tmp) / "realtime").summary
         busy = 0.3 * fast.period  # about what one bench cycle costs at 100 Hz
         b50, b99, bworst, bmisses = machine_jitter(args.realtime_seconds, fast.period, busy)
@@ -117,9 +127,9 @@ def main() -> None:
         l50, l99, lmax = summary["command_latency_ms_p50_p99_max"]
         print(f"real time, 100 Hz, {args.realtime_seconds:.0f} s: cycle jitter p50 {p50:.3f} ms, p99 {p99:.3f} ms, "
               f"max {worst:.3f} ms; deadline misses {summary['deadline_misses']}; command latency p50 {l50:.3f} ms, "
-              f"p99 {l99:.3f} ms, max {lmax:.3f} ms; terminal error {summary['terminal_attitude_error_rad']:.2e} rad")
+              f"p99 {l99:.3f} ms, max {lmax:.3f} ms")
         print(f"machine floor (pacing loop alone, 3 ms of work per 10 ms): jitter p50 {b50:.3f} ms, p99 {b99:.3f} ms, "
-              f"max {bworst:.3f} ms; deadline misses {bmisses}")
+              f"max {bworst:.3f} ms; deadline misses {bmisses}; bench p99 / floor p99 = {p99 / b99:.1f}")
 
 
 if __name__ == "__main__":

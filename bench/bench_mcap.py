@@ -1,5 +1,5 @@
-"""Recorder throughput during a run and replay throughput as fast as possible, beside the raw mcap
-writer's throughput on the same frames, all measured in this one run."""
+"""The MCAP writer's capacity and replay throughput as fast as possible, beside the raw mcap writer's
+throughput on the same frames, all measured in this one run."""
 
 import io
 import json
@@ -10,39 +10,41 @@ from pathlib import Path
 import can
 from mcap.writer import CompressionType, Writer
 
-from hil.log.reader import read_run, to_can_message
+from hil.icd.bus import close_bus, virtual_config
+from hil.log import record
+from hil.log.reader import read_run
 from hil.log.replay import play
-from hil.log.writer import CHUNK_BYTES, Recorder
+from hil.log.writer import CHUNK_BYTES, McapWriter
 from hil.runner import run_scenario
-from hil.scenario import load_scenario
-
-PAPER = Path(__file__).parents[1] / "scenarios" / "vadali_junkins_100deg.toml"
+from hil.scenario import library, load_scenario
 
 
-def raw_writer_rate(frames: list[dict]) -> float:
+def raw_writer_rate(frames: list[can.Message]) -> float:
+    """The mcap library alone, writing each frame's record as JSON on one channel."""
+    records = [record.record(record.Values(*record.values(f))) for f in frames]
     writer = Writer(io.BytesIO(), chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
     writer.start()
     channel = writer.register_channel("/can/frames", "json", writer.register_schema("f", "jsonschema", b"{}"))
     start = time.perf_counter()
-    for k, frame in enumerate(frames):
-        writer.add_message(channel, log_time=k, publish_time=k, data=json.dumps(frame).encode())
+    for k, fields in enumerate(records):
+        writer.add_message(channel, log_time=k, publish_time=k, data=json.dumps(fields).encode())
     writer.finish()
     return len(frames) / (time.perf_counter() - start)
 
 
-def recorder_capacity(frames: list[dict], path: Path) -> float:
-    """The recorder fed directly, as fast as it can take frames: raw, decoded, flushed per chunk."""
-    recorder = Recorder(path)
-    messages = [to_can_message(frame) for frame in frames]
+def writer_capacity(frames: list[can.Message], path: Path) -> float:
+    """Our writer fed directly, as fast as it takes frames: raw, E2E-checked and decoded, flushed per chunk."""
+    writer = McapWriter(path)
     start = time.perf_counter()
-    for message in messages:
-        recorder.on_message_received(message)
-    recorder.stop()
-    return len(messages) / (time.perf_counter() - start)
+    for frame in frames:
+        writer.on_message_received(frame)
+    writer.stop()
+    return len(frames) / (time.perf_counter() - start)
 
 
-def replay_rate(frames: list[dict]) -> float:
-    sender, receiver = can.Bus(interface="virtual", channel="bench"), can.Bus(interface="virtual", channel="bench")
+def replay_rate(frames: list[can.Message]) -> float:
+    config = virtual_config("bench")
+    sender, receiver = can.Bus(**config), can.Bus(**config)
     start = time.perf_counter()
     sent = 0
     for chunk in range(0, len(frames), 500):  # drain as we go: a virtual bus blocks when a queue is full
@@ -50,23 +52,21 @@ def replay_rate(frames: list[dict]) -> float:
         while receiver.recv(timeout=0) is not None:
             pass
     rate = sent / (time.perf_counter() - start)
-    sender.shutdown()
-    receiver.shutdown()
+    close_bus(sender)
+    close_bus(receiver)
     return rate
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        summary = run_scenario(load_scenario(PAPER), Path(tmp)).summary
+        run_scenario(load_scenario(library()["vadali_junkins_100deg"]), Path(tmp))
         frames = read_run(Path(tmp) / "run.mcap").frames
-        capacity = recorder_capacity(frames, Path(tmp) / "capacity.mcap")
-    recorder = summary["frames_logged"] / summary["wall_time_s"]
+        capacity = writer_capacity(frames, Path(tmp) / "capacity.mcap")
     raw = raw_writer_rate(frames)
     replay = replay_rate(frames)
-    print(f"recorder during the paper's run: {recorder:9.0f} frames/s (raw + decoded + plant truth)")
-    print(f"recorder alone, same frames:     {capacity:9.0f} frames/s")
-    print(f"raw mcap writer, same frames:    {raw:9.0f} frames/s (recorder alone / raw {capacity / raw:.2f})")
-    print(f"replay as fast as possible:      {replay:9.0f} frames/s onto a virtual bus with a receiver")
+    print(f"our writer, the paper's {len(frames)} frames: {capacity:9.0f} frames/s (raw + E2E check + decoded)")
+    print(f"raw mcap writer, same frames:       {raw:9.0f} frames/s (ours / raw {capacity / raw:.2f})")
+    print(f"replay as fast as possible:         {replay:9.0f} frames/s onto a virtual bus with a receiver")
 
 
 if __name__ == "__main__":

@@ -72,24 +72,31 @@ class Measurement:
     attitude: np.ndarray | None  # a fresh star-tracker quaternion, scalar first
 
 
-@dataclass
+def _zero() -> np.ndarray:
+    return np.zeros(3)
+
+
+@dataclass(kw_only=True)
 class Command:
-    voltages: np.ndarray
-    torque: np.ndarray
+    """What one control step decided: the wheel voltages, and for telemetry the state it acted on."""
+
     mode: Mode
-    saturated: np.ndarray
     replans: int
     t_final: float
-    x1: np.ndarray
-    x2: np.ndarray
-    x1_nominal: np.ndarray
-    x2_nominal: np.ndarray
-    u_nominal: np.ndarray
-    u_correction: np.ndarray
-    events: list[str]
+    voltages: np.ndarray = field(default_factory=_zero)
+    torque: np.ndarray = field(default_factory=_zero)
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=bool))
+    x1: np.ndarray = field(default_factory=_zero)
+    x2: np.ndarray = field(default_factory=_zero)
+    x1_nominal: np.ndarray = field(default_factory=_zero)
+    x2_nominal: np.ndarray = field(default_factory=_zero)
+    u_nominal: np.ndarray = field(default_factory=_zero)
+    u_correction: np.ndarray = field(default_factory=_zero)
+    events: list[str] = field(default_factory=list)
 
 
 ZERO = np.zeros(3)
+ZERO.flags.writeable = False  # shared: nothing may write into it
 BRAKING_MARGINS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # gamma0 kept during a detumble, tried in turn
 
 
@@ -111,6 +118,11 @@ class Autopilot:
         self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
         self._hold = regulator_gain(config.period, config.hold_bandwidth)
 
+    @property
+    def _momentum(self) -> np.ndarray:
+        assert self.h_inertial is not None, "h^I is measured at acquisition, before any guidance"
+        return self.h_inertial
+
     def _transition(self, mode: Mode, time: float, reason: str) -> None:
         self.events.append(f"t={time:.3f} s {self.mode.name} -> {mode.name}: {reason}")
         self.mode = mode
@@ -119,8 +131,8 @@ class Autopilot:
         self.events.append(f"t={time:.3f} s {message}")
 
     def _idle(self) -> Command:
-        return Command(ZERO.copy(), ZERO.copy(), self.mode, self.saturated.copy(), self.replans, self.t_final,
-                       ZERO, ZERO, ZERO, ZERO, ZERO, ZERO, self._take_events())
+        return Command(mode=self.mode, replans=self.replans, t_final=self.t_final, saturated=self.saturated.copy(),
+                       events=self._take_events())
 
     def _take_events(self) -> list[str]:
         events, self.events = self.events, []
@@ -149,6 +161,7 @@ class Autopilot:
         if self._last_gyro is None or self._missing >= cfg.sensor_timeout:
             return self._idle()
         gyro, tach = self._last_gyro, self._last_tach
+        assert tach is not None  # set with the gyro
         self._propagate_attitude(m, gyro)
         if self.attitude is None:
             return self._idle()
@@ -174,8 +187,9 @@ class Autopilot:
             self._transition(Mode.SAFE, m.time, "the control law produced a non-finite voltage")
             return self._idle()
         self._saturation(m.time, clamped, x1, x2, gamma, omega)
-        return Command(volts, tau, self.mode, clamped, self.replans, self.t_final, x1, x2, x1_nom, x2_nom, u_nom, du,
-                       self._take_events())
+        return Command(mode=self.mode, replans=self.replans, t_final=self.t_final, voltages=volts, torque=tau,
+                       saturated=clamped, x1=x1, x2=x2, x1_nominal=x1_nom, x2_nominal=x2_nom, u_nominal=u_nom,
+                       u_correction=du, events=self._take_events())
 
     def _acquire(self, time: float, gamma: np.ndarray, omega: np.ndarray, tach: np.ndarray) -> bool:
         cfg = self.config
@@ -238,6 +252,7 @@ class Autopilot:
             if time > generator.time:
                 generator.advance(time - generator.time)
             return generator.x1.copy(), generator.x2.copy(), generator.u.copy()
+        assert self.nominal is not None  # planned at acquisition, before any guidance
         return self.nominal.state(time)
 
     def _torque(self, gamma: np.ndarray, omega: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -247,7 +262,7 @@ class Autopilot:
             x1, x2 = to_transformed(gamma, omega)
             half = cfg.period / 2
             gamma, omega = to_physical(x1 + x2 * half + u * half**2 / 2, x2 + u * half)
-        return u_to_torque(gamma, omega, u, cfg.J, self.h_inertial)
+        return u_to_torque(gamma, omega, u, cfg.J, self._momentum)
 
     def _saturation(self, time: float, clamped: np.ndarray, x1: np.ndarray, x2: np.ndarray, gamma: np.ndarray,
                     omega: np.ndarray) -> None:
@@ -265,7 +280,7 @@ class Autopilot:
         """Restart from the measured state with a minimum-jerk profile whose torque starts and ends at
         zero, stretched until the wheels can follow it."""
         cfg = self.config
-        start_u = torque_to_u(gamma, omega, ZERO, cfg.J, self.h_inertial)
+        start_u = torque_to_u(gamma, omega, ZERO, cfg.J, self._momentum)
         duration = max(self.t_final - time, 4 * cfg.period)
         for _ in range(12):
             plan = Trajectory((quintic(time, time + duration, (x1, x2, start_u), (ZERO, ZERO, ZERO)),))
@@ -290,8 +305,8 @@ class Autopilot:
             if scalar_part(x1) <= cfg.min_gamma0:
                 return False
             gamma, omega = to_physical(x1, x2)
-            tau = u_to_torque(gamma, omega, u, cfg.J, self.h_inertial)
-            Omega = (body_momentum(gamma, self.h_inertial) - cfg.I0 @ omega) / cfg.wheels.IA
+            tau = u_to_torque(gamma, omega, u, cfg.J, self._momentum)
+            Omega = (body_momentum(gamma, self._momentum) - cfg.I0 @ omega) / cfg.wheels.IA
             if np.any(np.abs(tau) > margin * cfg.wheels.available_torque(Omega, tau)):
                 return False
         return True

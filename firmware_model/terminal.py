@@ -53,7 +53,6 @@ class SingularityReport:
 
     extrema_times: tuple[float, ...]
     min_gamma0: float
-    complex_roots: bool
 
     def safe(self, margin: float) -> bool:
         return self.min_gamma0 > margin
@@ -65,11 +64,11 @@ def singularity_test(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end
     q = 3 * gamma / T**2 + gamma_dot / T
     a, b, c = 3 * p @ p, 5 * p @ q, 2 * q @ q  # Eq. C1 in sigma = tf - t
     disc = b * b - 4 * a * c
-    complex_roots = disc < 0 or a == 0  # Eq. C4: cos^2(p, q) < 24/25
+    complex_roots = disc < 0 or a == 0  # Eq. C4: cos^2(p, q) < 24/25: no extremum, the test passes vacuously
     sigmas = [] if complex_roots else [(-b + sign * np.sqrt(disc)) / (2 * a) for sign in (1, -1)]
     inside = sorted(end - s for s in sigmas if 0 < s < T)
     norms = [gamma @ gamma] + [float(np.sum((s**3 * p + s**2 * q) ** 2)) for s in (end - t for t in inside)]  # Eq. C3
-    return SingularityReport(tuple(inside), float(np.sqrt(max(0.0, 1.0 - max(norms)))), complex_roots)
+    return SingularityReport(tuple(inside), float(np.sqrt(max(0.0, 1.0 - max(norms)))))
 
 
 def detumble_first(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: float,

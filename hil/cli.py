@@ -1,35 +1,76 @@
-"""The `hil` command: a thin shell over the bench's library."""
+"""The `hil` command: a thin shell over the bench's library.
+
+Exit codes (hil.errors): 0 passed, 1 a criterion failed, 2 bad input (one line naming the file and the
+field or option), 3 internal error (one line; the traceback in a file it names), 130 interrupted (Ctrl-C),
+143 terminated (SIGTERM). Environment: HIL_CACHE_DIR (where FMUs are built and unpacked; default the user
+cache directory), HIL_MAX_CYCLES (the run-length limit, default 200 000 cycles), and python-can's own
+CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG and ~/.canrc for commands that face a bus."""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import logging
+import signal
 import sys
-from collections import Counter
+import tempfile
+import traceback
+import typing
 from pathlib import Path
 
-from hil.icd.bus import BusSetupError
-from hil.log.reader import LogError
-from hil.log.writer_process import RecorderError
-from hil.plant.build import FmuBuildError, build_fmu
-from hil.scenario import Scenario, ScenarioError, load_scenario
+import can.cli
+
+from hil import errors
+from hil.icd.bus import BusChoice, choice_from_options, parse_bus, python_can_default
+
+log = logging.getLogger("hil")
 
 
-def _fmu_build(args: argparse.Namespace) -> int:
-    print("building Spacecraft.fmu from fmu/ (cached by source hash)", file=sys.stderr)
-    print(build_fmu(force=args.force))
-    return 0
+class Terminated(BaseException):
+    """SIGTERM: unwinds like Ctrl-C, so every run finishes its log and stops its helper processes."""
 
 
-def _positive(text: str) -> float:
-    """An argparse type: a finite number above zero."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+class Parser(argparse.ArgumentParser):
+    """Usage mistakes are bad input like any other: one line, exit 2."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        raise errors.BadInputError(f"{self.prog}: {message} (see {self.prog} --help)")
+
+
+def _number(low: float, high: float):
+    """An argparse type: a finite number in [low, high]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be a number from {low:g} to {high:g}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _bus(args: argparse.Namespace, fallback: bool) -> BusChoice | None:
+    """--bus, else python-can's options (-i, -c, ...); with `fallback`, else python-can's own configuration."""
+    if getattr(args, "bus", None):
+        return parse_bus(args.bus)
+    choice = choice_from_options(vars(args))
+    if choice is None and fallback:
+        return python_can_default()
+    return choice
+
+
+def _progress():
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                    console=Console(stderr=True), transient=True)
 
 
 def _shown(value: object) -> str:
@@ -40,66 +81,89 @@ def _shown(value: object) -> str:
     return str(value)
 
 
-def _autopilot(args: argparse.Namespace) -> int:
-    from hil.flight.hosts import serve_autopilot
-    from hil.icd.bus import bus_config
+def _fmu_build(args: argparse.Namespace) -> int:
+    from hil.plant.build import build_fmu
 
-    return serve_autopilot(load_scenario(args.scenario), bus_config(args.bus))
+    print("building Spacecraft.fmu (cached by source hash)", file=sys.stderr)
+    print(build_fmu(force=args.force))
+    return errors.PASSED
 
 
-def _overridden(scenario: Scenario, args: argparse.Namespace) -> Scenario:
-    """The scenario with the command line's --pacing and --duration, where given."""
+def _scenario(args: argparse.Namespace):
+    from hil.scenario import find_scenario, load_scenario
+
+    path = find_scenario(args.scenario)
+    scenario = load_scenario(path)
+    overrides: dict[str, object] = {}
     if args.duration is not None:
-        scenario = dataclasses.replace(scenario, duration=args.duration)
+        overrides["duration"] = args.duration
     if args.pacing is not None:
-        scenario = dataclasses.replace(scenario, bus=dataclasses.replace(scenario.bus, pacing=args.pacing))
-    return scenario
+        overrides["bus.pacing"] = args.pacing
+    return (scenario.with_values(overrides, str(path)) if overrides else scenario), path
+
+
+def _list() -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from hil.scenario import library, load_scenario
+
+    table = Table(title="scenario library (hil run NAME)")
+    table.add_column("name", no_wrap=True)
+    table.add_column("description")
+    for name, path in library().items():
+        table.add_row(name, load_scenario(path).description)
+    Console().print(table)
+    return errors.PASSED
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.list:
+        return _list()
+    if not args.scenario:
+        raise errors.BadInputError("hil run: give a scenario file or library name (or --list)")
     from rich.console import Console
-    from rich.progress import Progress
     from rich.table import Table
 
+    from hil.outdir import claimed
     from hil.report import write_report
     from hil.runner import run_scenario
 
-    scenario = _overridden(load_scenario(args.scenario), args)
+    scenario, path = _scenario(args)
     out = Path(args.out or Path("runs") / scenario.name)
-    console = Console(stderr=True)
-    build_fmu()
-    with Progress(console=console, transient=True) as bar:
-        task = bar.add_task(f"{scenario.name}", total=round(scenario.duration / scenario.period))
-        result = run_scenario(scenario, out, bus_mode=args.bus, external_autopilot=args.external,
-                              progress=lambda k, n: bar.update(task, completed=k))
+    args.error_dir = out
+    with claimed(out), _progress() as bar:
+        task = bar.add_task(scenario.name, total=scenario.cycles)
+        result = run_scenario(scenario, out, bus=_bus(args, fallback=args.external), external=args.external,
+                              source=path, progress=lambda k, n: bar.update(task, completed=k))
+        write_report(result, scenario, out)
     summary = result.summary
-    write_report(result, scenario, out)
-    table = Table(title=f"{scenario.name}: {'PASS' if summary['passed'] else 'FAIL'}")
+    table = Table(title=f"{scenario.name}: {summary['status'].upper()}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
     for key, value in summary.items():
-        if key not in ("failures", "rejected_by_reason"):
+        if key not in ("failures", "rejected_by_reason", "passed", "status"):
             table.add_row(key, _shown(value))
     Console().print(table)
-    for event in result.events:
-        print(event)
+    for t, who, text in result.events:
+        print(f"t={t:.3f} s [{who}] {text}")
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
     print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
-    return 0 if summary["passed"] else 1
+    return errors.PASSED if summary["passed"] else errors.FAILED
 
 
 def _suite(args: argparse.Namespace) -> int:
     from rich.console import Console
-    from rich.progress import Progress
     from rich.table import Table
 
+    from hil.report import write_atomically
     from hil.suite import ERROR, FAIL, PASS, junit_xml, run_suite, scenario_files
 
     files = scenario_files([Path(p) for p in args.paths])
     out = Path(args.out)
-    build_fmu()
-    with Progress(console=Console(stderr=True), transient=True) as bar:
+    args.error_dir = out
+    with _progress() as bar:
         suite = bar.add_task("suite", total=len(files))
         run = bar.add_task("", total=1)
 
@@ -107,7 +171,7 @@ def _suite(args: argparse.Namespace) -> int:
             bar.update(suite, completed=index)
             bar.reset(run, total=cycles, description=name)
 
-        verdicts = run_suite(files, out, bus_mode=args.bus, started=started,
+        verdicts = run_suite(files, out, bus=_bus(args, fallback=False), started=started,
                              progress=lambda k, n: bar.update(run, completed=k))
     table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == PASS for v in verdicts)} passed")
     table.add_column("scenario", no_wrap=True)
@@ -116,7 +180,7 @@ def _suite(args: argparse.Namespace) -> int:
         table.add_column(column, justify="right")
     for v in verdicts:
         s = v.summary or {}
-        table.add_row(v.name, v.status.upper(), *(f"{s[k]:.3g}" if k in s else "-" for k in (
+        table.add_row(v.name, v.status.upper(), *(f"{s[k]:.3g}" if s.get(k) is not None else "-" for k in (
             "terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm")),
             f"{v.wall_time_s:.2f}")
     Console().print(table)
@@ -124,184 +188,211 @@ def _suite(args: argparse.Namespace) -> int:
         if v.message:
             print(f"{v.status.upper()} {v.name}: {v.message}")
     if args.junit:
-        Path(args.junit).write_text(junit_xml(verdicts))
+        write_atomically(Path(args.junit), junit_xml(verdicts).encode())
         print(f"wrote {args.junit}")
     print(f"runs in {out}")
     statuses = {v.status for v in verdicts}
-    return 2 if ERROR in statuses else 1 if FAIL in statuses else 0
+    return errors.BAD_INPUT if ERROR in statuses else errors.FAILED if FAIL in statuses else errors.PASSED
 
 
-def _replay(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import Progress
+def _autopilot(args: argparse.Namespace) -> int:
+    from hil.flight.process import serve_autopilot
+    from hil.scenario import find_scenario, load_scenario
+    from hil.topology import bus_config
 
-    from hil.icd.bus import bus_config, open_bus
+    choice = _bus(args, fallback=True)
+    assert choice is not None
+    with bus_config(choice) as config:
+        serve_autopilot(load_scenario(find_scenario(args.scenario)), config)
+    return errors.PASSED
+
+
+def _read_log(path: str, keep_truth: bool = False):
     from hil.log.reader import read_run
-    from hil.log.replay import check_firmware, play
 
-    log = _read_log(args.log, read_run)
-    if args.check_firmware:
-        compared, difference = check_firmware(log)
-        if difference:
-            print(f"FAIL: {difference} ({compared} autopilot frames matched before it)")
-            return 1
-        print(f"PASS: all {compared} autopilot frames equal the recording, bit for bit")
-        return 0
-    if not args.bus:
-        raise BusSetupError("replay needs --bus (or --check-firmware)")
-    frames = [f for f in log.frames if args.sender is None or f["sender"] == args.sender]
-    speed = None if args.as_fast_as_possible else args.speed
-    bus = open_bus(bus_config(args.bus))
-    try:
-        with Progress(console=Console(stderr=True), transient=True) as bar:
-            task = bar.add_task("replaying", total=len(frames))
-            sent = play(frames, bus, speed, progress=lambda n: bar.update(task, completed=n))
-    finally:
-        bus.shutdown()
-    print(f"replayed {sent} frames onto {args.bus}")
-    return 0
-
-
-def _read_log(path: str, read_run):
-    if not Path(path).is_file():
-        raise LogError(f"{path}: no such file")
-    log = read_run(path)
-    if not log.frames and not log.truth:
-        raise LogError(f"{path}: not a run log (no /can/frames or /plant/state messages)")
+    log = read_run(path, keep_truth=keep_truth)
     if not log.complete:
-        print(f"warning: {path} ends before its footer (a killed run); read {len(log.frames)} frames",
+        print(f"warning: {path} is damaged or cut short ({log.problem}); read {log.frame_count} frames before that",
               file=sys.stderr)
     return log
 
 
+def _damaged(log) -> int:
+    """Work done on what was intact still reports the damage: exit 2."""
+    return errors.PASSED if log.complete else errors.BAD_INPUT
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from hil.icd.bus import close_bus, open_bus
+    from hil.log.replay import play
+    from hil.topology import bus_config
+
+    log = _read_log(args.log)
+    if args.check_firmware:
+        from hil.flight.regression import check_firmware
+
+        compared, difference = check_firmware(log)
+        if difference:
+            print(f"FAIL: {difference} ({compared} autopilot frames matched before it)")
+            return errors.FAILED
+        print(f"PASS: all {compared} autopilot frames equal the recording, bit for bit")
+        return _damaged(log)
+    choice = _bus(args, fallback=True)
+    assert choice is not None
+    from hil.icd.database import sender_of
+
+    frames = [f for f in log.frames if args.sender is None or sender_of(f.arbitration_id) == args.sender]
+    speed = None if args.as_fast_as_possible else args.speed
+    with bus_config(choice) as config:
+        bus = open_bus(config)
+        try:
+            with _progress() as bar:
+                task = bar.add_task("replaying", total=len(frames))
+                sent = play(frames, bus, speed, progress=lambda n: bar.update(task, completed=n))
+        finally:
+            close_bus(bus)
+    print(f"replayed {sent} frames onto {choice}")
+    return _damaged(log)
+
+
 def _inspect(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.table import Table
+    import json
 
-    from hil.log.reader import read_run
-    from hil.runner import FRAME_BITS_WORST
+    from hil.inspection import describe, render
 
-    log = _read_log(args.log, read_run)
-    console = Console()
-    simulated = log.truth[-1]["time"] + _last_signal(log, "SYNC", "period_us") * 1e-6 if log.truth else log.duration
-    topics = Table(title=f"{args.log}: {simulated:.3f} s simulated in {log.duration:.3f} s, "
-                         f"{'complete' if log.complete else 'cut short'}")
-    topics.add_column("topic")
-    topics.add_column("messages", justify="right")
-    for topic, count in sorted(log.topic_counts.items()):
-        topics.add_row(topic, str(count))
-    console.print(topics)
-    senders = Counter(f["sender"] for f in log.frames)
-    rejected = {name: _last_signal(log, name, "rejected") for name in ("AP_STATUS", "RIG_STATUS")}
-    bitrate = 1_000_000
-    load = 100 * len(log.frames) * FRAME_BITS_WORST / simulated / bitrate if simulated > 0 else 0.0
-    facts = Table(title="run")
-    facts.add_column("quantity")
-    facts.add_column("value", justify="right")
-    for key, value in [("frames", len(log.frames)), *((f"frames from {k}", v) for k, v in sorted(senders.items())),
-                       ("rejected by the autopilot", rejected["AP_STATUS"]),
-                       ("rejected by the rig", rejected["RIG_STATUS"]),
-                       ("bus load at 1 Mbit/s, simulated time (worst-case stuffing)", f"{load:.2f} %"),
-                       *sorted(log.metadata.items()), *((f"attachment {n}", f"{len(d)} bytes")
-                                                        for n, d in log.attachments.items())]:
-        facts.add_row(str(key), str(value))
-    console.print(facts)
-    return 0
-
-
-def _last_signal(log, message: str, signal: str) -> int:
-    import cantools
-
-    from hil.icd.codec import DBC_PATH
-
-    definition = cantools.database.load_file(str(DBC_PATH)).get_message_by_name(message)
-    for frame in reversed(log.frames):
-        if frame["arbitration_id"] == definition.frame_id:
-            return int(definition.decode(bytes.fromhex(frame["data"]))[signal])
-    return 0
+    log = _read_log(args.log)
+    facts = describe(log)
+    if args.json:
+        print(json.dumps(facts, indent=2))
+    else:
+        render(facts)
+    return _damaged(log)
 
 
 def _export(args: argparse.Namespace) -> int:
-    import can
+    from hil.log.export import export
 
-    from hil.log.reader import read_run, to_can_message
+    log = _read_log(args.log)
+    out = export(log, Path(args.log), args.format, Path(args.out) if args.out else None, args.channel)
+    print(f"wrote {log.frame_count} frames to {out}")
+    return _damaged(log)
 
-    log = _read_log(args.log, read_run)
-    out = Path(args.out or Path(args.log).with_suffix(f".{args.format}"))
-    with can.Logger(str(out)) as writer:
-        for frame in log.frames:
-            writer.on_message_received(to_can_message(frame))
-    print(f"wrote {len(log.frames)} frames to {out}")
-    return 0
+
+def _bus_options(command: argparse.ArgumentParser, what: str) -> None:
+    command.add_argument("--bus", help=f"{what}: virtual, processes, or INTERFACE:CHANNEL (e.g. socketcan:vcan0); "
+                                       "or python-can's own options below")
+    can.cli.add_bus_arguments(command, group_title="python-can bus options (instead of --bus)")
 
 
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="hil", description="Spacecraft slew HIL bench")
+    from hil import __version__
+
+    top = Parser(prog="hil", description="Spacecraft slew HIL bench",
+                                  epilog="exit codes: 0 passed, 1 a criterion failed, 2 bad input, 3 internal error, "
+                                         "130 interrupted, 143 terminated")
+    top.add_argument("--version", action="version", version=f"hil {__version__}")
+    top.add_argument("-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)")
     commands = top.add_subparsers(dest="command", required=True)
     fmu = commands.add_parser("fmu", help="the plant FMU").add_subparsers(dest="fmu_command", required=True)
     build = fmu.add_parser("build", help="build Spacecraft.fmu (cached) and print its path")
     build.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
     build.set_defaults(run=_fmu_build)
     run = commands.add_parser("run", help="run a scenario through the whole bench")
-    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument("scenario", nargs="?", help="scenario TOML file, or the name of one in the library")
+    run.add_argument("--list", action="store_true", help="list the scenario library")
     run.add_argument("--out", help="output directory (default runs/NAME)")
-    run.add_argument("--bus", help="virtual, processes, or INTERFACE:CHANNEL (overrides the scenario)")
     run.set_defaults(run=_run, external=False)
-    suite = commands.add_parser("suite", help="run scenario files (a directory: its *.toml) one after another; "
-                                              "a verdict table and JUnit XML")
-    suite.add_argument("paths", nargs="*", default=["scenarios"], help="scenario files or directories "
-                                                                        "(default: scenarios)")
-    suite.add_argument("--out", default="runs", help="each run goes to OUT/NAME (default runs)")
-    suite.add_argument("--bus", help="virtual, processes, or INTERFACE:CHANNEL (overrides the scenarios)")
-    suite.add_argument("--junit", help="write a JUnit XML report here")
-    suite.set_defaults(run=_suite)
     rig = commands.add_parser("rig", help="the plant side alone: FMU, rig and recorder, facing whatever "
                                           "flight computer answers on the bus")
-    rig.add_argument("scenario")
-    rig.add_argument("--bus", required=True, help="INTERFACE:CHANNEL, e.g. socketcan:can0 or remote:ws://HOST:PORT/")
+    rig.add_argument("scenario", help="scenario TOML file, or the name of one in the library")
     rig.add_argument("--out", help="output directory (default runs/NAME)")
-    rig.set_defaults(run=_run, external=True)
+    rig.set_defaults(run=_run, external=True, list=False)
     for command in (run, rig):
+        _bus_options(command, "where the frames go (default: the scenario's bus.mode; for rig, python-can's "
+                              "configuration)")
         command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
-        command.add_argument("--duration", type=_positive, help="seconds to run (overrides the scenario's duration)")
+        command.add_argument("--duration", type=_number(1e-6, 1e7), help="seconds to run (overrides the scenario)")
+    suite = commands.add_parser("suite", help="run scenario files (a directory: its *.toml) one after another; "
+                                              "a verdict table and JUnit XML")
+    suite.add_argument("paths", nargs="*", default=[str(_library_dir())],
+                       help="scenario files or directories (default: the scenario library)")
+    suite.add_argument("--out", default="runs", help="each run goes to OUT/NAME (default runs)")
+    suite.add_argument("--junit", help="write a JUnit XML report here")
+    _bus_options(suite, "where the frames go (default: each scenario's bus.mode)")
+    suite.set_defaults(run=_suite)
     autopilot = commands.add_parser("autopilot", help="the emulated flight computer alone, on a bus")
-    autopilot.add_argument("scenario", help="scenario TOML file (the firmware's configuration comes from it)")
-    autopilot.add_argument("--bus", required=True, help="virtual:CHANNEL or INTERFACE:CHANNEL")
+    autopilot.add_argument("scenario", help="scenario file or library name (the firmware's configuration)")
+    _bus_options(autopilot, "the bus to serve on (default: python-can's configuration)")
     autopilot.set_defaults(run=_autopilot)
     replay = commands.add_parser("replay", help="play a run.mcap onto a bus, or re-check the firmware against it")
     replay.add_argument("log", help="run.mcap")
-    replay.add_argument("--bus", help="virtual:CHANNEL or INTERFACE:CHANNEL to play onto")
+    _bus_options(replay, "the bus to play onto (default: python-can's configuration)")
     pace = replay.add_mutually_exclusive_group()
-    pace.add_argument("--speed", type=_positive, default=1.0, help="time scale (2 = twice as fast)")
+    pace.add_argument("--speed", type=_number(1e-3, 1e6), default=1.0, help="time scale (2 = twice as fast)")
     pace.add_argument("--as-fast-as-possible", action="store_true")
     replay.add_argument("--sender", choices=["RIG", "AUTOPILOT", "unknown"], help="only this node's frames")
     replay.add_argument("--check-firmware", action="store_true",
                         help="feed the recorded inputs to a fresh autopilot; compare its frames bit for bit")
     replay.set_defaults(run=_replay)
-    inspect = commands.add_parser("inspect", help="topics, counts, duration, rejected frames, bus load of a log")
+    inspect = commands.add_parser("inspect", help="topics, counts, durations, rejected frames, bus load of a log")
     inspect.add_argument("log")
+    inspect.add_argument("--json", action="store_true", help="the same facts as JSON, whole")
     inspect.set_defaults(run=_inspect)
-    export = commands.add_parser("export", help="write the frames of a log in a format other CAN tools read")
+    export = commands.add_parser("export", help="write the frames of a log in another format, through python-can")
     export.add_argument("log")
-    export.add_argument("--format", choices=["csv", "asc", "blf"], required=True)
-    export.add_argument("--out", help="output file (default: beside the log)")
+    export.add_argument("--format", help="asc, blf, csv, db, log, trc, txt, ... (default: the suffix of --out)")
+    export.add_argument("--out", help="output file (default: beside the log, with the format's suffix)")
+    export.add_argument("--channel", type=int, default=1, help="the channel number ASC, BLF and TRC files get "
+                                                                 "(default 1)")
     export.set_defaults(run=_export)
     return top
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+def _library_dir() -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("hil.scenarios")))
+
+
+def _internal_error(args: argparse.Namespace | None, error: BaseException) -> int:
+    folder = getattr(args, "error_dir", None)
     try:
+        Path(folder).mkdir(parents=True, exist_ok=True)  # type: ignore[arg-type]
+        path = Path(tempfile.mkstemp(dir=folder, prefix="hil-error-", suffix=".txt")[1])
+    except (OSError, TypeError):
+        path = Path(tempfile.mkstemp(prefix="hil-error-", suffix=".txt")[1])
+    path.write_text(traceback.format_exc())
+    print(f"hil: internal error: {type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''} "
+          f"(the traceback is in {path})", file=sys.stderr)
+    return errors.INTERNAL_ERROR
+
+
+def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)
+    args = None
+    try:
+        args = parser().parse_args(argv)
+        logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+                            format="%(levelname)s %(name)s: %(message)s")
+        if not args.verbose:  # python-can warns of every driver library it lacks; the bench says what matters
+            logging.getLogger("can").setLevel(logging.ERROR)
         return args.run(args)
-    except (FmuBuildError, ScenarioError, BusSetupError, LogError, RecorderError) as error:
+    except errors.BadInputError as error:
         print(f"hil: {error}", file=sys.stderr)
-        return 2
-    except OSError as error:  # a file or device the command was pointed at
-        print(f"hil: {error.strerror or error}: {error.filename or ''}".rstrip(": "), file=sys.stderr)
-        return 2
+        return errors.BAD_INPUT
     except KeyboardInterrupt:
         print("hil: interrupted; what was recorded is in the log", file=sys.stderr)
-        return 130
+        return errors.INTERRUPTED
+    except Terminated:
+        print("hil: terminated; what was recorded is in the log", file=sys.stderr)
+        return errors.TERMINATED
+    except OSError as error:
+        if error.filename is None:
+            return _internal_error(args, error)
+        print(f"hil: {error.strerror or error}: {error.filename}", file=sys.stderr)  # a file it was pointed at
+        return errors.BAD_INPUT
+    except Exception as error:  # the bench could not finish (BenchError), or a bug: the story is in the file
+        return _internal_error(args, error)
 
 
 if __name__ == "__main__":

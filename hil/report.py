@@ -1,51 +1,65 @@
 """Run reports: summary.json and the plots (the paper's Figs. D1-D3, wheel speeds, voltages, and for a
-real-time run its timing)."""
+real-time run its timing), drawn from the run's history in memory."""
 
 from __future__ import annotations
 
+import io
 import json
+import os
+import tempfile
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from hil import quaternion
+from hil.score import History
 
-from firmware_model.attitude import reduced_attitude, relative_to_target  # noqa: E402
-from hil.scenario import quaternion_from_axis_angle  # noqa: E402
+PLOTS = ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png")
+TIMING_PLOT = "timing.png"
 
 
-def write_report(result, scenario, out_dir: Path) -> None:
-    """Everything a run leaves beside its run.mcap: summary.json, the plots, and for a real-time run
-    its timing."""
-    write_summary(result.summary, out_dir)
-    target = quaternion_from_axis_angle(scenario.manoeuvre.target_axis, scenario.manoeuvre.target_angle_deg)
-    write_plots(result.history, target, out_dir, scenario.name)
-    if result.rig.jitter and result.rig.latencies:
-        write_timing_plot(result.rig.jitter, result.rig.latencies, scenario.period, out_dir, scenario.name)
+def write_atomically(path: Path, data: bytes) -> None:
+    """Write to a temporary name beside `path`, then rename over it: a reader never sees half a file, and a
+    symbolic link at `path` is replaced, never followed."""
+    handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            file.write(data)
+        os.replace(partial, path)
+    except BaseException:
+        Path(partial).unlink(missing_ok=True)
+        raise
 
 
 def write_summary(summary: dict, out_dir: Path) -> Path:
     path = out_dir / "summary.json"
-    path.write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomically(path, (json.dumps(summary, indent=2) + "\n").encode())
     return path
 
 
-def write_plots(history, target: np.ndarray, out_dir: Path, title: str) -> list[Path]:
+def gammas(history: History, target: np.ndarray) -> np.ndarray:
+    """gamma_i, the vector part of the attitude relative to the target with gamma0 >= 0 (Eq. 11)."""
+    return np.array([quaternion.error(b, target)[1:] for b in history.beta])
+
+
+def write_plots(history: History, target: np.ndarray, out_dir: Path, title: str) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     t = np.array(history.time)
-    gamma = np.array([reduced_attitude(relative_to_target(b, target)) for b in history.beta])
     panels = [
-        ("fig_d1_gamma.png", "Fig. D1: reduced attitude parameters", r"$\gamma_i$ (-)", gamma),
-        ("fig_d2_omega.png", "Fig. D2: body angular velocity", r"$\omega_i$ (rad/s)", np.array(history.omega)),
-        ("fig_d3_torque.png", "Fig. D3: wheel torques", r"$\tau_i$ (N m)", np.array(history.tau)),
-        ("wheel_speeds.png", "Wheel speeds relative to the body (Eq. D1)", r"$\Omega_i$ (rad/s)",
-         np.array(history.Omega)),
-        ("wheel_voltages.png", "Wheel voltage commands", "V (V)", np.array(history.voltage)),
+        ("Fig. D1: reduced attitude parameters", r"$\gamma_i$ (-)", gammas(history, target)),
+        ("Fig. D2: body angular velocity", r"$\omega_i$ (rad/s)", np.array(history.omega)),
+        ("Fig. D3: wheel torques", r"$\tau_i$ (N m)", np.array(history.tau)),
+        ("Wheel speeds relative to the body (Eq. D1)", r"$\Omega_i$ (rad/s)", np.array(history.Omega)),
+        ("Wheel voltage commands", "V (V)", np.array(history.voltage)),
     ]
     paths = []
-    for filename, heading, ylabel, values in panels:
-        fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    for filename, (heading, ylabel, values) in zip(PLOTS, panels):
+        ax.clear()
         for i, marker in enumerate(("s", "v", "o")):
             ax.plot(t, values[:, i], marker=marker, markevery=max(1, len(t) // 12), label=f"i = {i + 1}")
         ax.set_xlabel("t (s)")
@@ -54,16 +68,27 @@ def write_plots(history, target: np.ndarray, out_dir: Path, title: str) -> list[
         ax.grid(alpha=0.3)
         ax.legend()
         fig.tight_layout()
-        fig.savefig(out_dir / filename)
-        plt.close(fig)
-        paths.append(out_dir / filename)
+        paths.append(_save(fig, out_dir / filename))
+    plt.close(fig)
     return paths
+
+
+def _save(fig, path: Path) -> Path:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    write_atomically(path, buffer.getvalue())
+    return path
 
 
 def write_timing_plot(jitter: list[float], latencies: list[float], period: float, out_dir: Path,
                       title: str) -> Path:
     """A real-time run: how late each cycle started (against the deadline-miss line at half a period)
     and the distribution of command latency (SYNC sent to its command received)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     late_ms, latency_ms = np.array(jitter) * 1e3, np.array(latencies) * 1e3
     fig, (ax_late, ax_latency) = plt.subplots(1, 2, figsize=(10, 4), dpi=110)
     ax_late.plot(np.arange(late_ms.size) * period, np.maximum(late_ms, 1e-3), ".", markersize=2)
@@ -81,7 +106,17 @@ def write_timing_plot(jitter: list[float], latencies: list[float], period: float
         ax.grid(alpha=0.3)
     fig.suptitle(f"Real-time pacing at {1 / period:.0f} Hz: {title}", fontsize=10)
     fig.tight_layout()
-    path = out_dir / "timing.png"
-    fig.savefig(path)
+    path = _save(fig, out_dir / TIMING_PLOT)
     plt.close(fig)
     return path
+
+
+def write_report(result, scenario, out_dir: Path, plots: bool = True) -> None:
+    """Everything a run leaves beside its run.mcap: summary.json, the plots, and for a real-time run
+    its timing."""
+    write_summary(result.summary, out_dir)
+    if not plots:
+        return
+    write_plots(result.history, scenario.target, out_dir, scenario.name)
+    if result.pacing.jitter and result.rig.latencies:
+        write_timing_plot(result.pacing.jitter, result.rig.latencies, scenario.period, out_dir, scenario.name)

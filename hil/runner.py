@@ -5,167 +5,174 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import importlib.metadata
+import json
+import tempfile
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import can
 import numpy as np
 
-from firmware_model.attitude import compose, conjugate, rotation_angle
-from hil.flight.hosts import AutopilotInline, AutopilotProcess, AutopilotThread, ExternalAutopilot
-from hil.icd.bus import bus_config, open_bus, remote_virtual_bus
-from hil.icd.codec import DBC_PATH
-from hil.log.writer_process import RecorderError, RecorderProcess
-from hil.plant.build import FMU_SOURCE_DIR, build_fmu
+from hil.flight.config import check_flyable
+from hil.flight.node import NodeSummary
+from hil.icd.bus import BusChoice, close_bus, drain, open_bus
+from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
+from hil.log.writer_process import RecorderProcess
+from hil.plant.build import build_fmu, unpacked
 from hil.plant.faults import FaultInjector
-from hil.plant.plant import Plant
-from hil.plant.rig import Rig, RigReport
-from hil.scenario import Scenario, initial_quaternion, quaternion_from_axis_angle
+from hil.plant.parameters import plant_parameters
+from hil.plant.plant import Plant, PlantSample
+from hil.plant.rig import Rig, RigReport, RigSettings
+from hil.scenario import Scenario, check_run_length
+from hil.scheduler import Pacing, Schedule
+from hil.score import ARRIVAL_DEFAULT, History, arrival_time, failed_criteria, honest, peak
+from hil.topology import LOCKSTEP, bus_config, flight_host
 
-FRAME_BITS_WORST = 8 * 8 + 44 + (34 + 8 * 8 - 1) // 4 + 3  # 8-byte classic frame, worst-case stuffing, IFS
-
-
-@dataclass
-class History:
-    time: list[float] = field(default_factory=list)
-    beta: list[np.ndarray] = field(default_factory=list)
-    omega: list[np.ndarray] = field(default_factory=list)
-    Omega: list[np.ndarray] = field(default_factory=list)
-    tau: list[np.ndarray] = field(default_factory=list)
-    voltage: list[np.ndarray] = field(default_factory=list)
-
-    def add(self, sample, voltages) -> None:
-        self.time.append(sample.time)
-        for name in ("beta", "omega", "Omega", "tau"):
-            getattr(self, name).append(np.array(getattr(sample, name)))
-        self.voltage.append(np.array(voltages))
+VERSIONS = ("fmpy", "python-can", "python-can-remote", "cantools", "mcap", "numpy", "scipy", "spacecraft-hil")
 
 
 @dataclass
 class RunResult:
     summary: dict
     history: History
-    events: list[str]
-    rig: RigReport  # per-cycle timing among it
+    events: list[tuple[float, str, str]]  # (simulated time, source, text)
+    rig: RigReport
+    pacing: Pacing
 
 
-def plant_parameters(s: Scenario) -> dict[str, float]:
-    p: dict[str, float] = {}
-    q = initial_quaternion(s.initial)
-    p["beta0_init"] = q[0]
-    for i in range(3):
-        p[f"beta_init[{i + 1}]"] = q[i + 1]
-        p[f"omega_init[{i + 1}]"] = s.initial.omega[i]
-        p[f"Omega_init[{i + 1}]"] = s.initial.Omega[i]
-        p[f"IA[{i + 1}]"] = s.spacecraft.IA
-        p[f"gyro_bias[{i + 1}]"] = s.sensors.gyro_bias[i]
-        for j in range(3):
-            p[f"I0[{i + 1},{j + 1}]"] = s.spacecraft.I0[i][j]
-    for name in ("k_m", "R", "i_max", "V_bus", "Omega_max", "friction_coulomb", "friction_viscous"):
-        p[name] = getattr(s.motor, name)
-    for name in ("gyro_noise_density", "gyro_bias_random_walk", "gyro_quantum", "tach_resolution", "st_noise",
-                 "st_rate"):
-        p[name] = getattr(s.sensors, name)
-    return p
+def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np.ndarray) -> dict:
+    """The /plant/state record of one communication point."""
+    payload: dict = {"time": sample.time, "saturated": list(sample.saturated),
+                     "voltage_command": voltages.tolist(), "external_torque": external_torque.tolist()}
+    for name in ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied"):
+        payload[name] = getattr(sample, name).tolist()
+    return payload
 
 
-def _metadata(s: Scenario, fmu: Path, mode: str) -> dict[str, str]:
-    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": mode, "pacing": s.bus.pacing,
-                "fmu_sha256": hashlib.sha256(fmu.read_bytes()).hexdigest()}
-    for package in ("fmpy", "python-can", "python-can-remote", "cantools", "mcap", "numpy", "scipy"):
-        metadata[f"version.{package}"] = importlib.metadata.version(package)
+def _metadata(s: Scenario, fmu: bytes, choice: BusChoice, epoch: float) -> dict[str, str]:
+    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": str(choice), "pacing": s.bus.pacing,
+                "time_base": "simulated" if s.bus.pacing == LOCKSTEP else "wall", "epoch_ns": str(round(epoch * 1e9)),
+                "bitrate": str(s.bus.bitrate), "period_s": repr(s.period),
+                "fmu_sha256": hashlib.sha256(fmu).hexdigest()}
+    metadata.update({f"version.{p}": importlib.metadata.version(p) for p in VERSIONS})
     return metadata
 
 
-def run_scenario(s: Scenario, out_dir: Path, bus_mode: str | None = None,
-                 progress: Callable[[int, int], None] | None = None, external_autopilot: bool = False) -> RunResult:
-    """Run `s` through the bench and record it to out_dir/run.mcap. bus_mode: virtual (one process:
-    in lock-step the rig hands the autopilot node and the recorder the floor after each burst of frames;
-    in real time they run in threads), processes (the autopilot in its own process, a python-can-remote
-    server between),
-    or a python-can INTERFACE:CHANNEL. With external_autopilot the flight computer is whatever
-    answers on that bus (`hil rig`): a real one, or `hil autopilot` in another shell."""
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise RecorderError(f"cannot write the run to {out_dir}: {error.strerror}") from error
-    fmu = build_fmu()
-    mode = bus_mode or s.bus.mode
-    cycles = round(s.duration / s.period)
-    attachments = {"spacecraft.dbc": DBC_PATH, "modelDescription.xml": FMU_SOURCE_DIR / "modelDescription.xml"}
-    if s.path:
-        attachments["scenario.toml"] = s.path
-    history = History()
-    lockstep = s.bus.pacing == "lockstep"
-    inline = mode == "virtual" and lockstep and not external_autopilot
+@contextlib.contextmanager
+def _attachments(s: Scenario, source: Path | None, fmu: bytes) -> Iterator[dict[str, Path]]:
+    """The ICD, the FMU's interface and the scenario as flown (and as written, when it came from a file)."""
+    with tempfile.TemporaryDirectory(prefix="hil-run-") as tmp:
+        flown = Path(tmp) / "scenario.json"
+        flown.write_text(s.model_dump_json(indent=2))
+        files = {"spacecraft.dbc": DBC_PATH, "modelDescription.xml": unpacked(fmu) / "modelDescription.xml",
+                 "scenario.json": flown}
+        if source is not None:
+            files["scenario.toml"] = source
+        yield files
+
+
+def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, external: bool = False,
+                 progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None,
+                 source: Path | None = None) -> RunResult:
+    """Run `s` through the bench, recording it to out_dir/run.mcap. `bus`: where the frames go (default the
+    scenario's bus.mode); `external`: the flight computer is whatever answers on that bus (`hil rig`);
+    `fmu`: the plant (default: built from the sources); `source`: the scenario file, attached to the log."""
+    where = str(source or s.name)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    check_run_length(s, where)
+    check_flyable(s, where)
+    choice = bus or s.bus.choice
+    plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
+    lockstep = s.bus.pacing == LOCKSTEP
+    epoch, spacing = time.time(), frame_seconds(s.bus.bitrate)
+    history, cycles = History(), s.cycles
     with contextlib.ExitStack() as stack:
-        recorder = RecorderProcess(out_dir / "run.mcap", _metadata(s, fmu, mode), attachments)
-        stack.callback(recorder.stop)
-        if mode == "processes":
-            config = stack.enter_context(remote_virtual_bus())
-            autopilot = AutopilotProcess(s, f"{config['interface']}:{config['channel']}")
-        elif external_autopilot:
-            config = bus_config(mode)
-            autopilot = ExternalAutopilot()
-        else:
-            config = bus_config(mode)
-            autopilot = (AutopilotInline if inline else AutopilotThread)(s, config)
+        config = stack.enter_context(bus_config(choice))
+        files = stack.enter_context(_attachments(s, source, plant_fmu))
+        recorder = RecorderProcess(out_dir / "run.mcap", _metadata(s, plant_fmu, choice, epoch), files)
+        stack.callback(_quietly, recorder.stop)
+        host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
+        finish = stack.enter_context(_finishing(host))
         rig_bus, recorder_bus = open_bus(config), open_bus(config)
-        stack.callback(rig_bus.shutdown)
-        stack.callback(recorder_bus.shutdown)
+        stack.callback(close_bus, rig_bus)
+        stack.callback(close_bus, recorder_bus)
+        feed_recorder: Callable[[], object] = lambda: drain(recorder_bus, recorder.on_message_received)  # noqa: E731
+        if not lockstep:  # a thread feeds the recorder as frames come; the loop keeps to its pace
+            stack.callback(can.Notifier(recorder_bus, [_Forward(recorder)], timeout=0.05).stop)
+            feed_recorder = lambda: None  # noqa: E731
 
-        def feed_recorder() -> None:
-            while (message := recorder_bus.recv(timeout=0)) is not None:
-                recorder.on_message_received(message)
-
-        def pump() -> None:
-            if inline:
-                autopilot.pump()
-            feed_recorder()
-
-        if not lockstep:  # else the rig's loop feeds the recorder: one thread fewer to contend for the interpreter
-            stack.callback(can.Notifier(recorder_bus, [recorder], timeout=0.05).stop)  # stops the recorder too
-            feed_recorder = lambda: None  # noqa: E731 (the notifier's thread feeds it)
-
-        def record(sample, voltages, torque):
+        def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
             history.add(sample, voltages)
-            recorder.write_truth(time.time(), sample, voltages, torque)
+            recorder.write_truth(epoch + sample.time if lockstep else time.time(),
+                                 truth_payload(sample, voltages, torque))
 
-        def crash(sim_time: float) -> None:
-            at = s.faults.autopilot_crash_at
-            if at is not None and sim_time >= at and autopilot.alive:
-                autopilot.crash()
-
-        faults = FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every)
         recorder.wait_ready()
         started = time.perf_counter()
-        rig: Rig | None = None
-        try:
-            with Plant(fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period) as plant:
-                rig = Rig(rig_bus, plant, s.period, lockstep=s.bus.pacing == "lockstep",
-                          command_timeout=s.bus.command_timeout, watchdog_cycles=s.bus.watchdog_cycles,
-                          external_torque=np.asarray(s.disturbance.torque), faults=faults,
-                          command_delay_cycles=s.faults.command_delay_cycles, on_cycle=record,
-                          pump=pump if lockstep else None)
-                report = rig.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None, crash=crash)
-                record(plant.sample(), rig.voltages, rig.external_torque)  # the state the run ends in
-        finally:
-            node = autopilot.finish(expected_received=rig.report.frames_sent if rig else 0)
-        if external_autopilot:
-            node = autopilot.from_bus(report)
-        _drain(recorder, report.frames_sent + node.sent, feed_recorder)
+        plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
+        settings = RigSettings(period=s.period, lockstep=lockstep, command_timeout=s.bus.command_timeout,
+                               watchdog_cycles=s.bus.watchdog_cycles,
+                               command_delay_cycles=s.faults.command_delay_cycles,
+                               external_torque=s.disturbance.torque, epoch=epoch, frame_seconds=spacing)
+        rig = Rig(rig_bus, plant, settings, FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every))
+        pacing = Pacing(None if lockstep else s.period)
+        schedule = Schedule(rig, host, pacing, observe, feed_recorder, s.faults.autopilot_crash_at)
+        schedule.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None)
+        node = finish(rig.report.frames_sent)
+        node_sent = node.sent if node.sent is not None else recorder.by_sender[AUTOPILOT]
+        _drain(recorder, rig.report.frames_sent + node_sent, feed_recorder)
+        events = _events(rig.report, node, schedule, s)
+        for t, who, text in events:
+            recorder.write_event(epoch + t if lockstep else time.time(), "warning" if who == "bench" else "info", who,
+                                 text)
         recorder.stop()  # the file is finished, every frame written, before the clock stops
         wall = time.perf_counter() - started
-    target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
-    summary = _summary(s, history, report, node, recorder, wall, target, rig.codec.rejected.total)
-    summary["failures"] = failed_criteria(s, summary)
-    summary["passed"] = not summary["failures"]
-    return RunResult(summary, history, report.events + node.events, report)
+    summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
+    return RunResult(summary, history, events, rig.report, pacing)
 
 
-def _drain(recorder: RecorderProcess, expected: int, feed: Callable[[], None], timeout: float = 10.0) -> None:
+class _Forward(can.Listener):
+    """Hands frames to the recorder node from a Notifier thread; stopping the Notifier does not stop the
+    recorder (the runner does, after the last frame)."""
+
+    def __init__(self, recorder: RecorderProcess) -> None:
+        self._recorder = recorder
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self._recorder.on_message_received(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        """The bus failed under the recorder (its server died): the run's own loop meets the same failure
+        and says so; this thread only keeps from spinning until the run stops it."""
+        time.sleep(0.05)
+
+
+@contextlib.contextmanager
+def _finishing(host) -> Iterator[Callable[[int], NodeSummary]]:
+    """`finish(frames_sent)`, which also runs, once, if the run ends early, so no node outlives it."""
+    done: list[NodeSummary] = []
+
+    def finish(frames_sent: int) -> NodeSummary:
+        if not done:
+            done.append(host.finish(frames_sent))
+        return done[0]
+
+    try:
+        yield finish
+    finally:
+        if not done:
+            _quietly(finish, 0)
+
+
+def _quietly(function: Callable, *args: object) -> None:
+    """Cleanup on the way out of a failed run: its own failure must not hide the one that ended the run."""
+    with contextlib.suppress(Exception):
+        function(*args)
+
+
+def _drain(recorder: RecorderProcess, expected: int, feed: Callable[[], object], timeout: float = 10.0) -> None:
     """Wait, feeding the recorder, until it has every frame the nodes sent (some may still be in flight)."""
     end = time.monotonic() + timeout
     while True:
@@ -175,71 +182,97 @@ def _drain(recorder: RecorderProcess, expected: int, feed: Callable[[], None], t
         time.sleep(0.005)
 
 
-def _summary(s: Scenario, history: History, report, node, recorder: RecorderProcess, wall: float, target: np.ndarray,
-             rig_rejected: int) -> dict:
-    sent = report.frames_sent + node.sent
-    x2 = report.first_x2
-    latencies = np.array(report.latencies) * 1e3
-    jitter = np.array(report.jitter) * 1e3
-    summary = {
+def _events(rig: RigReport, node: NodeSummary, schedule: Schedule, s: Scenario) -> list[tuple[float, str, str]]:
+    """Everything that happened, in time order: the rig's, the firmware's, the bench's own observations."""
+    events = [(t, "rig", text) for t, text in rig.events]
+    for text in node.events:
+        stamp, _, rest = text.partition(" s ")
+        try:
+            events.append((float(stamp.removeprefix("t=")), "autopilot", rest))
+        except ValueError:
+            events.append((0.0, "autopilot", text))
+    if schedule.crashed:
+        events.append((s.faults.autopilot_crash_at or 0.0, "bench", "the scenario crashed the flight computer"))
+    if schedule.died_at is not None:
+        events.append((schedule.died_at, "bench", f"the flight computer died: {node.died or 'it stopped answering'}"))
+    return sorted(events, key=lambda e: e[0])
+
+
+def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_sent: int, recorder: RecorderProcess,
+             schedule: Schedule, wall: float) -> dict:
+    report, pacing = rig.report, schedule.pacing
+    sent = report.frames_sent + node_sent
+    sim_time = history.time[-1] if history.time else 0.0
+    target = s.target
+    threshold = s.criteria.terminal_attitude_error_rad or ARRIVAL_DEFAULT
+    died = node.died
+    if died is None and schedule.died_at is not None:
+        died = f"it stopped answering at t = {schedule.died_at:.3f} s"
+    summary: dict[str, Any] = {
         "scenario": s.name,
         "passed": None,
-        "terminal_attitude_error_rad": rotation_angle(compose(history.beta[-1], conjugate(target))),
-        "terminal_rate_error_rad_s": float(np.linalg.norm(history.omega[-1])),
-        "max_wheel_torque_nm": float(np.abs(np.array(history.tau)).max()),
-        "max_wheel_speed_rad_s": float(np.abs(np.array(history.Omega)).max()),
-        "max_wheel_voltage_v": float(np.abs(np.array(history.voltage)).max()),
+        "status": None,
+        "terminal_attitude_error_rad": float(history.attitude_errors(target)[-1]) if history.beta else float("nan"),
+        "terminal_rate_error_rad_s": float(np.linalg.norm(history.omega[-1])) if history.omega else float("nan"),
+        "max_wheel_torque_nm": peak(history.tau),
+        "max_wheel_speed_rad_s": peak(history.Omega),
+        "max_wheel_voltage_v": peak(history.voltage),
+        "arrival_time_s": arrival_time(history, target, threshold) if history.time else None,
         "h_inertial": node.h_inertial,
-        "gamma_dot_0": [x2.get(f"x2_{i}") for i in (1, 2, 3)],
+        "gamma_dot_0": [report.first_x2.get(f"x2_{i}") for i in (1, 2, 3)],
         "saturation_events": sum("saturated:" in e for e in node.events),
         "replans": node.replans,
         "final_mode": node.mode,
         "t_final_s": node.t_final,
+        "cycles": report.cycles,
         "frames_sent": sent,
         "frames_logged": recorder.frames,
+        "frames_foreign": max(0, recorder.frames - sent),
+        "frames_from_autopilot": node_sent,
         "frames_received_by_autopilot": node.received,
         "frames_received_by_rig": report.frames_received,
-        "frames_rejected": node.rejected + rig_rejected,
-        "rejected_by_reason": node.rejected_by_reason,
+        "frames_rejected": node.rejected + rig.codec.rejected.total,
+        "rejected_by_reason": dict(node.rejected_by_reason),
         "watchdog_trips": report.watchdog_trips,
         "sensor_saturated_cycles": report.sensor_saturated_cycles,
-        "bus_load_percent": 100.0 * sent / max(history.time[-1], s.period) * FRAME_BITS_WORST / s.bus.bitrate,
-        "sim_time_s": history.time[-1],
+        "autopilot_died": died,
+        "bus_load_percent": bus_load_percent(sent, max(sim_time, s.period), s.bus.bitrate),
+        "sim_time_s": sim_time,
         "wall_time_s": wall,
-        "real_time_factor": history.time[-1] / wall,
+        "real_time_factor": sim_time / wall if wall > 0 else None,
     }
-    if latencies.size:
-        summary["command_latency_ms_p50_p99_max"] = [float(np.percentile(latencies, q)) for q in (50, 99, 100)]
-    if jitter.size:
-        summary["cycle_jitter_ms_p50_p99_max"] = [float(np.percentile(jitter, q)) for q in (50, 99, 100)]
-        summary["deadline_misses"] = report.deadline_misses
-    return summary
+    if report.latencies:
+        summary["command_latency_ms_p50_p99_max"] = _percentiles(report.latencies)
+    if pacing.jitter:
+        summary["cycle_jitter_ms_p50_p99_max"] = _percentiles(pacing.jitter)
+        summary["deadline_misses"] = pacing.deadline_misses
+    summary["failures"] = honest(summary) + failed_criteria(s, summary)
+    summary["passed"] = not summary["failures"]
+    summary["status"] = "pass" if summary["passed"] else "fail"
+    return json.loads(json.dumps(summary, default=float))  # plain JSON types: what summary.json will hold
 
 
-CRITERIA = {  # criterion: (summary key, comparison)
-    "terminal_attitude_error_rad": ("terminal_attitude_error_rad", "<="),
-    "terminal_rate_error_rad_s": ("terminal_rate_error_rad_s", "<="),
-    "max_wheel_torque_nm": ("max_wheel_torque_nm", "<="),
-    "max_wheel_speed_rad_s": ("max_wheel_speed_rad_s", "<="),
-    "max_bus_load_percent": ("bus_load_percent", "<="),
-    "max_replans": ("replans", "<="),
-    "min_replans": ("replans", ">="),
-    "frames_rejected_min": ("frames_rejected", ">="),
-    "watchdog_trips_min": ("watchdog_trips", ">="),
-}
+def _percentiles(seconds: list[float]) -> list[float]:
+    return [float(v) for v in np.percentile(np.array(seconds) * 1e3, (50, 99, 100))]
 
 
-def failed_criteria(s: Scenario, summary: dict) -> list[str]:
-    failures = []
-    for name, (key, op) in CRITERIA.items():
-        limit = getattr(s.criteria, name)
-        if limit is None:
-            continue
-        value = summary[key]
-        if not (value <= limit if op == "<=" else value >= limit):
-            failures.append(f"{key} = {value:.6g}, wanted {op} {limit:.6g}")
-    if s.criteria.final_mode is not None and summary["final_mode"] != s.criteria.final_mode:
-        failures.append(f"final_mode = {summary['final_mode']}, wanted {s.criteria.final_mode}")
-    if summary["frames_logged"] != summary["frames_sent"]:
-        failures.append(f"frames_logged = {summary['frames_logged']} but frames_sent = {summary['frames_sent']}")
-    return failures
+def run(scenario: Scenario | str | Path, out: str | Path, *, bus: BusChoice | str | None = None, plots: bool = True,
+        progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None) -> RunResult:
+    """The bench as a library: run a scenario (an object, a file, or a library name) into `out` (locked for
+    the run, cleared of an earlier run's artefacts) and write its report. Raises BadInputError for input the
+    bench cannot use and BenchError when it cannot finish; a run that finishes returns its result, whose
+    summary says whether it passed."""
+    from hil.icd.bus import parse_bus
+    from hil.outdir import claimed
+    from hil.report import write_report
+    from hil.scenario import find_scenario, load_scenario
+
+    source = None
+    if not isinstance(scenario, Scenario):
+        source = find_scenario(str(scenario))
+        scenario = load_scenario(source)
+    choice = parse_bus(bus) if isinstance(bus, str) else bus
+    with claimed(Path(out)) as out_dir:
+        result = run_scenario(scenario, out_dir, bus=choice, progress=progress, fmu=fmu, source=source)
+        write_report(result, scenario, out_dir, plots=plots)
+    return result

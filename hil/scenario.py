@@ -1,264 +1,422 @@
-"""Scenario files (TOML) loaded into typed objects; every error names the file and the field."""
+"""Scenario files (TOML) validated into typed, frozen objects (pydantic). Every field has the bounds
+that follow from the ICD (what its frames can carry) and the physics; every error names the file and
+the field. Defaults of the plant's parameters are the FMU's own start values (modelDescription.xml)."""
 
 from __future__ import annotations
 
-import dataclasses
-import math
+import functools
+import os
+import re
 import tomllib
-import types
 import typing
-from dataclasses import dataclass, field
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from importlib.resources import files
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
+import can
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
-from firmware_model.attitude import reduced_attitude, relative_to_target
-from firmware_model.linearization import to_transformed
-from firmware_model.terminal import singularity_test
+from hil import quaternion
+from hil.errors import BadInputError
+from hil.icd.bus import BusChoice, parse_bus
+from hil.icd.database import message
+
+MAX_CYCLES = "HIL_MAX_CYCLES"  # environment variable: the run-length limit
+DEFAULT_MAX_CYCLES = 200_000
 
 
-class ScenarioError(ValueError):
+class ScenarioError(BadInputError):
     """A scenario file that cannot be run; the message names the file and the field."""
 
 
-@dataclass(frozen=True)
-class Spacecraft:
-    I0: list[list[float]] = field(default_factory=lambda: [[87.212, -0.2237, -0.2237], [-0.2237, 86.067, -0.2237],
-                                                           [-0.2237, -0.2237, 114.562]])
-    IA: float = 0.05
+@functools.cache
+def plant_defaults() -> dict[str, float]:
+    """Start values of the FMU's parameters, by name (modelDescription.xml)."""
+    root = ET.parse(str(files("hil.plant.fmu") / "modelDescription.xml")).getroot()
+    return {v.get("name", ""): float(next(iter(v)).get("start") or "nan") for v in root.iter("ScalarVariable")
+            if v.get("causality") == "parameter"}
 
 
-@dataclass(frozen=True)
-class Motor:
-    k_m: float = 0.04
-    R: float = 2.0
-    i_max: float = 5.0
-    V_bus: float = 28.0
-    Omega_max: float = 628.3185307179587
-    friction_coulomb: float = 0.0
-    friction_viscous: float = 0.0
+def _default(name: str) -> Any:
+    return Field(default_factory=lambda: plant_defaults()[name])
 
 
-@dataclass(frozen=True)
-class Initial:
-    quaternion: list[float] | None = None
-    axis: list[float] | None = None
-    angle_deg: float | None = None
-    omega: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    Omega: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+def _signal_limit(frame: str, signal: str) -> float:
+    return float(message(frame).get_signal_by_name(signal).maximum or 0.0)
 
 
-@dataclass(frozen=True)
-class Waypoint:
-    time: float
-    axis: list[float]
-    angle_deg: float
+VOLTAGE_LIMIT = _signal_limit("WHEEL_CMD", "voltage_1")  # V: the most a wheel command can carry
+TACH_LIMIT = _signal_limit("TACH_1", "speed_1")  # rad/s: the fastest wheel speed the ICD can report
+T_FINAL_LIMIT = _signal_limit("AP_STATUS", "t_final")  # s: the latest arrival AP_STATUS can announce
+PERIOD_LIMIT = _signal_limit("SYNC", "period_us") * 1e-6  # s: the longest control period SYNC can carry
+SEED_LIMIT = 2**31 - 1  # the FMU's seed is an fmi2Integer
+
+Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]  # an int is taken as a float; a string is not
+Count = Annotated[int, Strict(), Field(ge=0)]
+Flag = Annotated[bool, Strict()]
+Text = Annotated[str, Strict()]
+Vector = tuple[Real, Real, Real]
+Angle = Annotated[Real, Field(ge=-360, le=360)]  # deg
+BodyRate = Annotated[Real, Field(ge=-10, le=10)]  # rad/s
+WheelRate = Annotated[Real, Field(ge=-TACH_LIMIT, le=TACH_LIMIT)]  # rad/s
+GyroBias = Annotated[Real, Field(ge=-1, le=1)]  # rad/s
+Torque = Annotated[Real, Field(ge=-100, le=100)]  # N m
+Time = Annotated[Real, Field(gt=0, le=T_FINAL_LIMIT)]  # s, within what AP_STATUS can announce
+NonNegative = Annotated[Real, Field(ge=0)]
 
 
-@dataclass(frozen=True)
-class Manoeuvre:
-    t_final: float
-    target_axis: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
-    target_angle_deg: float = 0.0
-    waypoints: list[Waypoint] = field(default_factory=list)
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-@dataclass(frozen=True)
-class Autopilot:
-    rate_hz: float = 10.0
-    guidance: str = "discrete"
-    regulator: bool = False
-    saturation_reset: bool = True
-    fallback: bool = True
-    min_gamma0: float = 0.1
-    inertia_scale: float = 1.0  # the firmware's I0 is the true one times this: a model error
+def _default_inertia() -> tuple[Vector, Vector, Vector]:
+    d = plant_defaults()
+    row = [(d[f"I0[{i},1]"], d[f"I0[{i},2]"], d[f"I0[{i},3]"]) for i in (1, 2, 3)]
+    return row[0], row[1], row[2]
 
 
-@dataclass(frozen=True)
-class Sensors:
-    seed: int = 1
-    gyro_noise_density: float = 0.0
-    gyro_bias: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    gyro_bias_random_walk: float = 0.0
-    gyro_quantum: float = 0.0
-    tach_resolution: float = 0.0
-    st_noise: float = 0.0
-    st_rate: float = 0.0
+class Spacecraft(Section):
+    I0: tuple[Vector, Vector, Vector] = Field(default_factory=lambda: _default_inertia())
+    IA: Annotated[Real, Field(gt=0, le=1e3)] = _default("IA[1]")
+
+    @model_validator(mode="after")
+    def _physical(self) -> Spacecraft:
+        I0 = np.asarray(self.I0)
+        if not np.allclose(I0, I0.T, rtol=0, atol=1e-12 * abs(np.trace(I0))):
+            raise ValueError("I0: must be symmetric")
+        moments = np.linalg.eigvalsh(I0)
+        if not moments.min() > 0:
+            raise ValueError("I0: must be positive definite")
+        if moments.max() > 1e9:
+            raise ValueError(f"I0: principal moments up to 1e9 kg m2, got {moments.max():.3g}")
+        if not np.linalg.eigvalsh(I0 - self.IA * np.eye(3)).min() > 0:
+            raise ValueError("IA: leaves I0 - IA not positive definite (Eq. 4 needs it)")
+        return self
 
 
-@dataclass(frozen=True)
-class Disturbance:
-    torque: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+class Motor(Section):
+    k_m: Annotated[Real, Field(gt=0, le=100)] = _default("k_m")
+    R: Annotated[Real, Field(gt=0, le=1e4)] = _default("R")
+    i_max: Annotated[Real, Field(gt=0, le=1e3)] = _default("i_max")
+    V_bus: Annotated[Real, Field(gt=0, le=VOLTAGE_LIMIT)] = _default("V_bus")
+    Omega_max: Annotated[Real, Field(gt=0, le=TACH_LIMIT)] = _default("Omega_max")
+    friction_coulomb: Annotated[Real, Field(ge=0, le=10)] = _default("friction_coulomb")
+    friction_viscous: Annotated[Real, Field(ge=0, le=10)] = _default("friction_viscous")
+    friction_speed: Annotated[Real, Field(gt=0, le=1e3)] = _default("friction_speed")
 
 
-@dataclass(frozen=True)
-class Faults:
-    frame_loss: float = 0.0  # probability that a sensor frame is dropped
-    corrupt_every: int = 0  # every n-th cycle a corrupted, a truncated, a stale and an unknown frame are injected
-    autopilot_crash_at: float | None = None  # s
-    command_delay_cycles: int = 0  # the wheel driver applies each command this many cycles after it arrives
+class Initial(Section):
+    quaternion: tuple[Real, Real, Real, Real] | None = None
+    axis: Vector | None = None
+    angle_deg: Angle | None = None
+    omega: tuple[BodyRate, BodyRate, BodyRate] = (0.0, 0.0, 0.0)
+    Omega: tuple[WheelRate, WheelRate, WheelRate] = (0.0, 0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _one_attitude(self) -> Initial:
+        if self.quaternion is not None:
+            if self.axis is not None or self.angle_deg is not None:
+                raise ValueError("quaternion: give either quaternion or axis and angle_deg, not both")
+            if not np.linalg.norm(self.quaternion) > 1e-9:
+                raise ValueError("quaternion: must not be all zero")
+        elif (self.axis is None) != (self.angle_deg is None):
+            raise ValueError("axis: axis and angle_deg go together")
+        elif self.axis is not None and not np.linalg.norm(self.axis) > 1e-9:
+            raise ValueError("axis: must not be the zero vector")
+        return self
+
+    @property
+    def attitude(self) -> np.ndarray:
+        if self.quaternion is not None:
+            return quaternion.normalized(self.quaternion)
+        if self.axis is not None and self.angle_deg is not None:
+            return quaternion.from_axis_angle(self.axis, self.angle_deg)
+        return np.array([1.0, 0.0, 0.0, 0.0])
 
 
-@dataclass(frozen=True)
-class Bus:
-    mode: str = "virtual"  # virtual | processes | INTERFACE:CHANNEL
-    bitrate: int = 1_000_000
-    pacing: str = "lockstep"  # lockstep | realtime
-    command_timeout: float = 2.0  # s the rig waits for a command in lock-step
-    watchdog_cycles: int = 3
+class Waypoint(Section):
+    time: Time
+    axis: Vector
+    angle_deg: Angle
+
+    @field_validator("axis")
+    @classmethod
+    def _axis(cls, axis: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not np.linalg.norm(axis) > 1e-9:
+            raise ValueError("must not be the zero vector")
+        return axis
+
+    @property
+    def attitude(self) -> np.ndarray:
+        return quaternion.from_axis_angle(self.axis, self.angle_deg)
 
 
-@dataclass(frozen=True)
-class PassCriteria:
-    terminal_attitude_error_rad: float | None = None
-    terminal_rate_error_rad_s: float | None = None
-    max_wheel_torque_nm: float | None = None
-    max_wheel_speed_rad_s: float | None = None
-    max_bus_load_percent: float | None = None
-    max_replans: int | None = None
-    min_replans: int | None = None
-    final_mode: str | None = None
-    frames_rejected_min: int | None = None
-    watchdog_trips_min: int | None = None
+class Manoeuvre(Section):
+    t_final: Time
+    target_axis: Vector = (1.0, 0.0, 0.0)
+    target_angle_deg: Angle = 0.0
+    waypoints: tuple[Waypoint, ...] = ()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Manoeuvre:
+        if not np.linalg.norm(self.target_axis) > 1e-9:
+            raise ValueError("target_axis: must not be the zero vector")
+        times = [w.time for w in self.waypoints]
+        if times != sorted(set(times)) or (times and times[-1] >= self.t_final):
+            raise ValueError("waypoints: times must increase and come before t_final")
+        return self
 
 
-@dataclass(frozen=True)
-class Scenario:
-    name: str
-    description: str
-    duration: float
+class Autopilot(Section):
+    rate_hz: Annotated[Real, Field(ge=1.0 / PERIOD_LIMIT, le=1000.0)] = 10.0
+    guidance: Literal["open_loop", "discrete"] = "discrete"
+    regulator: Flag = False
+    saturation_reset: Flag = True
+    fallback: Flag = True
+    min_gamma0: Annotated[Real, Field(gt=0, le=0.99)] = 0.1
+    inertia_scale: Annotated[Real, Field(ge=0.5, le=2.0)] = 1.0  # the firmware's I0 is the true one times this
+
+
+class Sensors(Section):
+    seed: Annotated[int, Strict(), Field(ge=0, le=SEED_LIMIT)] = 1
+    gyro_noise_density: Annotated[Real, Field(ge=0, le=1)] = _default("gyro_noise_density")
+    gyro_bias: tuple[GyroBias, GyroBias, GyroBias] = (0.0, 0.0, 0.0)
+    gyro_bias_random_walk: Annotated[Real, Field(ge=0, le=1)] = _default("gyro_bias_random_walk")
+    gyro_quantum: Annotated[Real, Field(ge=0, le=0.1)] = _default("gyro_quantum")
+    tach_resolution: Annotated[Real, Field(ge=0, le=10)] = _default("tach_resolution")
+    st_noise: Annotated[Real, Field(ge=0, le=3600)] = _default("st_noise")
+    st_rate: Annotated[Real, Field(ge=0, le=1000)] = _default("st_rate")
+
+
+class Disturbance(Section):
+    torque: tuple[Torque, Torque, Torque] = (0.0, 0.0, 0.0)
+
+
+class Faults(Section):
+    frame_loss: Annotated[Real, Field(ge=0, lt=1)] = 0.0  # a sensor frame's chance of loss
+    corrupt_every: Count = 0  # every n-th cycle four frames a receiver must reject
+    autopilot_crash_at: NonNegative | None = None  # s
+    command_delay_cycles: Annotated[int, Strict(), Field(ge=0, le=10_000)] = 0  # the driver applies commands late
+
+
+class Bus(Section):
+    mode: Text = "virtual"  # virtual | processes | INTERFACE:CHANNEL
+    bitrate: Annotated[int, Strict(), Field(ge=10_000, le=1_000_000)] = 1_000_000
+    pacing: Literal["lockstep", "realtime"] = "lockstep"
+    command_timeout: Annotated[Real, Field(gt=0, le=60)] = 2.0  # s the rig waits in lock-step
+    watchdog_cycles: Annotated[int, Strict(), Field(ge=1, le=1000)] = 3
+
+    @field_validator("mode")
+    @classmethod
+    def _mode(cls, mode: str) -> str:
+        try:
+            parse_bus(mode)
+        except BadInputError:
+            raise ValueError(f"must be virtual, processes or INTERFACE:CHANNEL with INTERFACE one of python-can's "
+                             f"({', '.join(sorted(can.VALID_INTERFACES))}), got {mode!r}") from None
+        return mode
+
+    @property
+    def choice(self) -> BusChoice:
+        return parse_bus(self.mode)
+
+
+MODES = tuple(str(name) for name in (message("AP_STATUS").get_signal_by_name("mode").choices or {}).values())
+
+
+class PassCriteria(Section):
+    terminal_attitude_error_rad: NonNegative | None = None
+    terminal_rate_error_rad_s: NonNegative | None = None
+    max_wheel_torque_nm: NonNegative | None = None
+    max_wheel_speed_rad_s: NonNegative | None = None
+    max_bus_load_percent: NonNegative | None = None
+    max_replans: Count | None = None
+    min_replans: Count | None = None
+    final_mode: Literal[MODES] | None = None  # type: ignore[valid-type]
+    frames_rejected_min: Count | None = None
+    watchdog_trips_min: Count | None = None
+
+
+NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
+
+
+class Scenario(Section):
+    name: Text
+    description: Text = ""
+    duration: Annotated[Real, Field(gt=0)]
     manoeuvre: Manoeuvre
-    spacecraft: Spacecraft = field(default_factory=Spacecraft)
-    motor: Motor = field(default_factory=Motor)
-    initial: Initial = field(default_factory=Initial)
-    autopilot: Autopilot = field(default_factory=Autopilot)
-    sensors: Sensors = field(default_factory=Sensors)
-    disturbance: Disturbance = field(default_factory=Disturbance)
-    faults: Faults = field(default_factory=Faults)
-    bus: Bus = field(default_factory=Bus)
-    criteria: PassCriteria = field(default_factory=PassCriteria)
-    path: Path | None = None
+    spacecraft: Spacecraft = Field(default_factory=Spacecraft)
+    motor: Motor = Field(default_factory=Motor)
+    initial: Initial = Field(default_factory=Initial)
+    autopilot: Autopilot = Field(default_factory=Autopilot)
+    sensors: Sensors = Field(default_factory=Sensors)
+    disturbance: Disturbance = Field(default_factory=Disturbance)
+    faults: Faults = Field(default_factory=Faults)
+    bus: Bus = Field(default_factory=Bus)
+    criteria: PassCriteria = Field(default_factory=PassCriteria)
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, name: str) -> str:
+        if not NAME.fullmatch(name):
+            raise ValueError("must be letters, digits, '_', '.' or '-' (it names the run's directory), "
+                             f"got {name!r}")
+        return name
+
+    @model_validator(mode="after")
+    def _wheels_reach(self) -> Scenario:
+        if max(abs(w) for w in self.initial.Omega) > self.motor.Omega_max:
+            raise ValueError("initial.Omega: a wheel starts beyond motor.Omega_max")
+        return self
 
     @property
     def period(self) -> float:
-        return 1.0 / self.autopilot.rate_hz
+        """The control period, a whole number of microseconds (what SYNC carries)."""
+        return round(1e6 / self.autopilot.rate_hz) / 1e6
+
+    @property
+    def cycles(self) -> int:
+        return max(1, round(self.duration / self.period))
+
+    @property
+    def target(self) -> np.ndarray:
+        return quaternion.from_axis_angle(self.manoeuvre.target_axis, self.manoeuvre.target_angle_deg)
+
+    def with_values(self, values: Mapping[str, object], source: str = "") -> Scenario:
+        """A copy with fields set by dotted name (`motor.k_m`, `initial.omega`), validated afresh."""
+        data = self.model_dump()
+        for dotted, value in values.items():
+            *parents, leaf = dotted.split(".")
+            table = data
+            for key in parents:
+                if not isinstance(table.get(key), dict):
+                    raise ScenarioError(f"{source or self.name}: no field {dotted}")
+                table = table[key]
+            if leaf not in table:
+                raise ScenarioError(f"{source or self.name}: no field {dotted}")
+            table[leaf] = value
+        return parse_scenario(data, source or self.name)
 
 
-def quaternion_from_axis_angle(axis: list[float], angle_deg: float) -> np.ndarray:
-    """Scalar-first quaternion of a rotation by angle about axis (Eq. 5)."""
-    e = np.asarray(axis, dtype=float)
-    half = math.radians(angle_deg) / 2
-    return np.concatenate([[math.cos(half)], math.sin(half) * e / np.linalg.norm(e)])
+def max_cycles() -> int:
+    text = os.environ.get(MAX_CYCLES, "")
+    try:
+        return int(text) if text else DEFAULT_MAX_CYCLES
+    except ValueError as error:
+        raise BadInputError(f"{MAX_CYCLES}={text!r}: must be a whole number of cycles") from error
 
 
-def initial_quaternion(initial: Initial) -> np.ndarray:
-    if initial.quaternion is not None:
-        q = np.asarray(initial.quaternion, dtype=float)
-        return q / np.linalg.norm(q)
-    if initial.axis is not None and initial.angle_deg is not None:
-        return quaternion_from_axis_angle(initial.axis, initial.angle_deg)
-    return np.array([1.0, 0.0, 0.0, 0.0])
+def check_run_length(s: Scenario, source: str) -> None:
+    """Refuse a run longer than the run-length limit (HIL_MAX_CYCLES, default 200 000 cycles)."""
+    limit = max_cycles()
+    if round(s.duration / s.period) > limit:
+        raise ScenarioError(f"{source}: duration {s.duration:g} s at {1 / s.period:g} Hz is "
+                            f"{round(s.duration / s.period)} cycles, more than the run-length limit of {limit} "
+                            f"(set {MAX_CYCLES} to allow more)")
 
 
-def _build(cls, data: object, where: str, source: str):
-    """Instantiate dataclass `cls` from a TOML table, type-checking every field."""
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: [{where}] must be a table")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "path"}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ScenarioError(f"{source}: unknown key {where + '.' if where else ''}{unknown[0]} "
-                            f"(expected one of: {', '.join(sorted(fields))})")
-    values = {}
-    for name, f in fields.items():
-        key = f"{where}.{name}" if where else name
-        if name not in data:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise ScenarioError(f"{source}: missing field {key}")
+def _where(loc: tuple) -> str:
+    return ".".join(str(part) for part in loc if not isinstance(part, int))
+
+
+_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+_KINDS = {  # pydantic error type: what it means for a field, given the value it got
+    **dict.fromkeys(("float_type", "float_parsing", "finite_number"), "must be a finite number, got {given!r}"),
+    **dict.fromkeys(("int_type", "int_from_float", "int_parsing"), "must be int, got {given!r}"),
+    **dict.fromkeys(("bool_type", "bool_parsing"), "must be bool, got {given!r}"),
+    "string_type": "must be a string, got {given!r}",
+    **dict.fromkeys(("tuple_type", "list_type"), "must be a list, got {given!r}"),
+    **dict.fromkeys(("too_long", "too_short"), "must have {length} components, got {actual}"),
+    "literal_error": "must be {expected}, got {given!r}",
+}
+
+
+def _explain(error: dict, section: type[BaseModel], components: int = 3) -> str:
+    """One pydantic error as one line in this bench's words."""
+    loc, kind, given = tuple(error["loc"]), error["type"], error.get("input")
+    field, ctx = _where(loc), error.get("ctx") or {}
+    if kind == "missing":
+        return f"{field} must have {components} components" if loc and isinstance(loc[-1], int) \
+            else f"missing field {field}"
+    if kind == "extra_forbidden":
+        return f"unknown key {field} (expected one of: {', '.join(_fields_at(section, loc[:-1]))})"
+    if kind in _BOUNDS:
+        bound = next(iter(ctx.values()))
+        shown = bound if isinstance(bound, int) else format(bound, ".7g")
+        return f"{field} must be {_BOUNDS[kind]} {shown}, got {given!r}"
+    if kind in _KINDS:
+        return f"{field} " + _KINDS[kind].format(given=given, expected=ctx.get("expected"), actual=ctx.get(
+            "actual_length"), length=ctx.get("max_length", ctx.get("min_length")))
+    if kind == "value_error":
+        text = str(ctx.get("error", error["msg"]))
+        inner, colon, reason = text.partition(": ")
+        if colon and re.fullmatch(r"[A-Za-z_]\w*(\.\w+)*", inner):
+            return f"{'.'.join(filter(None, [field, inner]))} {reason}"
+        return f"{field} {text}" if field else text
+    return f"{field}: {error['msg']}"
+
+
+def _fields_at(section: type[BaseModel], loc: tuple) -> list[str]:
+    for part in loc:
+        if isinstance(part, int):
             continue
-        values[name] = _convert(hints[name], data[name], key, source)
-    return cls(**values)
+        annotation = section.model_fields[str(part)].annotation
+        options = [annotation, *getattr(annotation, "__args__", ())]
+        models = [o for o in options if isinstance(o, type) and issubclass(o, BaseModel)]
+        section = models[0] if models else section
+    return sorted(section.model_fields)
 
 
-def _convert(hint, value, key: str, source: str):
-    origin = typing.get_origin(hint)
-    if origin in (types.UnionType, typing.Union):
-        options = [a for a in typing.get_args(hint) if a is not type(None)]
-        return _convert(options[0], value, key, source)
-    if dataclasses.is_dataclass(hint):
-        return _build(hint, value, key, source)
-    if origin is list:
-        (item,) = typing.get_args(hint)
-        if not isinstance(value, list):
-            raise ScenarioError(f"{source}: {key} must be a list, got {type(value).__name__}")
-        return [_convert(item, v, f"{key}[{i}]", source) for i, v in enumerate(value)]
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise ScenarioError(f"{source}: {key} must be a finite number, got {value!r}")
-        return float(value)
-    if hint is int or hint is bool or hint is str:
-        if type(value) is not hint:
-            raise ScenarioError(f"{source}: {key} must be {hint.__name__}, got {value!r}")
-        return value
-    raise AssertionError(f"unsupported field type {hint}")
-
-
-def _require(condition: bool, source: str, message: str) -> None:
-    if not condition:
-        raise ScenarioError(f"{source}: {message}")
-
-
-def _validate(s: Scenario, source: str) -> None:
-    I0 = np.asarray(s.spacecraft.I0, dtype=float)
-    _require(I0.shape == (3, 3), source, "spacecraft.I0 must be a 3x3 matrix")
-    _require(np.allclose(I0, I0.T, rtol=0, atol=1e-12 * np.trace(I0)), source, "spacecraft.I0 must be symmetric")
-    _require(bool(np.all(np.linalg.eigvalsh(I0) > 0)), source, "spacecraft.I0 must be positive definite")
-    _require(s.spacecraft.IA > 0, source, "spacecraft.IA must be positive")
-    _require(bool(np.all(np.linalg.eigvalsh(I0 - s.spacecraft.IA * np.eye(3)) > 0)), source,
-             "spacecraft.IA leaves I0 - IA not positive definite")
-    for name in ("k_m", "R", "i_max", "V_bus", "Omega_max"):
-        _require(getattr(s.motor, name) > 0, source, f"motor.{name} must be positive")
-    for name in ("omega", "Omega"):
-        _require(len(getattr(s.initial, name)) == 3, source, f"initial.{name} must have 3 components")
-    if s.initial.quaternion is not None:
-        _require(len(s.initial.quaternion) == 4 and np.linalg.norm(s.initial.quaternion) > 0, source,
-                 "initial.quaternion must have 4 components, not all zero")
-    _require(s.manoeuvre.t_final > 0, source, "manoeuvre.t_final must be positive")
-    _require(s.duration > 0, source, "duration must be positive")
-    _require(s.autopilot.rate_hz > 0, source, "autopilot.rate_hz must be positive")
-    _require(s.autopilot.guidance in ("open_loop", "discrete"), source,
-             f"autopilot.guidance must be 'open_loop' or 'discrete', got {s.autopilot.guidance!r}")
-    _require(s.bus.pacing in ("lockstep", "realtime"), source,
-             f"bus.pacing must be 'lockstep' or 'realtime', got {s.bus.pacing!r}")
-    _require(0 <= s.faults.frame_loss < 1, source, "faults.frame_loss must be in [0, 1)")
-    _require(s.faults.command_delay_cycles >= 0, source, "faults.command_delay_cycles must not be negative")
-    if not s.manoeuvre.waypoints and not s.autopilot.fallback:
-        _require_appendix_c(s, source)
-
-
-def _require_appendix_c(s: Scenario, source: str) -> None:
-    """A terminal slew without a fallback must pass the singularity test of Appendix C."""
-    target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
-    gamma = reduced_attitude(relative_to_target(initial_quaternion(s.initial), target))
-    _, gamma_dot = to_transformed(gamma, np.asarray(s.initial.omega, dtype=float))
-    report = singularity_test(gamma, gamma_dot, 0.0, s.manoeuvre.t_final)
-    _require(report.safe(s.autopilot.min_gamma0), source,
-             f"initial.omega: Appendix C rejects the direct slew (gamma0 falls to {report.min_gamma0:.3g}, "
-             f"below autopilot.min_gamma0 = {s.autopilot.min_gamma0}) and autopilot.fallback is false")
+def parse_scenario(data: Mapping[str, Any], source: str) -> Scenario:
+    """A scenario from a TOML table (or its JSON twin); ScenarioError naming `source` and the field."""
+    try:
+        return Scenario.model_validate(dict(data))
+    except ValidationError as error:
+        errors = typing.cast(list[dict], error.errors(include_url=False))
+        first = errors[0]
+        # a short vector gives one "missing" error per absent component: say how many it must have
+        components = 1 + max(e["loc"][-1] for e in errors if e["type"] == first["type"]
+                             and e["loc"][:-1] == first["loc"][:-1] and isinstance(e["loc"][-1], int)) \
+            if first["loc"] and isinstance(first["loc"][-1], int) else 0
+        raise ScenarioError(f"{source}: {_explain(first, Scenario, components)}") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
-    source = str(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError as error:
-        raise ScenarioError(f"{source}: no such file") from error
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read it: {error.strerror}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as error:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {error.start}): a scenario is a TOML file") from None
     except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{source}: not valid TOML: {error}") from error
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from None
     data.setdefault("name", path.stem)
-    data.setdefault("description", "")
-    scenario = _build(Scenario, data, "", source)
-    _validate(scenario, source)
-    return dataclasses.replace(scenario, path=path)
+    return parse_scenario(data, str(path))
+
+
+def library() -> dict[str, Path]:
+    """The scenarios that ship with the bench, by name."""
+    folder = Path(str(files("hil.scenarios")))
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
+
+
+def find_scenario(name_or_path: str) -> Path:
+    """A scenario file by path, or by the name of one in the library."""
+    path = Path(name_or_path)
+    if path.exists() or path.suffix == ".toml" or os.sep in name_or_path:
+        return path
+    bundled = library()
+    if name_or_path in bundled:
+        return bundled[name_or_path]
+    raise ScenarioError(f"{name_or_path}: no such file, and no scenario of that name in the library "
+                        f"({', '.join(bundled)}; `hil run --list`)")

@@ -1,19 +1,20 @@
 """A suite of HIL tests: scenario files through the whole bench one after another, a verdict for each,
 and a JUnit XML report that CI dashboards read. A scenario that cannot be loaded or run is an error
-verdict; the suite goes on with the next."""
+verdict (its reason kept; a traceback, if it had one, written beside its run); the suite goes on."""
 
 from __future__ import annotations
 
 import time
+import traceback
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil.icd.bus import BusSetupError
-from hil.log.writer_process import RecorderError
-from hil.plant.plant import PlantError
-from hil.report import write_report
+from hil.errors import BadInputError, BenchError
+from hil.icd.bus import BusChoice
+from hil.outdir import claimed
+from hil.report import write_atomically, write_report
 from hil.runner import run_scenario
 from hil.scenario import ScenarioError, load_scenario
 
@@ -45,25 +46,34 @@ def scenario_files(paths: list[Path]) -> list[Path]:
     return files
 
 
-def run_suite(files: list[Path], out_dir: Path, bus_mode: str | None = None,
+def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
               started: Callable[[int, str, int], None] | None = None,
               progress: Callable[[int, int], None] | None = None) -> list[Verdict]:
     """Run each file into out_dir/<scenario name>/; `started(index, name, cycles)` announces each run."""
     verdicts = []
     for index, path in enumerate(files):
         begin = time.perf_counter()
+        name = path.stem
         try:
             scenario = load_scenario(path)
+            name = scenario.name
             if started:
-                started(index, scenario.name, round(scenario.duration / scenario.period))
-            result = run_scenario(scenario, out_dir / scenario.name, bus_mode=bus_mode, progress=progress)
-            write_report(result, scenario, out_dir / scenario.name)
-        except (ScenarioError, BusSetupError, PlantError, RecorderError) as error:
-            verdicts.append(Verdict(path.stem, path, ERROR, time.perf_counter() - begin, None, str(error)))
+                started(index, name, scenario.cycles)
+            with claimed(out_dir / name) as run_dir:
+                result = run_scenario(scenario, run_dir, bus=bus, progress=progress, source=path)
+                write_report(result, scenario, run_dir)
+        except (BadInputError, BenchError) as error:
+            verdicts.append(Verdict(name, path, ERROR, time.perf_counter() - begin, None, str(error)))
+            continue
+        except Exception as error:  # a bug of the bench: its verdict is an error, and the suite goes on
+            trace = out_dir / f"{name}.traceback.txt"
+            write_atomically(trace, traceback.format_exc().encode())
+            verdicts.append(Verdict(name, path, ERROR, time.perf_counter() - begin, None,
+                                    f"internal error: {type(error).__name__}: {error} (traceback in {trace})"))
             continue
         summary = result.summary
-        verdicts.append(Verdict(scenario.name, path, PASS if summary["passed"] else FAIL,
-                                time.perf_counter() - begin, summary, "; ".join(summary["failures"])))
+        verdicts.append(Verdict(name, path, PASS if summary["passed"] else FAIL, time.perf_counter() - begin,
+                                summary, "; ".join(summary["failures"])))
     return verdicts
 
 

@@ -1,14 +1,53 @@
+"""Shared fixtures: the built FMU, the paper's scenario, the `hil` command, and frame counts derived from
+the ICD (never typed in)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
+from hil.icd.database import AUTOPILOT, RIG, frames_per_cycle
 from hil.plant.build import build_fmu
-from tests.reference_plant import PAPER_BETA, PAPER_OMEGA
+from hil.scenario import Scenario, library, load_scenario
+from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
+
+ROOT = Path(__file__).parents[1]
+LIBRARY = library()
+PAPER_FILE = LIBRARY["vadali_junkins_100deg"]
 
 
 @pytest.fixture(scope="session")
 def fmu_path() -> Path:
     return build_fmu()
+
+
+@pytest.fixture
+def paper() -> Scenario:
+    return load_scenario(PAPER_FILE)
+
+
+def short(scenario: Scenario, seconds: float, **values: object) -> Scenario:
+    """The first `seconds` of a scenario, with fields set by dotted name (`faults__frame_loss` style keys)."""
+    return scenario.with_values({"duration": seconds, **{k.replace("__", "."): v for k, v in values.items()}})
+
+
+def hil(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    """The `hil` command as a user runs it."""
+    return subprocess.run([sys.executable, "-m", "hil", *map(str, args)], capture_output=True, text=True, cwd=cwd,
+                          timeout=timeout)
+
+
+def rig_frames(cycles: int, fixes: int | None = None) -> int:
+    """Frames the rig sends in `cycles` cycles of which `fixes` (default all) had a star-tracker fix."""
+    fixes = cycles if fixes is None else fixes
+    return fixes * frames_per_cycle(RIG, True) + (cycles - fixes) * frames_per_cycle(RIG, False)
+
+
+def autopilot_frames(cycles: int) -> int:
+    return cycles * frames_per_cycle(AUTOPILOT, True)
 
 
 def paper_initial_state() -> dict[str, float]:

@@ -18,7 +18,7 @@ from firmware_model.attitude import (
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
 from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, plan_terminal, singularity_test
-from tests.reference_plant import IA, PAPER_BETA, PAPER_I0, PAPER_OMEGA, hold_step, paper_state, wheel_torque
+from tests.support.reference_plant import IA, PAPER_BETA, PAPER_I0, PAPER_OMEGA, hold_step, paper_state, wheel_torque
 
 J = PAPER_I0 - IA * np.eye(3)
 H_PAPER = np.array([0.22030, 1.90914, 0.28042])
@@ -131,15 +131,16 @@ def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None):
     return rotation_angle(y[:4]), float(np.linalg.norm(y[4:7])), autopilot
 
 
+@pytest.mark.slow
 def test_sampled_10hz_discrete_guidance_is_exact_and_naive_zoh_is_not():
     angle, rate, _ = fly(AutopilotConfig(I0=PAPER_I0, guidance=Guidance.DISCRETE), 100.0)
     naive_angle, naive_rate, _ = fly(AutopilotConfig(I0=PAPER_I0, guidance=Guidance.OPEN_LOOP, zoh_midpoint=False),
                                      100.0)
-    print(f"terminal angle: discrete {angle:.3g} rad, naive zero-order hold {naive_angle:.3g} rad")
-    assert angle <= 1e-8 and rate <= 1e-7
-    assert naive_angle > 1e-3  # about 3e-3 in |gamma|: the paper's law evaluated only at the samples
+    assert angle <= 5e-9 and rate <= 5e-10  # the README: 2.8e-9 rad, 1.3e-10 rad/s
+    assert naive_angle == pytest.approx(6.3e-3, rel=0.05)  # the README: the paper's law only at the samples
 
 
+@pytest.mark.slow
 def test_regulator_rejects_inertia_error_and_disturbance():
     wrong = AutopilotConfig(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP)
     disturbance = np.full(3, 1e-4)
@@ -147,8 +148,10 @@ def test_regulator_rejects_inertia_error_and_disturbance():
     with_regulator, _, _ = fly(AutopilotConfig(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP, regulator=True),
                                100.0, external=disturbance)
     discrete, _, _ = fly(AutopilotConfig(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE), 100.0, external=disturbance)
-    print(f"open loop {without:.3g}, with regulator {with_regulator:.3g}, discrete re-planning {discrete:.3g} rad")
-    assert with_regulator * 10 <= without
+    # the README's figures: 0.080 rad open loop, 5.3e-4 rad with the regulator, 1.0e-6 rad re-planning
+    assert without == pytest.approx(0.080, rel=0.05)
+    assert with_regulator == pytest.approx(5.3e-4, rel=0.05)
+    assert discrete == pytest.approx(1.0e-6, rel=0.1)
 
 
 def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
@@ -170,6 +173,7 @@ def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
     assert np.allclose(plan.state(100.0)[0], 0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_saturation_reset_reaches_the_target_in_the_extended_time():
     """The paper's slew in 40 s asks for ~0.5 N m of 0.2 N m wheels."""
     fast = {"I0": PAPER_I0, "guidance": Guidance.OPEN_LOOP, "regulator": True, "t_final": 40.0}
@@ -180,6 +184,7 @@ def test_saturation_reset_reaches_the_target_in_the_extended_time():
     assert without.replans == 0 and stuck > 1e-4
 
 
+@pytest.mark.slow
 def test_any_target_attitude_is_reached():
     """The attitude is expressed relative to the target frame (the paper's freely chosen inertial frame)."""
     from firmware_model.attitude import conjugate

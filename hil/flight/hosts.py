@@ -1,75 +1,97 @@
-"""The autopilot node as a thread (in-process bus) or as its own OS process (`hil autopilot`)."""
+"""Where the flight computer runs: the hosts of an autopilot node, one per topology, all behind one
+protocol. The runner picks one by bus mode and pacing (`hil.topology`)."""
 
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
-import sys
 import threading
-from dataclasses import dataclass, field
+import time
+import traceback
+from typing import Protocol
 
-from firmware_model.autopilot import Mode
-from hil.flight.node import AutopilotNode, autopilot_config
-from hil.icd.bus import BusSetupError, open_bus
+import can
+
+from hil import child_process
+from hil.errors import BadInputError, BenchError
+from hil.flight.config import autopilot_config
+from hil.flight.node import AutopilotNode, NodeSummary
+from hil.icd.bus import close_bus, drain, open_bus
+from hil.icd.codec import Codec
+from hil.icd.database import AP_STATUS, AUTOPILOT, frame_ids, message
 from hil.scenario import Scenario
 
 READY = "autopilot node ready"
 
 
-@dataclass
-class NodeSummary:
-    sent: int = 0
-    received: int = 0
-    rejected: int = 0
-    rejected_by_reason: dict = field(default_factory=dict)
-    events: list = field(default_factory=list)
-    h_inertial: list | None = None
-    replans: int = 0
-    mode: str = ""
-    t_final: float = 0.0
+class HostFactory(Protocol):
+    """What the topology table holds: a host built for a scenario on a bus."""
+
+    def __call__(self, scenario: Scenario, bus_config: dict, sync_time: bool, frame_seconds: float) -> FlightHost: ...
 
 
-def node_summary(node: AutopilotNode) -> NodeSummary:
-    firmware = node.firmware
-    h = firmware.h_inertial
-    return NodeSummary(node.sent, node.received, node.codec.rejected.total, dict(node.codec.rejected.counts),
-                       list(node.events), None if h is None else [float(v) for v in h], firmware.replans,
-                       firmware.mode.name, float(firmware.t_final))
-
-
-class AutopilotInline:
-    """Lock-step on the virtual bus: the runner hands the node the floor after each burst of rig
-    frames (cooperative scheduling, as a co-simulation master does). The same frames cross the same
-    python-can bus; only the thread switching is gone, which halves the wall time."""
-
-    def __init__(self, scenario: Scenario, bus_config: dict) -> None:
-        self.bus = open_bus(bus_config)
-        self.node = AutopilotNode(self.bus, autopilot_config(scenario))
-        self.alive = True
+class FlightHost(Protocol):
+    """An autopilot node as the runner sees it."""
 
     def pump(self) -> None:
-        """Handle every frame waiting for the node (it answers each SYNC at once)."""
-        while self.alive and (message := self.bus.recv(timeout=0)) is not None:
-            self.node.handle(message)
+        """Give the node the floor once the rig has sent a burst (cooperative scheduling); a node that runs
+        in a thread or process of its own needs nothing."""
+
+    @property
+    def alive(self) -> bool: ...
+
+    def crash(self) -> None:
+        """The scenario's fault: the flight computer stops dead, sending nothing more."""
+
+    def finish(self, rig_frames_sent: int) -> NodeSummary:
+        """Once the node has received what the rig sent, stop it and return what it reports."""
+
+
+class InlineHost:
+    """Lock-step on the virtual bus: the node answers in the runner's own loop when handed the floor (as
+    a co-simulation master schedules its slaves). The same frames cross the same python-can bus; only
+    the thread switching is gone, which halves the wall time."""
+
+    def __init__(self, scenario: Scenario, bus_config: dict, sync_time: bool, frame_seconds: float) -> None:
+        self.bus = open_bus(bus_config)
+        self.node = AutopilotNode(self.bus, autopilot_config(scenario), sync_time, frame_seconds)
+        self.alive = True
+        self._failure: str | None = None
+
+    def pump(self) -> None:
+        if self.alive:
+            try:
+                drain(self.bus, self.node.handle)
+            except Exception:  # the flight software crashed: it says nothing more, the rig goes on
+                self.alive, self._failure = False, traceback.format_exc()
 
     def crash(self) -> None:
         self.alive = False
 
-    def finish(self, expected_received: int) -> NodeSummary:
+    def finish(self, rig_frames_sent: int) -> NodeSummary:
         self.pump()
-        self.bus.shutdown()
-        return node_summary(self.node)
+        close_bus(self.bus)
+        return self.node.summary(died=self._failure)
 
 
-class AutopilotThread:
-    """In-process: the node on its own bus object, served by a thread."""
+class ThreadHost:
+    """The node on its own bus object, served by a thread (real time, or an interface)."""
 
-    def __init__(self, scenario: Scenario, bus_config: dict) -> None:
+    def __init__(self, scenario: Scenario, bus_config: dict, sync_time: bool, frame_seconds: float) -> None:
         self.bus = open_bus(bus_config)
-        self.node = AutopilotNode(self.bus, autopilot_config(scenario))
-        self._thread = threading.Thread(target=self.node.run, name="autopilot", daemon=True)
+        self.node = AutopilotNode(self.bus, autopilot_config(scenario), sync_time, frame_seconds)
+        self._failure: str | None = None
+        self._thread = threading.Thread(target=self._serve, name="autopilot", daemon=True)
         self._thread.start()
+
+    def _serve(self) -> None:
+        try:
+            self.node.run()
+        except Exception:
+            self._failure = traceback.format_exc()
+
+    def pump(self) -> None:
+        pass
 
     @property
     def alive(self) -> bool:
@@ -79,27 +101,36 @@ class AutopilotThread:
         self.node.stop(drain=False)
         self._thread.join()
 
-    def finish(self, expected_received: int, timeout: float = 5.0) -> NodeSummary:
-        self.node.wait_received(expected_received, timeout)
+    def finish(self, rig_frames_sent: int, timeout: float = 5.0) -> NodeSummary:
+        end = time.monotonic() + timeout
+        while self.alive and self.node.received < rig_frames_sent and time.monotonic() < end:
+            time.sleep(0.002)
         self.node.stop()
         self._thread.join(timeout=timeout)
-        self.bus.shutdown()
-        return node_summary(self.node)
+        close_bus(self.bus)
+        return self.node.summary(died=self._failure)
 
 
-class AutopilotProcess:
-    """A separate OS process running `hil autopilot`; it reports its counts as JSON when terminated."""
+class ProcessHost:
+    """The node in an OS process of its own (`python -m hil.flight.process`), told its scenario and bus
+    on its stdin (the bus server's secret never appears on a command line), asked for its report there."""
 
-    def __init__(self, scenario: Scenario, bus_spec: str, timeout: float = 30.0) -> None:
-        if scenario.path is None:
-            raise BusSetupError("the separate-process mode needs a scenario file for the autopilot process")
-        self._process = subprocess.Popen([sys.executable, "-m", "hil.cli", "autopilot", str(scenario.path),
-                                          "--bus", bus_spec], stdout=subprocess.PIPE, text=True)
-        line = self._process.stdout.readline().strip()
-        if line != READY:
-            self._process.kill()
-            raise BusSetupError(f"the autopilot process did not start (said {line!r})")
+    def __init__(self, scenario: Scenario, bus_config: dict, sync_time: bool, frame_seconds: float,
+                 timeout: float = 30.0) -> None:
+        self._process = child_process.start("hil.flight.process", stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                            text=True)
+        assert self._process.stdin and self._process.stdout
+        self._process.stdin.write(json.dumps({"scenario": scenario.model_dump(mode="json"), "bus": bus_config,
+                                              "sync_time": sync_time, "frame_seconds": frame_seconds}) + "\n")
+        self._process.stdin.flush()
+        said = _line_within(self._process, timeout)
+        if said != READY:
+            child_process.stop(self._process)
+            raise BenchError(f"the autopilot process did not start (said {said!r}, exit code {self._process.poll()})")
         self._crashed = False
+
+    def pump(self) -> None:
+        pass
 
     @property
     def alive(self) -> bool:
@@ -110,43 +141,68 @@ class AutopilotProcess:
         self._process.wait()
         self._crashed = True
 
-    def finish(self, expected_received: int, timeout: float = 10.0) -> NodeSummary:
+    def finish(self, rig_frames_sent: int, timeout: float = 15.0) -> NodeSummary:
         if self._crashed:
-            return NodeSummary(events=["autopilot process killed (SIGKILL): no report"])
-        self._process.send_signal(signal.SIGTERM)  # it drains what is in flight, then reports
-        out, _ = self._process.communicate(timeout=timeout)
-        return NodeSummary(**json.loads(out.strip().splitlines()[-1]))
+            return NodeSummary(events=["autopilot process killed (SIGKILL) by the scenario: no report"])
+        died = None if self.alive else f"the autopilot process exited with code {self._process.returncode}"
+        report = ""
+        try:
+            if died is None:
+                assert self._process.stdin
+                self._process.stdin.write(json.dumps({"finish": rig_frames_sent}) + "\n")
+                self._process.stdin.flush()
+                report = _line_within(self._process, timeout)
+        except OSError:
+            died = "the autopilot process went away before it reported"
+        finally:
+            child_process.stop(self._process)
+        try:
+            return NodeSummary(**json.loads(report))
+        except (ValueError, TypeError):
+            return NodeSummary(died=died or f"the autopilot process gave no report (said {report[:200]!r})")
 
 
-class ExternalAutopilot:
-    """A flight computer the bench does not run: all it knows of it is what the bus carried."""
+def _line_within(process: subprocess.Popen, timeout: float) -> str:
+    lines: list[str] = []
+    assert process.stdout
+    reader = threading.Thread(target=lambda: lines.append(process.stdout.readline()), daemon=True)  # type: ignore[union-attr]
+    reader.start()
+    reader.join(timeout)
+    return lines[0].strip() if lines else ""
 
-    alive = True
+
+class ExternalHost:
+    """A flight computer the bench does not run (`hil rig`): all it knows of it is what the bus carries,
+    read by a listening node of its own: the frames the ICD gives the autopilot, and its last AP_STATUS."""
+
+    def __init__(self, scenario: Scenario, bus_config: dict, sync_time: bool, frame_seconds: float) -> None:
+        if scenario.faults.autopilot_crash_at is not None:
+            raise BadInputError("faults.autopilot_crash_at: the bench cannot crash a flight computer it does not run")
+        self.bus = open_bus(bus_config)
+        self._ids = frame_ids(AUTOPILOT)
+        self._status_id = message(AP_STATUS).frame_id
+        self._codec = Codec()
+        self._sent = 0
+        self._status: dict = {}
+        self.alive = True
+
+    def _listen(self, frame: can.Message) -> None:
+        if frame.arbitration_id in self._ids:
+            self._sent += 1
+            if frame.arbitration_id == self._status_id and (decoded := self._codec.decode(frame)):
+                self._status = decoded.signals
+
+    def pump(self) -> None:
+        drain(self.bus, self._listen)
 
     def crash(self) -> None:
-        raise BusSetupError("an external autopilot cannot be crashed by the bench")
+        raise BadInputError("an external autopilot cannot be crashed by the bench")
 
-    def finish(self, expected_received: int) -> NodeSummary:
-        return NodeSummary()
-
-    def from_bus(self, report) -> NodeSummary:
-        status = report.autopilot_status
-        mode = Mode(int(status["mode"])).name if status else "unknown"
-        return NodeSummary(sent=report.frames_received, received=report.frames_sent,
-                           rejected=int(status.get("rejected", 0)), replans=int(status.get("replans", 0)),
-                           mode=mode, t_final=float(status.get("t_final", 0.0)))
-
-
-def serve_autopilot(scenario: Scenario, bus_config: dict) -> int:
-    """Body of `hil autopilot`: serve until SIGTERM or SIGINT, then print the node's summary as JSON."""
-    bus = open_bus(bus_config)
-    node = AutopilotNode(bus, autopilot_config(scenario))
-    for signum in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(signum, lambda *_: node.stop())
-    print(READY, flush=True)
-    try:
-        node.run()
-    finally:
-        bus.shutdown()
-    print(json.dumps(node_summary(node).__dict__), flush=True)
-    return 0
+    def finish(self, rig_frames_sent: int) -> NodeSummary:
+        self.pump()
+        close_bus(self.bus)
+        s = self._status
+        modes: dict = dict(message(AP_STATUS).get_signal_by_name("mode").choices or {})
+        mode = str(modes.get(int(s["mode"]), s["mode"])) if s else "unknown"
+        return NodeSummary(sent=self._sent, rejected=int(s.get("ap_rejected", 0)), replans=int(s.get("replans", 0)),
+                           mode=mode, t_final=float(s["t_final"]) if s else None)

@@ -4,50 +4,55 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass, field
 
 import can
 import numpy as np
 
-from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Guidance, Measurement
-from firmware_model.wheels import WheelModel
+from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Measurement
 from hil.icd.codec import Codec
-from hil.scenario import Scenario, quaternion_from_axis_angle
+from hil.icd.database import AP_STATUS, AUTOPILOT, SYNC, WHEEL_CMD, sensor_frames
 
-SENSOR_FRAMES = ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2")
+SENSOR_FRAMES = frozenset(sensor_frames())
 
 
-def autopilot_config(s: Scenario) -> AutopilotConfig:
-    """The firmware's configuration: what flight software would be loaded with for this scenario."""
-    target = quaternion_from_axis_angle(s.manoeuvre.target_axis, s.manoeuvre.target_angle_deg)
-    waypoints = tuple((w.time, quaternion_from_axis_angle(w.axis, w.angle_deg)) for w in s.manoeuvre.waypoints)
-    wheels = WheelModel(IA=s.spacecraft.IA, k_m=s.motor.k_m, R=s.motor.R, i_max=s.motor.i_max, V_bus=s.motor.V_bus,
-                        Omega_max=s.motor.Omega_max, friction_coulomb=s.motor.friction_coulomb,
-                        friction_viscous=s.motor.friction_viscous)
-    return AutopilotConfig(I0=np.asarray(s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
-                           period=s.period, target=target, t_final=s.manoeuvre.t_final, waypoints=waypoints,
-                           guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
-                           saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
-                           min_gamma0=s.autopilot.min_gamma0)
+@dataclass
+class NodeSummary:
+    """What a flight computer reports of itself at the end of a run (None: it could not say)."""
+
+    sent: int | None = None
+    received: int | None = None
+    rejected: int = 0
+    rejected_by_reason: dict[str, int] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)
+    h_inertial: list[float] | None = None
+    replans: int = 0
+    mode: str = "unknown"
+    t_final: float | None = None
+    died: str | None = None  # why it stopped before the end of the run, unless the scenario crashed it
 
 
 class AutopilotNode:
-    """Collects a cycle's sensor frames; on SYNC runs the firmware and answers with a command,
-    status and telemetry."""
+    """Collects a cycle's sensor frames; on SYNC runs the firmware and answers with status, telemetry and,
+    last, the wheel command. With `sync_time` its frames are stamped from the SYNC they answer (lock-step
+    on simulated time: each frame `frame_seconds` after the one before), else with the wall clock."""
 
-    def __init__(self, bus: can.BusABC, config: AutopilotConfig) -> None:
+    def __init__(self, bus: can.BusABC, config: AutopilotConfig, sync_time: bool = False,
+                 frame_seconds: float = 0.0) -> None:
         self.bus = bus
         self.firmware = Autopilot(config)
-        self.codec = Codec()
-        self._own_ids = self.codec.sent_by("AUTOPILOT")
+        self.codec = Codec(AUTOPILOT)
         self.events: list[str] = []
         self.sent = 0
         self.received = 0
         self._frames: dict[str, dict[str, float]] = {}
         self._stop = threading.Event()
         self._drain = True
+        self._sync_time, self._frame_seconds = sync_time, frame_seconds
+        self._stamp = 0.0
 
     def handle(self, message: can.Message) -> None:
-        if message.arbitration_id in self._own_ids:
+        if self.codec.is_own(message):
             return  # our own frame, echoed by an interface that loops sent frames back (udp_multicast)
         self.received += 1
         decoded = self.codec.decode(message)
@@ -55,7 +60,8 @@ class AutopilotNode:
             return
         if decoded.name in SENSOR_FRAMES:
             self._frames[decoded.name] = decoded.signals
-        elif decoded.name == "SYNC":
+        elif decoded.name == SYNC:
+            self._stamp = message.timestamp
             self._cycle(int(decoded.signals["cycle"]), decoded.signals["period_us"] * 1e-6)
 
     def _measurement(self, time: float) -> Measurement:
@@ -72,25 +78,37 @@ class AutopilotNode:
         command = self.firmware.step(self._measurement(cycle * period))
         self._frames = {}
         self.events.extend(command.events)
-        self._send("AP_STATUS", self._status(command))
+        self._send(AP_STATUS, self._status(command))
         for i in (1, 2, 3):  # each decoupled double integrator: its state, then its input
             self._send(f"AP_TLM_STATE_{i}", {f"x1_{i}": command.x1[i - 1], f"x2_{i}": command.x2[i - 1]}, clamp=True)
         for i in (1, 2, 3):
             self._send(f"AP_TLM_INPUT_{i}", {f"u_nom_{i}": command.u_nominal[i - 1],
                                              f"du_{i}": command.u_correction[i - 1]}, clamp=True)
         # last, so that a lock-step rig has the whole cycle's answer when the command arrives
-        self._send("WHEEL_CMD", {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
-                                 "voltage_3": command.voltages[2], "sync_echo": cycle % 16})
+        self._send(WHEEL_CMD, {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
+                               "voltage_3": command.voltages[2], "sync_echo": cycle % 16})
 
     def _status(self, command: Command) -> dict[str, float]:
         status = {"mode": int(command.mode), "replans": min(command.replans, 255),
-                  "t_final": min(command.t_final, 1048.575), "rejected": min(self.codec.rejected.total, 65535)}
+                  "t_final": min(command.t_final, 1048.575), "ap_rejected": min(self.codec.rejected.total, 65535)}
         status.update({f"saturated_{i + 1}": int(command.saturated[i]) for i in range(3)})
         return status
 
     def _send(self, name: str, signals: dict[str, float], clamp: bool = False) -> None:
-        self.bus.send(self.codec.encode(name, signals, clamp=clamp))
+        if self._sync_time:
+            self._stamp += self._frame_seconds
+            stamp = self._stamp
+        else:
+            stamp = time.time()
+        self.bus.send(self.codec.encode(name, signals, clamp=clamp, timestamp=stamp))
         self.sent += 1
+
+    def summary(self, died: str | None = None) -> NodeSummary:
+        firmware = self.firmware
+        h = firmware.h_inertial
+        return NodeSummary(self.sent, self.received, self.codec.rejected.total, dict(self.codec.rejected.counts),
+                           list(self.events), None if h is None else [float(v) for v in h], firmware.replans,
+                           firmware.mode.name, float(firmware.t_final), died)
 
     def run(self, poll: float = 0.05, drain: float = 0.2) -> None:
         """Serve until stop(), then handle what is still in flight; every frame goes through `handle`."""
@@ -100,11 +118,6 @@ class AutopilotNode:
                 self.handle(message)
         while self._drain and (message := self.bus.recv(timeout=drain)) is not None:
             self.handle(message)
-
-    def wait_received(self, count: int, timeout: float) -> None:
-        end = time.monotonic() + timeout
-        while self.received < count and time.monotonic() < end:
-            time.sleep(0.005)
 
     def stop(self, drain: bool = True) -> None:
         """Stop serving; with drain=False (a crash) nothing more is handled or sent."""

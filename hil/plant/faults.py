@@ -7,8 +7,9 @@ import random
 import can
 
 from hil.icd.codec import Codec
+from hil.icd.database import sensor_frames
 
-LOSSY_FRAMES = ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2")
+LOSSY_FRAMES = frozenset(sensor_frames())
 
 
 class FaultInjector:
@@ -27,10 +28,9 @@ class FaultInjector:
         repeated = codec.last_encoded["GYRO_1"]  # replayed as it was: same counter, valid CRC
         corrupted = bytearray(repeated.data)
         corrupted[2] ^= 0x10
-        frames = [
+        return [
             can.Message(arbitration_id=repeated.arbitration_id, data=bytes(corrupted), is_extended_id=False),
             can.Message(arbitration_id=repeated.arbitration_id, data=repeated.data[:5], dlc=5, is_extended_id=False),
             can.Message(arbitration_id=0x7FF, data=bytes(8), is_extended_id=False),
-            repeated,
+            can.Message(arbitration_id=repeated.arbitration_id, data=bytes(repeated.data), is_extended_id=False),
         ]
-        return frames

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import shutil
-import tempfile
-from collections.abc import Mapping
+import functools
+from collections.abc import Callable, Mapping
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -20,13 +19,13 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 from fmpy.logging import addLoggerProxy
+from fmpy.model_description import ModelDescription
 
-TRUTH_VECTORS = ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied")
-SENSOR_VECTORS = ("gyro", "tach")
-ENERGIES = ("E_electrical", "E_resistive", "E_friction", "E_kinetic")
+from hil.errors import BenchError
+from hil.plant.build import unpacked
 
 
-class PlantError(RuntimeError):
+class PlantError(BenchError):
     """The FMU refused a call; the message carries what it logged."""
 
 
@@ -51,65 +50,82 @@ class PlantSample:
     energy: dict[str, float]
 
 
-def _vector(name: str, n: int = 3) -> list[str]:
+def vector(name: str, n: int = 3) -> list[str]:
+    """The FMU's names of a vector's components: name[1] ... name[n]."""
     return [f"{name}[{i}]" for i in range(1, n + 1)]
+
+
+ENERGIES = ("E_electrical", "E_resistive", "E_friction", "E_kinetic")
+REAL_OUTPUTS: dict[str, list[str]] = {  # PlantSample field: the FMU's Real outputs it holds, in order
+    "beta": ["beta0", *vector("beta")],
+    **{name: vector(name) for name in ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied",
+                                       "gyro", "tach")},
+    "st_beta": ["st_beta0", *vector("st_beta")],
+    "energy": list(ENERGIES),
+}
+BOOLEAN_OUTPUTS = [*vector("saturated"), "st_valid"]
+
+
+@functools.cache
+def _model_description(unzipdir: Path) -> ModelDescription:
+    return read_model_description(str(unzipdir))
 
 
 class Plant:
     """One instance of Spacecraft.fmu: set parameters, initialise, then step with voltages."""
 
-    def __init__(self, fmu_path: str | Path, parameters: Mapping[str, float] | None = None,
-                 seed: int = 1, step: float = 0.1, start_time: float = 0.0) -> None:
-        self.fmu_path = Path(fmu_path)
-        self.model_description = read_model_description(str(self.fmu_path))
-        self.vr = {v.name: v.valueReference for v in self.model_description.modelVariables}
-        self._unzipdir = extract(str(self.fmu_path), unzipdir=tempfile.mkdtemp(prefix="spacecraft-fmu-"))
+    def __init__(self, fmu: Path | bytes, parameters: Mapping[str, float] | None = None, seed: int = 1,
+                 step: float = 0.1, start_time: float = 0.0) -> None:
+        unzipdir = unpacked(fmu)
+        description = _model_description(unzipdir)
+        self.vr = {v.name: v.valueReference for v in description.modelVariables}
         self.messages: list[str] = []
-        self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=str(Path(self._unzipdir).resolve()),
-                              modelIdentifier=self.model_description.coSimulation.modelIdentifier,
-                              instanceName="spacecraft")
-        self._callbacks = self._logging_callbacks()
+        self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(unzipdir),
+                              modelIdentifier=description.coSimulation.modelIdentifier, instanceName="spacecraft")
+        self._callbacks = logging_callbacks(self.messages.append)
         self._fmu.instantiate(loggingOn=False, callbacks=self._callbacks)
         self.step_size = step
         self.time = start_time
         self._steps = 0
         self._start = start_time
-        self._in_vr = [self.vr[n] for n in _vector("V") + _vector("T_ext")]
+        self._in_vr = [self.vr[n] for n in vector("V") + vector("T_ext")]
         self._inputs = np.zeros(6)
-        vectors = [n for v in TRUTH_VECTORS + SENSOR_VECTORS for n in _vector(v)]
-        self._real_names = ["beta0", *_vector("beta"), *vectors, "st_beta0", *_vector("st_beta"), *ENERGIES]
-        self._real_vr = [self.vr[n] for n in self._real_names]
-        self._bool_vr = [self.vr[n] for n in _vector("saturated") + ["st_valid"]]
-        self._call(self._fmu.setupExperiment, startTime=start_time)
-        self._call(self._fmu.enterInitializationMode)
-        self._fmu.setInteger([self.vr["seed"]], [int(seed)])
-        for name, value in (parameters or {}).items():
-            self.set_real(name, value)
-        self._call(self._fmu.exitInitializationMode)
+        self._real_vr = [self.vr[n] for names in REAL_OUTPUTS.values() for n in names]
+        bounds = np.cumsum([0] + [len(names) for names in REAL_OUTPUTS.values()])
+        self._slices = {field: slice(a, b) for field, a, b in zip(REAL_OUTPUTS, bounds, bounds[1:])}
+        self._bool_vr = [self.vr[n] for n in BOOLEAN_OUTPUTS]
+        self._failed = False  # a refused step leaves the instance to be freed, not terminated
+        try:
+            self._call(self._fmu.setupExperiment, startTime=start_time)
+            self._call(self._fmu.enterInitializationMode)
+            self._call(self._fmu.setInteger, [self.vr["seed"]], [int(seed)])
+            for name, value in (parameters or {}).items():
+                self.set_real(name, value)
+            self._call(self._fmu.exitInitializationMode)
+        except PlantError:
+            self._fmu.freeInstance()
+            raise
 
-    def _logging_callbacks(self) -> fmi2CallbackFunctions:
-        def log(_env, _name, _status, _category, message: bytes) -> None:
-            self.messages.append(message.decode("utf-8", "replace"))
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))  # formats the variadic message before it reaches Python
-        return callbacks
-
-    def _call(self, function, *args, **kwargs):
+    def _call(self, function: Callable, *args: object, **kwargs: object) -> object:
         logged = len(self.messages)
         try:
             return function(*args, **kwargs)
         except FMICallException as error:
+            self._failed = True
             detail = "; ".join(self.messages[logged:]) or str(error)
-            raise PlantError(detail) from error
+            raise PlantError(f"the plant FMU refused: {detail}") from error
 
     def set_real(self, name: str, value: float) -> None:
         if name not in self.vr:
             raise PlantError(f"the FMU has no variable {name!r}")
         self._call(self._fmu.setReal, [self.vr[name]], [float(value)])
+
+    def read(self, names: list[str]) -> list[float]:
+        """Real variables by name, as the FMU holds them now (parameters included)."""
+        unknown = [n for n in names if n not in self.vr]
+        if unknown:
+            raise PlantError(f"the FMU has no variable {unknown[0]!r}")
+        return list(self._call(self._fmu.getReal, [self.vr[n] for n in names]))  # type: ignore[call-overload]
 
     def step(self, voltages: np.ndarray, external_torque: np.ndarray | None = None) -> PlantSample:
         """Apply V[1..3] (and T_ext) for one communication step and return the outputs at its end."""
@@ -123,21 +139,35 @@ class Plant:
 
     def sample(self) -> PlantSample:
         r = np.asarray(self._fmu.getReal(self._real_vr))
-        b = self._fmu.getBoolean(self._bool_vr)
-        vectors = {name: r[4 + 3 * k: 7 + 3 * k] for k, name in enumerate(TRUTH_VECTORS + SENSOR_VECTORS)}
-        return PlantSample(time=self.time, beta=r[0:4], st_beta=r[31:35], st_valid=bool(b[3]),
-                           saturated=(bool(b[0]), bool(b[1]), bool(b[2])),
-                           energy=dict(zip(ENERGIES, r[35:39].tolist())), **vectors)
+        *saturated, st_valid = (bool(b) for b in self._fmu.getBoolean(self._bool_vr))
+        fields = {name: r[s] for name, s in self._slices.items()}
+        energy = dict(zip(ENERGIES, fields.pop("energy").tolist()))
+        return PlantSample(time=self.time, st_valid=st_valid, saturated=tuple(saturated),  # type: ignore[arg-type]
+                           energy=energy, **fields)
 
     def close(self) -> None:
         try:
-            self._fmu.terminate()
+            if not self._failed:
+                self._fmu.terminate()
         finally:
             self._fmu.freeInstance()
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     def __enter__(self) -> Plant:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def logging_callbacks(keep: Callable[[str], None]) -> fmi2CallbackFunctions:
+    """FMI callbacks whose logger hands each message the FMU logs to `keep`."""
+
+    def log(_env, _name, _status, _category, message: bytes) -> None:
+        keep(message.decode("utf-8", "replace"))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))  # formats the variadic message before it reaches Python
+    return callbacks

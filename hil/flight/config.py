@@ -1,0 +1,39 @@
+"""The firmware's configuration for a scenario: what flight software would be loaded with. It knows its
+wheels and its (possibly wrong) inertia from the scenario, and nothing of the plant's state."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from firmware_model.attitude import reduced_attitude, relative_to_target
+from firmware_model.autopilot import AutopilotConfig, Guidance
+from firmware_model.linearization import to_transformed
+from firmware_model.terminal import singularity_test
+from firmware_model.wheels import WheelModel
+from hil.scenario import Scenario, ScenarioError
+
+
+def autopilot_config(s: Scenario) -> AutopilotConfig:
+    wheels = WheelModel(IA=s.spacecraft.IA, k_m=s.motor.k_m, R=s.motor.R, i_max=s.motor.i_max, V_bus=s.motor.V_bus,
+                        Omega_max=s.motor.Omega_max, friction_coulomb=s.motor.friction_coulomb,
+                        friction_viscous=s.motor.friction_viscous, friction_speed=s.motor.friction_speed)
+    return AutopilotConfig(I0=np.asarray(s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
+                           period=s.period, target=s.target, t_final=s.manoeuvre.t_final,
+                           waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
+                           guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
+                           saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
+                           min_gamma0=s.autopilot.min_gamma0)
+
+
+def check_flyable(s: Scenario, source: str) -> None:
+    """A terminal slew without a fallback must pass the singularity test of Appendix C: refuse the
+    scenario before anything runs rather than fly to SAFE."""
+    if s.manoeuvre.waypoints or s.autopilot.fallback:
+        return
+    gamma = reduced_attitude(relative_to_target(s.initial.attitude, s.target))
+    _, gamma_dot = to_transformed(gamma, np.asarray(s.initial.omega, dtype=float))
+    report = singularity_test(gamma, gamma_dot, 0.0, s.manoeuvre.t_final)
+    if not report.safe(s.autopilot.min_gamma0):
+        raise ScenarioError(f"{source}: initial.omega: Appendix C rejects the direct slew (gamma0 falls to "
+                            f"{report.min_gamma0:.3g}, below autopilot.min_gamma0 = {s.autopilot.min_gamma0}) and "
+                            "autopilot.fallback is false")

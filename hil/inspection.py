@@ -1,0 +1,77 @@
+"""`hil inspect`: what a run log holds, its two durations (simulated and wall clock), the frames each
+node sent and rejected, and the bus load they made."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hil.icd.database import AP_STATUS, RIG_STATUS, bus_load_percent, database, signals
+from hil.log.reader import RunLog
+from hil.log.record import REJECTED, TRUTH
+
+DEFAULT_BITRATE = 1_000_000  # logs written before the bitrate was recorded
+
+
+def _last(log: RunLog, name: str, signal: str) -> int | None:
+    definition = database().get_message_by_name(name)
+    for frame in reversed(log.frames):
+        if frame.arbitration_id == definition.frame_id and len(frame.data) == definition.length:
+            return int(signals(definition, bytes(frame.data))[signal])
+    return None
+
+
+def describe(log: RunLog) -> dict[str, Any]:
+    time_base = log.metadata.get("time_base", "wall")  # logs before simulated time were all on the wall clock
+    bitrate = int(log.metadata.get("bitrate", DEFAULT_BITRATE))
+    simulated = log.span(log.log_times) if time_base == "simulated" else None
+    period = float(log.metadata.get("period_s", "0") or 0)
+    bus_seconds = (simulated + period) if simulated else log.span(log.log_times)
+    return {
+        "file": str(log.path),
+        "complete": log.complete,
+        "problem": log.problem or None,
+        "time_base": time_base,
+        "simulated_duration_s": simulated,
+        "wall_duration_s": log.span(log.publish_times),
+        "frames": log.frame_count,
+        "frames_by_sender": dict(sorted(log.senders.items())),
+        "frames_rejected_by_the_autopilot": _last(log, AP_STATUS, "ap_rejected"),
+        "frames_rejected_by_the_rig": _last(log, RIG_STATUS, "rig_rejected"),
+        "frames_on_the_rejected_topic": log.topic_counts[REJECTED],
+        "plant_states": log.topic_counts[TRUTH],
+        "bitrate": bitrate,
+        "bus_load_percent": bus_load_percent(log.frame_count, bus_seconds, bitrate),
+        "topics": dict(sorted(log.topic_counts.items())),
+        "metadata": dict(sorted(log.metadata.items())),
+        "attachments": {name: {"bytes": len(data), "media_type": log.media_types.get(name, "")}
+                        for name, data in log.attachments.items()},
+    }
+
+
+def render(facts: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    durations = (f"{facts['simulated_duration_s']:.3f} s simulated in " if facts["simulated_duration_s"] is not None
+                 else "") + f"{facts['wall_duration_s']:.3f} s of wall clock"
+    topics = Table(title=f"{facts['file']}: {durations}, {'complete' if facts['complete'] else 'cut short'}")
+    topics.add_column("topic")
+    topics.add_column("messages", justify="right")
+    for topic, count in facts["topics"].items():
+        topics.add_row(topic, str(count))
+    console.print(topics)
+    table = Table(title="run")
+    table.add_column("quantity")
+    table.add_column("value", justify="right", overflow="fold")
+    rows: list[tuple[str, object]] = [
+        ("time base of the log", facts["time_base"]), ("frames", facts["frames"]),
+        *((f"frames from {k}", v) for k, v in facts["frames_by_sender"].items()),
+        ("rejected by the autopilot", facts["frames_rejected_by_the_autopilot"]),
+        ("rejected by the rig", facts["frames_rejected_by_the_rig"]),
+        (f"bus load at {facts['bitrate'] / 1e6:g} Mbit/s (worst-case stuffing)", f"{facts['bus_load_percent']:.2f} %"),
+        *facts["metadata"].items(),
+        *((f"attachment {n}", f"{a['bytes']} bytes, {a['media_type']}") for n, a in facts["attachments"].items())]
+    for key, value in rows:
+        table.add_row(str(key), "-" if value is None else str(value))
+    console.print(table)

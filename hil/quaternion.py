@@ -1,0 +1,47 @@
+"""The bench's own quaternion arithmetic (scalar first, the paper's convention of Eqs. 5-6): scenarios
+state attitudes with it and the bench scores plant truth with it, independently of the firmware's code."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def from_axis_angle(axis: Sequence[float], angle_deg: float) -> np.ndarray:
+    """A rotation by angle about axis (Eq. 5)."""
+    e = np.asarray(axis, dtype=float)
+    half = math.radians(angle_deg) / 2
+    return np.concatenate([[math.cos(half)], math.sin(half) * e / np.linalg.norm(e)])
+
+
+def normalized(q: Sequence[float]) -> np.ndarray:
+    v = np.asarray(q, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The quaternion of C(a) C(b) in the convention of Eq. 6."""
+    a0, av, b0, bv = a[0], a[1:], b[0], b[1:]
+    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av - np.cross(av, bv)])
+
+
+def inverse(q: np.ndarray) -> np.ndarray:
+    return np.concatenate([[q[0]], -q[1:]])
+
+
+def error(q: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The attitude relative to the target, with a non-negative scalar part."""
+    e = product(q, inverse(target))
+    return e if e[0] >= 0 else -e
+
+
+def angle(q: np.ndarray) -> float:
+    """The rotation angle of a unit quaternion, in [0, pi]."""
+    return float(2.0 * math.atan2(float(np.linalg.norm(q[1:])), abs(float(q[0]))))
+
+
+def angle_to(q: np.ndarray, target: np.ndarray) -> float:
+    """How far attitude q is from the target, rad."""
+    return angle(product(q, inverse(target)))

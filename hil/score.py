@@ -1,0 +1,98 @@
+"""Scoring a run from plant truth, with the bench's own quaternion arithmetic (never the firmware's):
+the terminal errors, the peaks, the arrival time, and the verdict against the scenario's criteria. A
+run that could not have shown anything (no cycle, a dead flight computer, no firmware frame, a state
+that is not finite, frames lost) is never a pass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hil import quaternion
+from hil.scenario import Scenario
+
+ARRIVAL_DEFAULT = 1e-6  # rad: the arrival threshold when the scenario sets no terminal attitude criterion
+
+
+@dataclass
+class History:
+    """The plant's truth at each communication point, kept for the summary and the plots."""
+
+    time: list[float] = field(default_factory=list)
+    beta: list[np.ndarray] = field(default_factory=list)
+    omega: list[np.ndarray] = field(default_factory=list)
+    Omega: list[np.ndarray] = field(default_factory=list)
+    tau: list[np.ndarray] = field(default_factory=list)
+    voltage: list[np.ndarray] = field(default_factory=list)
+
+    def add(self, sample, voltages: np.ndarray) -> None:
+        self.time.append(sample.time)
+        self.beta.append(sample.beta)
+        self.omega.append(sample.omega)
+        self.Omega.append(sample.Omega)
+        self.tau.append(sample.tau)
+        self.voltage.append(np.array(voltages))
+
+    def attitude_errors(self, target: np.ndarray) -> np.ndarray:
+        return np.array([quaternion.angle_to(b, target) for b in self.beta])
+
+
+def arrival_time(history: History, target: np.ndarray, threshold: float) -> float | None:
+    """The first time after which the attitude error stays below `threshold`; None if it never does."""
+    errors = history.attitude_errors(target)
+    above = np.flatnonzero(~(errors < threshold))
+    if not above.size:
+        return history.time[0]
+    return history.time[above[-1] + 1] if above[-1] + 1 < len(errors) else None
+
+
+def peak(values: list[np.ndarray]) -> float:
+    return float(np.abs(np.array(values)).max()) if values else float("nan")
+
+
+CRITERIA = {  # criterion: (summary key, comparison)
+    "terminal_attitude_error_rad": ("terminal_attitude_error_rad", "<="),
+    "terminal_rate_error_rad_s": ("terminal_rate_error_rad_s", "<="),
+    "max_wheel_torque_nm": ("max_wheel_torque_nm", "<="),
+    "max_wheel_speed_rad_s": ("max_wheel_speed_rad_s", "<="),
+    "max_bus_load_percent": ("bus_load_percent", "<="),
+    "max_replans": ("replans", "<="),
+    "min_replans": ("replans", ">="),
+    "frames_rejected_min": ("frames_rejected", ">="),
+    "watchdog_trips_min": ("watchdog_trips", ">="),
+}
+
+
+def failed_criteria(s: Scenario, summary: dict) -> list[str]:
+    failures = []
+    for name, (key, op) in CRITERIA.items():
+        limit = getattr(s.criteria, name)
+        if limit is None:
+            continue
+        value = summary[key]
+        if value is None or not (value <= limit if op == "<=" else value >= limit):
+            shown = "none" if value is None else f"{value:.6g}"
+            failures.append(f"{key} = {shown}, wanted {op} {limit:.6g}")
+    if s.criteria.final_mode is not None and summary["final_mode"] != s.criteria.final_mode:
+        failures.append(f"final_mode = {summary['final_mode']}, wanted {s.criteria.final_mode}")
+    return failures
+
+
+def honest(summary: dict) -> list[str]:
+    """What makes a run unable to pass whatever its criteria say."""
+    problems = []
+    if not summary["cycles"]:
+        problems.append("the run had no control cycle")
+    if summary["autopilot_died"]:
+        problems.append(f"the flight computer died: {summary['autopilot_died']}")
+    if not summary["frames_from_autopilot"]:
+        problems.append("the flight computer sent no frame")
+    finite = [summary[k] for k in ("terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm",
+                                   "max_wheel_speed_rad_s")]
+    if not all(np.isfinite(v) for v in finite):
+        problems.append("the plant state is not finite")
+    if summary["frames_logged"] < summary["frames_sent"]:
+        problems.append(f"frames lost: {summary['frames_sent']} sent by the bench's nodes, "
+                        f"{summary['frames_logged']} logged")
+    return problems

@@ -1,0 +1,43 @@
+"""Who runs where in a run: the bus each mode provides, and the flight host each bus mode and pacing
+take (as python-can picks a log writer by suffix, the runner picks a host from this table)."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+
+from hil.flight.hosts import ExternalHost, HostFactory, InlineHost, ProcessHost, ThreadHost
+from hil.icd.bus import INTERFACE, PROCESSES, VIRTUAL, BusChoice, virtual_config
+from hil.icd.bus_server import confined_bus
+
+LOCKSTEP, REALTIME = "lockstep", "realtime"
+
+HOSTS: dict[tuple[str, str], HostFactory] = {
+    # one process, one thread: the runner hands the node the floor after each burst of rig frames
+    (VIRTUAL, LOCKSTEP): InlineHost,
+    # one process; the node answers in its own thread, as the wall clock runs
+    (VIRTUAL, REALTIME): ThreadHost,
+    # the node in a process of its own, on the confined bus server
+    (PROCESSES, LOCKSTEP): ProcessHost,
+    (PROCESSES, REALTIME): ProcessHost,
+    # any python-can interface: the node on its own bus object in a thread
+    (INTERFACE, LOCKSTEP): ThreadHost,
+    (INTERFACE, REALTIME): ThreadHost,
+}
+
+
+def flight_host(choice: BusChoice, pacing: str, external: bool) -> HostFactory:
+    """The host for a bus mode and pacing; `external`: the flight computer is whatever answers (`hil rig`)."""
+    return ExternalHost if external else HOSTS[(choice.mode, pacing)]
+
+
+@contextlib.contextmanager
+def bus_config(choice: BusChoice) -> Iterator[dict]:
+    """The python-can configuration every node of the run opens its bus with, for as long as the run lasts."""
+    if choice.mode == VIRTUAL:
+        yield virtual_config(choice.config.get("channel"))  # type: ignore[arg-type]
+    elif choice.mode == PROCESSES:
+        with confined_bus() as config:
+            yield config
+    else:
+        yield dict(choice.config)

@@ -1,0 +1,209 @@
+"""The `hil` command as a user meets it: exit codes that mean one thing each, one line for bad input,
+output directories that hold one run, and logs that other tools read."""
+
+import fcntl
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from xml.etree import ElementTree
+
+import can
+import pytest
+from mcap.reader import make_reader
+
+from hil import __version__
+from hil.log.reader import read_run
+from tests.conftest import PAPER_FILE, hil, rig_frames
+
+SHORT_SLEW = ("duration = {duration}\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\n"
+              "t_final = 30.0\n")
+
+
+@pytest.fixture(scope="module")
+def short_log(tmp_path_factory, fmu_path):
+    out = tmp_path_factory.mktemp("short")
+    run = hil("run", "vadali_junkins_100deg", "--duration", "3", "--out", out)
+    assert run.returncode == 1, run.stderr  # 3 s of a 100 s slew: a criterion fails, as it should
+    return out / "run.mcap"
+
+
+def test_version_and_python_dash_m():
+    run = subprocess.run([sys.executable, "-m", "hil", "--version"], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip() == f"hil {__version__}"
+
+
+def test_a_library_scenario_runs_by_name_and_the_library_lists(short_log):
+    summary = json.loads((short_log.parent / "summary.json").read_text())
+    assert summary["scenario"] == "vadali_junkins_100deg" and summary["sim_time_s"] == pytest.approx(3.0)
+    assert summary["status"] == "fail" and summary["failures"][0].startswith("terminal_attitude_error_rad")
+    listing = hil("run", "--list")
+    assert listing.returncode == 0 and "vadali_junkins_100deg" in listing.stdout and "rest_to_rest" in listing.stdout
+
+
+@pytest.mark.slow
+def test_paper_scenario_through_the_cli(tmp_path, fmu_path):
+    out = tmp_path / "paper"
+    run = hil("run", PAPER_FILE, "--out", out)
+    assert run.returncode == 0, run.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["gamma_dot_0"] == pytest.approx([0.0023294, 0.0035972, -0.0007843], abs=5e-8)  # the paper's
+    assert summary["h_inertial"] == pytest.approx([0.22030, 0.90914, 0.28042], abs=5e-6)  # 1.90914 is a typo
+    assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
+    assert summary["arrival_time_s"] == pytest.approx(100.0) and summary["status"] == "pass"
+    for plot in ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png"):
+        assert (out / plot).stat().st_size > 10_000
+    with open(out / "run.mcap", "rb") as stream:
+        topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert {"/can/frames", "/plant/state", "/plant/attitude", "/events", "/can/WHEEL_CMD"} <= topics
+    assert "ACQUIRE -> SLEW" in run.stdout
+
+
+def test_failed_criteria_exit_1(tmp_path, fmu_path):
+    strict = tmp_path / "strict.toml"
+    strict.write_text(SHORT_SLEW.format(duration=5.0) + "[criteria]\nterminal_attitude_error_rad = 1e-9\n")
+    run = hil("run", strict, "--out", tmp_path / "out")
+    assert run.returncode == 1
+    assert "FAIL: terminal_attitude_error_rad" in run.stdout
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["passed"] is False
+
+
+def test_real_time_run_from_the_cli_plots_its_timing(tmp_path, fmu_path):
+    out = tmp_path / "rt"
+    run = hil("run", "rest_to_rest", "--pacing", "realtime", "--duration", "1.5", "--out", out)
+    assert run.returncode == 1, run.stderr  # 1.5 s of an 80 s slew: far from the target, as it should be
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sim_time_s"] == pytest.approx(1.5) and len(summary["cycle_jitter_ms_p50_p99_max"]) == 3
+    assert (out / "timing.png").stat().st_size > 10_000
+
+
+def test_suite_runs_each_scenario_writes_junit_and_goes_on_past_errors(tmp_path, fmu_path):
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    (scenarios / "good.toml").write_text(SHORT_SLEW.format(duration=30.0)
+                                         + "[criteria]\nterminal_attitude_error_rad = 1e-6\n")
+    (scenarios / "strict.toml").write_text(SHORT_SLEW.format(duration=5.0)
+                                           + "[criteria]\nterminal_attitude_error_rad = 1e-9\n")
+    (scenarios / "broken.toml").write_text("duration = \"x\"\n")
+    (scenarios / "binary.toml").write_bytes(bytes(range(256)))
+    (scenarios / "zz_last.toml").write_text(SHORT_SLEW.format(duration=2.0))
+    junit = tmp_path / "junit.xml"
+    run = hil("suite", scenarios, "--out", tmp_path / "runs", "--junit", junit)
+    assert run.returncode == 2, run.stderr  # an error verdict outranks a failure
+    assert "FAIL strict: terminal_attitude_error_rad" in run.stdout
+    assert "ERROR broken:" in run.stdout and "duration must be a finite number" in run.stdout
+    assert "ERROR binary:" in run.stdout and "not UTF-8 text" in run.stdout
+    suite = ElementTree.parse(junit).getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("5", "1", "2")
+    cases = {case.get("name"): case for case in suite.iter("testcase")}
+    assert cases["good"].find("failure") is None and cases["strict"].find("failure") is not None
+    assert json.loads((tmp_path / "runs" / "good" / "summary.json").read_text())["passed"] is True
+    assert (tmp_path / "runs" / "zz_last" / "run.mcap").exists()  # the suite went on to the end
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["replay", "missing.mcap", "--check-firmware"], "missing.mcap: no such file"),
+    (["inspect", "{garbage}"], "not an MCAP file"),
+    (["inspect", "{tmp}"], "is a directory"),
+    (["run", "nosuch_scenario"], "no scenario of that name in the library"),
+    (["run", "vadali_junkins_100deg", "--bus", "nosuch:chan"], "expected virtual, processes or INTERFACE:CHANNEL"),
+    (["run", "vadali_junkins_100deg", "--bus", "kvaser:0", "--duration", "1"], "cannot open bus"),
+    (["run", "vadali_junkins_100deg", "--bus", "remote:ws://127.0.0.1:9/", "--duration", "1"], "cannot open bus"),
+    (["replay", "{log}"], "no bus given"),
+    (["run", "vadali_junkins_100deg", "--out", "{log}"], "is not a directory"),
+    (["replay", "{log}", "--bus", "virtual", "--speed", "-1"], "--speed: must be a number from 0.001 to 1e+06"),
+    (["replay", "{log}", "--bus", "virtual", "--speed", "1e-300"], "--speed: must be a number from 0.001"),
+    (["run", "vadali_junkins_100deg", "--duration", "0"], "--duration: must be a number from 1e-06 to 1e+07"),
+    (["run", "vadali_junkins_100deg", "--duration", "1e7"], "more than the run-length limit of 200000"),
+    (["export", "{log}", "--format", "csv", "--out", "/nonexistent/dir/x.csv"], "/nonexistent/dir/x.csv"),
+    (["export", "{log}", "--out", "{log}"], "is the log being exported"),
+    (["export", "{log}", "--format", "asc", "--out", "{tmp}/x.blf"], "--format asc but --out"),
+    (["export", "{log}", "--format", "pdf"], "--format: one of asc, blf, csv"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path, short_log, monkeypatch, args, said):
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap file at all")
+    args = [a.format(garbage=garbage, log=short_log, tmp=tmp_path) for a in args]
+    for key in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_CONFIG"):
+        monkeypatch.delenv(key, raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))  # no ~/.canrc
+    run = hil(*args, cwd=tmp_path)
+    assert run.returncode == 2, (run.returncode, run.stderr)
+    assert said in run.stderr and "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1, \
+        run.stderr
+
+
+def test_replay_and_rig_find_the_bus_in_python_cans_configuration(short_log, tmp_path):
+    (tmp_path / ".canrc").write_text("[default]\ninterface = virtual\nchannel = from-canrc\n")
+    run = subprocess.run([sys.executable, "-m", "hil", "replay", str(short_log), "--as-fast-as-possible"],
+                         capture_output=True, text=True, env={**os.environ, "HOME": str(tmp_path)})
+    assert run.returncode == 0, run.stderr
+    assert f"replayed {read_run(short_log).frame_count} frames onto virtual:from-canrc" in run.stdout
+
+
+def test_inspect_reports_both_durations_and_json_whole(short_log):
+    run = hil("inspect", short_log, "--json")
+    assert run.returncode == 0, run.stderr
+    facts = json.loads(run.stdout)
+    assert facts["time_base"] == "simulated" and facts["simulated_duration_s"] == pytest.approx(2.9, abs=0.01)
+    assert facts["wall_duration_s"] < facts["simulated_duration_s"]
+    assert len(facts["metadata"]["fmu_sha256"]) == 64 and facts["frames"] == 30 * 16
+    assert facts["bus_load_percent"] == pytest.approx(2.16, rel=0.01)
+    table = hil("inspect", short_log)
+    assert "simulated in" in table.stdout and "/can/frames" in table.stdout
+
+
+@pytest.mark.parametrize("fmt", ["asc", "blf", "csv", "log", "trc", "db"])
+def test_export_through_python_can_writers(short_log, tmp_path, fmt):
+    out = tmp_path / f"run.{fmt}"
+    run = hil("export", short_log, "--out", out)
+    assert run.returncode == 0, run.stderr
+    frames = list(can.LogReader(str(out)))
+    assert len(frames) == read_run(short_log).frame_count
+    if fmt in ("asc", "blf"):
+        assert {f.channel for f in frames} == {0}  # channel 1 in the file, python-can counts from 0
+
+
+def test_two_runs_into_one_out_dir_do_not_mix(tmp_path, fmu_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "timing.png").write_bytes(b"from an earlier real-time run")
+    victim = tmp_path / "precious.txt"
+    victim.write_text("keep me")
+    (out / "run.mcap").symlink_to(victim)
+    with open(out / ".hil.lock", "w") as lock:  # another run holds the directory
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        busy = hil("run", "rest_to_rest", "--duration", "1", "--out", out)
+    assert busy.returncode == 2 and "another run is writing there now" in busy.stderr
+    run = hil("run", "rest_to_rest", "--duration", "1", "--out", out)
+    assert run.returncode == 1, run.stderr
+    assert victim.read_text() == "keep me" and not (out / "run.mcap").is_symlink()  # never followed
+    assert not (out / "timing.png").exists()  # nothing of the earlier run left to mix with this one
+    assert read_run(out / "run.mcap").frame_count == rig_frames(10) + 10 * 8
+
+
+def _frames_so_far(path) -> int:
+    """Frames in a log still being written (read as far as it is whole)."""
+    from hil.log.record import LogError
+
+    try:
+        return read_run(path, keep_frames=False).frame_count
+    except LogError:
+        return 0
+
+
+def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
+    run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
+                            "--duration", "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True, start_new_session=True)
+    log_file, end = tmp_path / "run.mcap", time.monotonic() + 30
+    while not (log_file.exists() and _frames_so_far(log_file) > 200) and time.monotonic() < end:
+        time.sleep(0.2)  # interrupt a run that is going, however slowly this machine started it
+    os.killpg(run.pid, signal.SIGINT)  # as a terminal does: the whole process group
+    _, err = run.communicate(timeout=30)
+    assert run.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    log = read_run(tmp_path / "run.mcap")
+    assert log.complete and log.frame_count > 100
+    assert log.topic_counts["/plant/state"] >= log.frame_count // 16

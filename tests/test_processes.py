@@ -1,0 +1,163 @@
+"""The separate-process bus and the processes of a run: a bus server that serves the bus and nothing else,
+to nobody without the run's secret; and whichever signal hits whichever process of a run, no process
+and no listening port of it left 5 s later, and a log that keeps what was recorded."""
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import can
+import pytest
+
+from hil.icd.bus import BusSetupError, open_bus
+from hil.icd.bus_server import confined_bus
+from hil.log.reader import read_run
+from hil.log.record import LogError
+from tests.conftest import PAPER_FILE, rig_frames
+from tests.support.processes import alive, command_line, descendants, environment, listening, wait_until
+
+
+def http_get(port: int, path: str, headers: str = "") -> bytes:
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as s:
+        s.sendall(f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1\r\n{headers}\r\n".encode())
+        return s.recv(65536)
+
+
+def server_pid() -> int:
+    return next(p for p in descendants(os.getpid()) if "hil.icd.bus_server" in command_line(p))
+
+
+def test_the_bus_server_serves_the_bus_and_nothing_else(tmp_path):
+    with confined_bus() as config:
+        url = str(config["channel"])
+        port = int(url.split(":")[2].split("/")[0])
+        secret = url.rsplit("/", 1)[1]
+        pid = server_pid()
+        assert secret not in command_line(pid), "the secret must not be on a command line others can read"
+        assert port in listening(pid)
+        local = [line.split()[1] for line in open("/proc/net/tcp").read().splitlines()[1:]
+                 if line.split()[3] == "0A" and int(line.split()[1].rpartition(":")[2], 16) == port]
+        assert local == [f"0100007F:{port:04X}"]  # 127.0.0.1 only, never 0.0.0.0
+        for path in ("/../../../../../../etc/passwd", "/index.html", "/", f"/{secret}"):  # no file, no web page
+            reply = http_get(port, path)
+            assert reply.startswith(b"HTTP/1.1 403") and b"root:" not in reply, reply[:200]
+        upgrade = "Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n" \
+                  "Sec-WebSocket-Version: 13\r\n"
+        assert http_get(port, "/", upgrade).startswith(b"HTTP/1.1 403")  # a client without the secret
+        assert http_get(port, "/wrong-secret", upgrade).startswith(b"HTTP/1.1 403")
+        with pytest.raises(BusSetupError, match="cannot open bus"):
+            open_bus({"interface": "remote", "channel": f"ws://127.0.0.1:{port}/"})
+        a, b = open_bus(config), open_bus(config)  # with it, two nodes share the bus
+        a.send(can.Message(arbitration_id=0x123, data=b"\x01\x02", is_extended_id=False))
+        got = b.recv(timeout=5)
+        assert got is not None and got.arbitration_id == 0x123
+        a.shutdown()
+        b.shutdown()
+    assert wait_until(lambda: not alive(pid) and port not in listening(), 5)
+
+
+def start_run(out, duration: float = 30.0) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "hil", "run", str(PAPER_FILE), "--bus", "processes", "--pacing",
+                             "realtime", "--duration", str(duration), "--out", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def frames_so_far(path) -> int:
+    try:
+        return read_run(path, keep_frames=False).frame_count
+    except LogError:
+        return 0
+
+
+def role(pid: int) -> str:
+    line = command_line(pid)
+    return next((name for module, name in (("hil.icd.bus_server", "server"), ("hil.flight.process", "autopilot"),
+                                           ("hil.log.writer_process", "writer")) if module in line), "?")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("fault", "code"), [
+    ("SIGTERM to the bench", 143), ("SIGINT to the process group", 130), ("SIGKILL of the bench", -9),
+    ("SIGKILL of the autopilot", 1), ("SIGKILL of the server", 3), ("SIGKILL of the writer", 3),
+])
+def test_no_process_or_port_of_a_run_outlives_it(tmp_path, fmu_path, fault, code):
+    run = start_run(tmp_path, duration=8.0)  # the bench outlives a dead autopilot: the run goes to its end
+    try:
+        assert wait_until(lambda: frames_so_far(tmp_path / "run.mcap") > 200, 60), run.stderr
+        helpers = {role(p): p for p in descendants(run.pid)}
+        assert set(helpers) == {"server", "autopilot", "writer"}, helpers
+        assert "HIL_BUS_SECRET" not in environment(helpers["autopilot"])  # only the server holds it as such
+        ports = listening(helpers["server"])
+        assert ports
+        if fault == "SIGTERM to the bench":
+            run.send_signal(signal.SIGTERM)
+        elif fault == "SIGINT to the process group":
+            os.killpg(run.pid, signal.SIGINT)
+        elif fault == "SIGKILL of the bench":
+            run.kill()
+        else:
+            os.kill(helpers[fault.rsplit(" ", 1)[1]], signal.SIGKILL)
+        _, err = run.communicate(timeout=60)
+        assert run.returncode == code, err
+        assert "Traceback" not in err
+        gone = wait_until(lambda: not any(alive(p) for p in helpers.values()) and not ports & listening(), 5)
+        assert gone, {name: alive(p) for name, p in helpers.items()}
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(run.pid, signal.SIGKILL)
+    log = read_run(tmp_path / "run.mcap")
+    assert log.frame_count > 200
+    assert log.complete == (fault != "SIGKILL of the writer")
+    if fault == "SIGKILL of the autopilot":
+        summary = __import__("json").loads((tmp_path / "summary.json").read_text())
+        assert summary["autopilot_died"] and "the flight computer died" in summary["failures"][0]
+    if code == 3:
+        assert "internal error" in err and "the traceback is in" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("with_writer", [False, True], ids=["rig-only", "rig-and-writer"])
+def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, with_writer):
+    """The rig and autopilot as their own processes (`hil rig`, `hil autopilot`) on a bus server the test
+    hosts, given the bus through python-can's environment variables; the test counts the frames on the
+    bus, kills the rig with SIGKILL half-way and reads back. Killed alone, the rig leaves its MCAP
+    writer to finish the file; killed with its writer, the file ends at its last flushed chunk."""
+    with confined_bus() as config:
+        env = {**os.environ, "CAN_INTERFACE": "remote", "CAN_CHANNEL": str(config["channel"])}
+        counter_bus = open_bus(config)
+        count = [0]
+
+        class Count(can.Listener):
+            def on_message_received(self, msg):
+                count[0] += 1
+
+        notifier = can.Notifier(counter_bus, [Count()])
+        autopilot = subprocess.Popen([sys.executable, "-m", "hil", "autopilot", str(PAPER_FILE)], env=env,
+                                     stdout=subprocess.PIPE, text=True)
+        assert autopilot.stdout.readline().strip() == "autopilot node ready"
+        rig = subprocess.Popen([sys.executable, "-m", "hil", "rig", str(PAPER_FILE), "--out", str(tmp_path)],
+                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        half = rig_frames(1000)
+        while count[0] < half and rig.poll() is None:
+            time.sleep(0.001)
+        writer = [p for p in descendants(rig.pid) if role(p) == "writer"]
+        assert len(writer) == 1, "the rig runs one MCAP writer process"
+        rig.kill()
+        if with_writer:
+            os.kill(writer[0], signal.SIGKILL)
+        rig.wait()
+        time.sleep(0.5)
+        sent_before_kill = count[0]
+        notifier.stop()
+        counter_bus.shutdown()
+        autopilot.terminate()
+        autopilot.communicate(timeout=10)
+    assert half <= sent_before_kill < 2 * half, "the rig must die half-way"
+    assert wait_until(lambda: with_writer or read_run(tmp_path / "run.mcap").complete, 10)  # the writer finishing
+    log = read_run(tmp_path / "run.mcap")
+    assert log.complete != with_writer
+    assert log.frame_count >= 0.99 * sent_before_kill

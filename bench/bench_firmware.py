@@ -4,13 +4,12 @@ first, so the firmware is timed alone on realistic data."""
 
 import dataclasses
 import time
-from pathlib import Path
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
 from hil.flight.config import autopilot_config
 from hil.plant.build import build_fmu
-from hil.plant.plant import Plant
 from hil.plant.parameters import plant_parameters
+from hil.plant.plant import Plant
 from hil.scenario import library, load_scenario
 
 REPEATS = 5  # the machine is shared: the best run is the firmware's cost, the median what noise adds

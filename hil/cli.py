@@ -122,23 +122,35 @@ def _run(args: argparse.Namespace) -> int:
         return _list()
     if not args.scenario:
         raise errors.BadInputError("hil run: give a scenario file or library name (or --list)")
-    from rich.console import Console
-    from rich.table import Table
-
     from hil.outdir import claimed
-    from hil.report import write_report
+    from hil.report import Plotter, write_report
     from hil.runner import run_scenario
 
     scenario, path = _scenario(args)
     out = Path(args.out or Path("runs") / scenario.name)
     args.error_dir = out
-    with claimed(out), _progress() as bar:
-        task = bar.add_task(scenario.name, total=scenario.cycles)
-        result = run_scenario(scenario, out, bus=_bus(args, fallback=args.external), external=args.external,
-                              source=path, progress=lambda k, n: bar.update(task, completed=k))
-        write_report(result, scenario, out)
+    plotter = Plotter()  # imports matplotlib while the run goes on
+    try:
+        with claimed(out):
+            with _progress() as bar:
+                task = bar.add_task(scenario.name, total=scenario.cycles)
+                result = run_scenario(scenario, out, bus=_bus(args, fallback=args.external), external=args.external,
+                                      source=path, progress=lambda k, n: bar.update(task, completed=k))
+            write_report(result, scenario, out, plotter=plotter)
+            _print_run(result, scenario.name)  # while the plots are drawn
+            plotter.finish()
+    finally:
+        plotter.close()
+    print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
+    return errors.PASSED if result.summary["passed"] else errors.FAILED
+
+
+def _print_run(result, name: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
     summary = result.summary
-    table = Table(title=f"{scenario.name}: {summary['status'].upper()}")
+    table = Table(title=f"{name}: {summary['status'].upper()}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
     for key, value in summary.items():
@@ -149,8 +161,6 @@ def _run(args: argparse.Namespace) -> int:
         print(f"t={t:.3f} s [{who}] {text}")
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
-    print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
-    return errors.PASSED if summary["passed"] else errors.FAILED
 
 
 def _suite(args: argparse.Namespace) -> int:

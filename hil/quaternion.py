@@ -22,26 +22,27 @@ def normalized(q: Sequence[float]) -> np.ndarray:
 
 
 def product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The quaternion of C(a) C(b) in the convention of Eq. 6."""
-    a0, av, b0, bv = a[0], a[1:], b[0], b[1:]
-    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av - np.cross(av, bv)])
+    """The quaternion of C(a) C(b) in the convention of Eq. 6; a may be a stack of quaternions (N x 4)."""
+    a0, av, b0, bv = a[..., :1], a[..., 1:], b[..., :1], b[..., 1:]
+    return np.concatenate([a0 * b0 - (av * bv).sum(axis=-1, keepdims=True), a0 * bv + b0 * av - np.cross(av, bv)],
+                          axis=-1)
 
 
 def inverse(q: np.ndarray) -> np.ndarray:
-    return np.concatenate([[q[0]], -q[1:]])
+    return np.concatenate([q[..., :1], -q[..., 1:]], axis=-1)
 
 
 def error(q: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The attitude relative to the target, with a non-negative scalar part."""
+    """The attitude (or attitudes, N x 4) relative to the target, with a non-negative scalar part."""
     e = product(q, inverse(target))
-    return e if e[0] >= 0 else -e
+    return np.where(e[..., :1] >= 0, e, -e)
 
 
-def angle(q: np.ndarray) -> float:
-    """The rotation angle of a unit quaternion, in [0, pi]."""
-    return float(2.0 * math.atan2(float(np.linalg.norm(q[1:])), abs(float(q[0]))))
+def angle(q: np.ndarray) -> np.ndarray:
+    """The rotation angle of a unit quaternion (or of each of a stack), in [0, pi]."""
+    return 2.0 * np.arctan2(np.linalg.norm(q[..., 1:], axis=-1), np.abs(q[..., 0]))
 
 
-def angle_to(q: np.ndarray, target: np.ndarray) -> float:
-    """How far attitude q is from the target, rad."""
+def angle_to(q: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """How far attitude q (or each of a stack) is from the target, rad."""
     return angle(product(q, inverse(target)))

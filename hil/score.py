@@ -35,7 +35,7 @@ class History:
         self.voltage.append(np.array(voltages))
 
     def attitude_errors(self, target: np.ndarray) -> np.ndarray:
-        return np.array([quaternion.angle_to(b, target) for b in self.beta])
+        return quaternion.angle_to(np.array(self.beta), target)
 
 
 def arrival_time(history: History, target: np.ndarray, threshold: float) -> float | None:

@@ -8,7 +8,6 @@ from collections.abc import Iterator
 
 from hil.flight.hosts import ExternalHost, HostFactory, InlineHost, ProcessHost, ThreadHost
 from hil.icd.bus import INTERFACE, PROCESSES, VIRTUAL, BusChoice, virtual_config
-from hil.icd.bus_server import confined_bus
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 
@@ -37,6 +36,8 @@ def bus_config(choice: BusChoice) -> Iterator[dict]:
     if choice.mode == VIRTUAL:
         yield virtual_config(choice.config.get("channel"))  # type: ignore[arg-type]
     elif choice.mode == PROCESSES:
+        from hil.icd.bus_server import confined_bus  # python-can-remote only when it is asked for
+
         with confined_bus() as config:
             yield config
     else:

@@ -55,6 +55,23 @@ def _output_to(log: Path):
                 os.close(copy)
 
 
+@contextlib.contextmanager
+def _cmake_on_path():
+    """fmpy runs `cmake` from PATH; where the machine has none, the `cmake` package this one depends on
+    does (its bin directory is on PATH only in an activated environment)."""
+    if shutil.which("cmake"):
+        yield
+        return
+    import cmake
+
+    saved = os.environ.get("PATH", "")
+    os.environ["PATH"] = os.pathsep.join([cmake.CMAKE_BIN_DIR, saved])
+    try:
+        yield
+    finally:
+        os.environ["PATH"] = saved
+
+
 def cache_dir() -> Path:
     return Path(os.environ.get(CACHE_DIR) or platformdirs.user_cache_path("spacecraft-hil"))
 
@@ -86,7 +103,7 @@ def build_fmu(force: bool = False) -> Path:
         build_dir.mkdir()
         log = Path(work) / "build.log"
         try:
-            with _output_to(log):
+            with _output_to(log), _cmake_on_path():
                 build_platform_binary(unzipdir, build_dir=build_dir, cmake_options=dict(CMAKE_OPTIONS))
         except (subprocess.CalledProcessError, OSError) as error:
             raise FmuBuildError(f"building {MODEL_IDENTIFIER}.fmu failed ({error}):\n{log.read_text()}") from error

@@ -1,0 +1,113 @@
+"""The plots of a run, drawn with matplotlib's Agg canvas straight to PNG: the paper's Figs. D1-D3, the
+wheel speeds and voltages, and for a real-time run its timing. `python -m hil.plots` is the plotter
+process the CLI starts when a run begins: it pays for importing matplotlib while the run goes on, then
+draws what it is sent on stdin."""
+
+from __future__ import annotations
+
+import io
+import os
+import pickle
+import sys
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from hil import child_process, quaternion
+from hil.report import PLOTS, TIMING_PLOT, Request, write_atomically
+from hil.score import History
+
+
+def draw(request: Request) -> list[Path]:
+    paths = write_plots(request.history, request.target, request.out_dir, request.title)
+    if request.jitter and request.latencies:
+        paths.append(write_timing_plot(request.jitter, request.latencies, request.period, request.out_dir,
+                                       request.title))
+    return paths
+
+
+def gammas(history: History, target: np.ndarray) -> np.ndarray:
+    """gamma_i, the vector part of the attitude relative to the target with gamma0 >= 0 (Eq. 11)."""
+    return quaternion.error(np.array(history.beta), target)[:, 1:]
+
+
+def _figure(width: float, height: float) -> Figure:
+    """A figure drawn straight to PNG (Agg, no pyplot: nothing of a GUI is loaded), margins fixed (a
+    computed tight layout costs more than the drawing)."""
+    fig = Figure(figsize=(width, height), dpi=110)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def write_plots(history: History, target: np.ndarray, out_dir: Path, title: str) -> list[Path]:
+    t = np.array(history.time)
+    panels = [
+        ("Fig. D1: reduced attitude parameters", r"$\gamma_i$ (-)", gammas(history, target)),
+        ("Fig. D2: body angular velocity", r"$\omega_i$ (rad/s)", np.array(history.omega)),
+        ("Fig. D3: wheel torques", r"$\tau_i$ (N m)", np.array(history.tau)),
+        ("Wheel speeds relative to the body (Eq. D1)", r"$\Omega_i$ (rad/s)", np.array(history.Omega)),
+        ("Wheel voltage commands", "V (V)", np.array(history.voltage)),
+    ]
+    paths = []
+    fig = _figure(7, 4)
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.86)
+    ax = fig.add_subplot()
+    ax.set_xlabel("t (s)")
+    ax.grid(alpha=0.3)
+    lines = [ax.plot(t, t, marker=marker, markevery=max(1, len(t) // 12), label=f"i = {i + 1}")[0]
+             for i, marker in enumerate(("s", "v", "o"))]
+    ax.legend()
+    for filename, (heading, ylabel, values) in zip(PLOTS, panels):  # one figure, its lines given new data
+        for i, line in enumerate(lines):
+            line.set_ydata(values[:, i])
+        ax.relim()
+        ax.autoscale_view()
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{heading}\n{title}", fontsize=10)
+        paths.append(_save(fig, out_dir / filename))
+    return paths
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", pil_kwargs={"compress_level": 1})  # fast to write; a few KB more
+    write_atomically(path, buffer.getvalue())
+    return path
+
+
+def write_timing_plot(jitter: list[float], latencies: list[float], period: float, out_dir: Path,
+                      title: str) -> Path:
+    """A real-time run: how late each cycle started (against the deadline-miss line at half a period)
+    and the distribution of command latency (SYNC sent to its command received)."""
+    late_ms, latency_ms = np.array(jitter) * 1e3, np.array(latencies) * 1e3
+    fig = _figure(10, 4)
+    ax_late, ax_latency = fig.subplots(1, 2)
+    ax_late.plot(np.arange(late_ms.size) * period, np.maximum(late_ms, 1e-3), ".", markersize=2)
+    ax_late.axhline(0.5 * period * 1e3, color="C3", label="deadline miss")
+    ax_late.set_yscale("log")
+    ax_late.set_xlabel("cycle start (s)")
+    ax_late.set_ylabel("lateness (ms)")
+    ax_late.legend()
+    ax_latency.hist(latency_ms, bins=np.logspace(np.log10(max(latency_ms.min(), 1e-3)),
+                                                 np.log10(latency_ms.max() * 1.01), 40))
+    ax_latency.set_xscale("log")
+    ax_latency.set_xlabel("command latency (ms)")
+    ax_latency.set_ylabel("cycles")
+    for ax in (ax_late, ax_latency):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Real-time pacing at {1 / period:.0f} Hz: {title}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out_dir / TIMING_PLOT)
+
+
+def main() -> None:
+    child_process.die_with_parent()
+    os.nice(10)  # the run comes first: this process imports and waits on what the two cores leave over
+    request = pickle.load(sys.stdin.buffer)
+    draw(request)
+
+
+if __name__ == "__main__":
+    main()

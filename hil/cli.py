@@ -123,7 +123,8 @@ def _run(args: argparse.Namespace) -> int:
     if not args.scenario:
         raise errors.BadInputError("hil run: give a scenario file or library name (or --list)")
     from hil.outdir import claimed
-    from hil.report import Plotter, write_report
+    from hil.plots import write_report
+    from hil.report import Plotter
     from hil.runner import run_scenario
 
     scenario, path = _scenario(args)

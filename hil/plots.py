@@ -1,7 +1,7 @@
-"""The plots of a run, drawn with matplotlib's Agg canvas straight to PNG: the paper's Figs. D1-D3, the
-wheel speeds and voltages, and for a real-time run its timing. `python -m hil.plots` is the plotter
-process the CLI starts when a run begins: it pays for importing matplotlib while the run goes on, then
-draws what it is sent on stdin."""
+"""A run's report: summary.json and the plots, drawn with matplotlib's Agg canvas straight to PNG (the
+paper's Figs. D1-D3, the wheel speeds and voltages, and for a real-time run its timing), from the run's
+history in memory. `python -m hil.plots` is the plotter process the CLI starts when a run begins: it
+pays for importing matplotlib while the run goes on, then draws what it is sent on stdin."""
 
 from __future__ import annotations
 
@@ -10,14 +10,16 @@ import os
 import pickle
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from hil import child_process, quaternion
-from hil.report import PLOTS, TIMING_PLOT, Request, write_atomically
+from hil.report import PLOTS, TIMING_PLOT, Plotter, Request, write_atomically, write_summary
 from hil.score import History
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def draw(request: Request) -> list[Path]:
@@ -35,7 +37,10 @@ def gammas(history: History, target: np.ndarray) -> np.ndarray:
 
 def _figure(width: float, height: float) -> Figure:
     """A figure drawn straight to PNG (Agg, no pyplot: nothing of a GUI is loaded), margins fixed (a
-    computed tight layout costs more than the drawing)."""
+    computed tight layout costs more than the drawing). matplotlib is imported here, on first use."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width, height), dpi=110)
     FigureCanvasAgg(fig)
     return fig
@@ -102,9 +107,24 @@ def write_timing_plot(jitter: list[float], latencies: list[float], period: float
     return _save(fig, out_dir / TIMING_PLOT)
 
 
+def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: Plotter | None = None) -> None:
+    """Everything a run leaves beside its run.mcap: summary.json, the plots, and for a real-time run
+    its timing. With a plotter the plots are under way on return (`plotter.finish()` waits for them)."""
+    write_summary(result.summary, out_dir)
+    if not plots:
+        return
+    request = Request(result.history, scenario.target, out_dir, scenario.name, scenario.period, result.pacing.jitter,
+                      result.rig.latencies)
+    if plotter is not None:
+        plotter.send(request)
+    else:
+        draw(request)
+
+
 def main() -> None:
     child_process.die_with_parent()
     os.nice(10)  # the run comes first: this process imports and waits on what the two cores leave over
+    _figure(1, 1)  # matplotlib imported now, while the run goes on
     request = pickle.load(sys.stdin.buffer)
     draw(request)
 

@@ -1,5 +1,5 @@
-"""Run reports: summary.json and the plots (hil.plots), drawn from the run's history in memory, by a
-plotter process started when the run began (matplotlib's import then costs the run nothing) or here."""
+"""What a run leaves beside its log: summary.json, written so that no reader sees half of it, and the
+request for its plots (hil.plots draws them, here or in a plotter process started with the run)."""
 
 from __future__ import annotations
 
@@ -86,19 +86,3 @@ class Plotter:
 
     def close(self) -> None:
         child_process.stop(self._process)
-
-
-def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: Plotter | None = None) -> None:
-    """Everything a run leaves beside its run.mcap: summary.json, the plots, and for a real-time run
-    its timing. With a plotter the plots are under way on return (`plotter.finish()` waits for them)."""
-    write_summary(result.summary, out_dir)
-    if not plots:
-        return
-    request = Request(result.history, scenario.target, out_dir, scenario.name, scenario.period, result.pacing.jitter,
-                      result.rig.latencies)
-    if plotter is not None:
-        plotter.send(request)
-    else:
-        from hil.plots import draw
-
-        draw(request)

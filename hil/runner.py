@@ -264,7 +264,7 @@ def run(scenario: Scenario | str | Path, out: str | Path, *, bus: BusChoice | st
     summary says whether it passed."""
     from hil.icd.bus import parse_bus
     from hil.outdir import claimed
-    from hil.report import write_report
+    from hil.plots import write_report
     from hil.scenario import find_scenario, load_scenario
 
     source = None

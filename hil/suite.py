@@ -14,7 +14,8 @@ from pathlib import Path
 from hil.errors import BadInputError, BenchError
 from hil.icd.bus import BusChoice
 from hil.outdir import claimed
-from hil.report import write_atomically, write_report
+from hil.plots import write_report
+from hil.report import write_atomically
 from hil.runner import run_scenario
 from hil.scenario import ScenarioError, load_scenario
 

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import can
 import numpy as np
 
 from hil.flight.config import check_flyable
@@ -99,10 +98,9 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
         rig_bus, recorder_bus = open_bus(config), open_bus(config)
         stack.callback(close_bus, rig_bus)
         stack.callback(close_bus, recorder_bus)
-        feed_recorder: Callable[[], object] = lambda: drain(recorder_bus, recorder.on_message_received)  # noqa: E731
-        if not lockstep:  # a thread feeds the recorder as frames come; the loop keeps to its pace
-            stack.callback(can.Notifier(recorder_bus, [_Forward(recorder)], timeout=0.05).stop)
-            feed_recorder = lambda: None  # noqa: E731
+
+        def feed_recorder() -> None:  # the recorder node takes what the bus carried, in the loop: no thread
+            drain(recorder_bus, recorder.on_message_received)
 
         def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
             history.add(sample, voltages)
@@ -131,22 +129,6 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
         wall = time.perf_counter() - started
     summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
     return RunResult(summary, history, events, rig.report, pacing)
-
-
-class _Forward(can.Listener):
-    """Hands frames to the recorder node from a Notifier thread; stopping the Notifier does not stop the
-    recorder (the runner does, after the last frame)."""
-
-    def __init__(self, recorder: RecorderProcess) -> None:
-        self._recorder = recorder
-
-    def on_message_received(self, msg: can.Message) -> None:
-        self._recorder.on_message_received(msg)
-
-    def on_error(self, exc: Exception) -> None:
-        """The bus failed under the recorder (its server died): the run's own loop meets the same failure
-        and says so; this thread only keeps from spinning until the run stops it."""
-        time.sleep(0.05)
 
 
 @contextlib.contextmanager

@@ -12,10 +12,10 @@ from hil.icd.bus import INTERFACE, PROCESSES, VIRTUAL, BusChoice, virtual_config
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 
 HOSTS: dict[tuple[str, str], HostFactory] = {
-    # one process, one thread: the runner hands the node the floor after each burst of rig frames
+    # one process, one thread: the runner hands the node the floor after each burst of rig frames (in
+    # real time too: threads in one interpreter would add the GIL's switching to every latency)
     (VIRTUAL, LOCKSTEP): InlineHost,
-    # one process; the node answers in its own thread, as the wall clock runs
-    (VIRTUAL, REALTIME): ThreadHost,
+    (VIRTUAL, REALTIME): InlineHost,
     # the node in a process of its own, on the confined bus server
     (PROCESSES, LOCKSTEP): ProcessHost,
     (PROCESSES, REALTIME): ProcessHost,

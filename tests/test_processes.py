@@ -76,7 +76,8 @@ def frames_so_far(path) -> int:
 def role(pid: int) -> str:
     line = command_line(pid)
     return next((name for module, name in (("hil.icd.bus_server", "server"), ("hil.flight.process", "autopilot"),
-                                           ("hil.log.writer_process", "writer")) if module in line), "?")
+                                           ("hil.log.writer_process", "writer"), ("hil.plots", "plotter"))
+                 if module in line), "?")
 
 
 @pytest.mark.slow
@@ -89,7 +90,7 @@ def test_no_process_or_port_of_a_run_outlives_it(tmp_path, fmu_path, fault, code
     try:
         assert wait_until(lambda: frames_so_far(tmp_path / "run.mcap") > 200, 60), run.stderr
         helpers = {role(p): p for p in descendants(run.pid)}
-        assert set(helpers) == {"server", "autopilot", "writer"}, helpers
+        assert set(helpers) == {"server", "autopilot", "writer", "plotter"}, helpers
         assert "HIL_BUS_SECRET" not in environment(helpers["autopilot"])  # only the server holds it as such
         ports = listening(helpers["server"])
         assert ports

@@ -41,7 +41,7 @@ class Guidance(enum.Enum):
 @dataclass(frozen=True)
 class AutopilotConfig:
     I0: np.ndarray  # the firmware's belief of the system inertia
-    wheels: WheelModel = field(default_factory=WheelModel)
+    wheels: WheelModel
     period: float = 0.1
     target: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     t_final: float = 100.0

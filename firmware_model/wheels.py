@@ -9,17 +9,18 @@ import numpy as np
 
 @dataclass(frozen=True)
 class WheelModel:
-    """What the firmware believes of its wheels and drivers (SI units)."""
+    """What the firmware believes of its wheels and drivers (SI units), from its configuration: it has no
+    defaults of its own."""
 
-    IA: float = 0.05
-    k_m: float = 0.04  # N m/A = V s/rad
-    R: float = 2.0
-    i_max: float = 5.0
-    V_bus: float = 28.0
-    Omega_max: float = 6000 * np.pi / 30
-    friction_coulomb: float = 0.0
-    friction_viscous: float = 0.0
-    friction_speed: float = 0.5
+    IA: float
+    k_m: float  # N m/A = V s/rad
+    R: float
+    i_max: float
+    V_bus: float
+    Omega_max: float
+    friction_coulomb: float
+    friction_viscous: float
+    friction_speed: float
 
     def friction(self, Omega: np.ndarray) -> np.ndarray:
         return self.friction_coulomb * np.tanh(Omega / self.friction_speed) + self.friction_viscous * Omega

@@ -18,9 +18,30 @@ from firmware_model.attitude import (
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
 from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, plan_terminal, singularity_test
-from tests.support.reference_plant import IA, PAPER_BETA, PAPER_I0, PAPER_OMEGA, hold_step, paper_state, wheel_torque
+from firmware_model.wheels import WheelModel
+from tests.support.reference_plant import (
+    I_MAX,
+    IA,
+    K_M,
+    OMEGA_MAX,
+    PAPER_BETA,
+    PAPER_I0,
+    PAPER_OMEGA,
+    R_W,
+    V_BUS,
+    hold_step,
+    paper_state,
+    wheel_torque,
+)
 
 J = PAPER_I0 - IA * np.eye(3)
+WHEELS = WheelModel(IA=IA, k_m=K_M, R=R_W, i_max=I_MAX, V_bus=V_BUS, Omega_max=OMEGA_MAX, friction_coulomb=0.0,
+                    friction_viscous=0.0, friction_speed=0.5)  # the reference plant's wheels
+
+
+def config(**settings) -> AutopilotConfig:
+    """The firmware configured for the reference plant: the paper's inertia, its wheels."""
+    return AutopilotConfig(**{"I0": PAPER_I0, "wheels": WHEELS, **settings})
 H_PAPER = np.array([0.22030, 1.90914, 0.28042])
 
 
@@ -133,8 +154,8 @@ def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None):
 
 @pytest.mark.slow
 def test_sampled_10hz_discrete_guidance_is_exact_and_naive_zoh_is_not():
-    angle, rate, _ = fly(AutopilotConfig(I0=PAPER_I0, guidance=Guidance.DISCRETE), 100.0)
-    naive_angle, naive_rate, _ = fly(AutopilotConfig(I0=PAPER_I0, guidance=Guidance.OPEN_LOOP, zoh_midpoint=False),
+    angle, rate, _ = fly(config(guidance=Guidance.DISCRETE), 100.0)
+    naive_angle, naive_rate, _ = fly(config(guidance=Guidance.OPEN_LOOP, zoh_midpoint=False),
                                      100.0)
     assert angle <= 5e-9 and rate <= 5e-10  # the README: 2.8e-9 rad, 1.3e-10 rad/s
     assert naive_angle == pytest.approx(6.3e-3, rel=0.05)  # the README: the paper's law only at the samples
@@ -142,12 +163,12 @@ def test_sampled_10hz_discrete_guidance_is_exact_and_naive_zoh_is_not():
 
 @pytest.mark.slow
 def test_regulator_rejects_inertia_error_and_disturbance():
-    wrong = AutopilotConfig(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP)
+    wrong = config(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP)
     disturbance = np.full(3, 1e-4)
     without, _, _ = fly(wrong, 100.0, external=disturbance)
-    with_regulator, _, _ = fly(AutopilotConfig(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP, regulator=True),
+    with_regulator, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP, regulator=True),
                                100.0, external=disturbance)
-    discrete, _, _ = fly(AutopilotConfig(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE), 100.0, external=disturbance)
+    discrete, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE), 100.0, external=disturbance)
     # the README's figures: 0.080 rad open loop, 5.3e-4 rad with the regulator, 1.0e-6 rad re-planning
     assert without == pytest.approx(0.080, rel=0.05)
     assert with_regulator == pytest.approx(5.3e-4, rel=0.05)
@@ -176,9 +197,9 @@ def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
 @pytest.mark.slow
 def test_saturation_reset_reaches_the_target_in_the_extended_time():
     """The paper's slew in 40 s asks for ~0.5 N m of 0.2 N m wheels."""
-    fast = {"I0": PAPER_I0, "guidance": Guidance.OPEN_LOOP, "regulator": True, "t_final": 40.0}
-    angle, _, autopilot = fly(AutopilotConfig(**fast), 70.0)
-    stuck, _, without = fly(AutopilotConfig(**fast, saturation_reset=False), 70.0)
+    fast = {"guidance": Guidance.OPEN_LOOP, "regulator": True, "t_final": 40.0}
+    angle, _, autopilot = fly(config(**fast), 70.0)
+    stuck, _, without = fly(config(**fast, saturation_reset=False), 70.0)
     assert 40.0 < autopilot.t_final < 70.0 and autopilot.replans >= 1
     assert angle <= 1e-6
     assert without.replans == 0 and stuck > 1e-4
@@ -190,8 +211,8 @@ def test_any_target_attitude_is_reached():
     from firmware_model.attitude import conjugate
 
     target = np.array([np.cos(np.radians(15)), 0.0, 0.0, np.sin(np.radians(15))])  # 30 deg about z
-    config = AutopilotConfig(I0=PAPER_I0, guidance=Guidance.DISCRETE, target=target, t_final=60.0)
-    autopilot, y, T = Autopilot(config), np.concatenate([PAPER_BETA, np.zeros(6)]), 0.1
+    autopilot = Autopilot(config(guidance=Guidance.DISCRETE, target=target, t_final=60.0))
+    y, T = np.concatenate([PAPER_BETA, np.zeros(6)]), 0.1
     for k in range(600):
         command = autopilot.step(Measurement(k * T, y[4:7].copy(), y[7:10].copy(), y[:4].copy()))
         y = hold_step(y, k * T, T, lambda W, v=command.voltages: wheel_torque(v, W))
@@ -200,7 +221,7 @@ def test_any_target_attitude_is_reached():
 
 
 def test_modes_safe_on_missing_data_and_back():
-    autopilot = Autopilot(AutopilotConfig(I0=PAPER_I0))
+    autopilot = Autopilot(config())
     good = dict(gyro=PAPER_OMEGA, tach=np.zeros(3), attitude=PAPER_BETA)
     assert autopilot.step(Measurement(0.0, **good)).mode.name == "SLEW"
     for k in range(1, 4):
@@ -212,11 +233,11 @@ def test_modes_safe_on_missing_data_and_back():
 
 
 def test_detumble_beyond_the_wheels_is_refused_with_its_reason():
-    autopilot = Autopilot(AutopilotConfig(I0=PAPER_I0, t_final=200.0, fallback=True))
+    autopilot = Autopilot(config(t_final=200.0, fallback=True))
     tumble = Measurement(0.0, np.full(3, 0.03), np.zeros(3), PAPER_BETA)
     command = autopilot.step(tumble)
     assert command.mode.name == "SAFE" and np.all(command.voltages == 0)
     assert any("no detumble within the wheels' torque and speed limits" in e for e in command.events)
-    gentle = AutopilotConfig(I0=PAPER_I0, t_final=200.0, fallback=True, min_gamma0=0.3)
+    gentle = config(t_final=200.0, fallback=True, min_gamma0=0.3)
     command = Autopilot(gentle).step(Measurement(0.0, np.full(3, 0.02), np.zeros(3), PAPER_BETA))
     assert command.mode.name == "SLEW" and any("detumbling first" in e for e in command.events)

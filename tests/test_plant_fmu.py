@@ -186,3 +186,12 @@ def test_hil_fmu_build_prints_the_path_last_and_does_not_rebuild(fmu_path):
     paths = [Path(run.stdout.strip().splitlines()[-1]) for run in runs]
     assert paths[0] == paths[1] == fmu_path and paths[0].is_file()
     assert fmu_path.stat().st_mtime_ns == before  # the same file, not built again
+
+
+def test_the_c_defaults_are_the_start_values_the_fmu_declares(fmu_path):
+    """The FMU holds its defaults twice, in model.c and in modelDescription.xml: they must agree."""
+    md = read_model_description(str(fmu_path))
+    declared = {v.name: float(v.start) for v in md.modelVariables
+                if v.causality == "parameter" and v.type == "Real"}
+    with Plant(fmu_path) as plant:
+        assert dict(zip(declared, plant.read(list(declared)))) == declared

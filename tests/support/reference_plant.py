@@ -11,6 +11,7 @@ PAPER_BETA = np.array([0.64278761, 0.44227597, 0.44227597, 0.44227597])
 PAPER_OMEGA = np.array([0.01, 0.005, 0.001])
 IA = 0.05
 K_M, R_W, I_MAX, V_BUS = 0.04, 2.0, 5.0, 28.0
+OMEGA_MAX = 6000 * np.pi / 30
 
 
 def wheel_torque(voltage, W, friction=(0.0, 0.0, 0.5)):

@@ -379,7 +379,14 @@ def _internal_error(args: argparse.Namespace | None, error: BaseException) -> in
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
     args = None
     try:
         args = parser().parse_args(argv)

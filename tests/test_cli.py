@@ -15,6 +15,7 @@ import pytest
 from mcap.reader import make_reader
 
 from hil import __version__
+from hil.cli import main
 from hil.log.reader import read_run
 from tests.conftest import PAPER_FILE, hil, rig_frames
 
@@ -61,6 +62,7 @@ def test_paper_scenario_through_the_cli(tmp_path, fmu_path):
     assert "ACQUIRE -> SLEW" in run.stdout
 
 
+@pytest.mark.slow
 def test_failed_criteria_exit_1(tmp_path, fmu_path):
     strict = tmp_path / "strict.toml"
     strict.write_text(SHORT_SLEW.format(duration=5.0) + "[criteria]\nterminal_attitude_error_rad = 1e-9\n")
@@ -70,6 +72,7 @@ def test_failed_criteria_exit_1(tmp_path, fmu_path):
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["passed"] is False
 
 
+@pytest.mark.slow
 def test_real_time_run_from_the_cli_plots_its_timing(tmp_path, fmu_path):
     out = tmp_path / "rt"
     run = hil("run", "rest_to_rest", "--pacing", "realtime", "--duration", "1.5", "--out", out)
@@ -79,6 +82,7 @@ def test_real_time_run_from_the_cli_plots_its_timing(tmp_path, fmu_path):
     assert (out / "timing.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_suite_runs_each_scenario_writes_junit_and_goes_on_past_errors(tmp_path, fmu_path):
     scenarios = tmp_path / "scenarios"
     scenarios.mkdir()
@@ -122,17 +126,24 @@ def test_suite_runs_each_scenario_writes_junit_and_goes_on_past_errors(tmp_path,
     (["export", "{log}", "--format", "asc", "--out", "{tmp}/x.blf"], "--format asc but --out"),
     (["export", "{log}", "--format", "pdf"], "--format: one of asc, blf, csv"),
 ])
-def test_bad_input_exits_2_with_one_line(tmp_path, short_log, monkeypatch, args, said):
+def test_bad_input_exits_2_with_one_line(tmp_path, short_log, monkeypatch, capsys, args, said):
+    """In this process, through the CLI's own main(): the exit code and the one line it prints."""
     garbage = tmp_path / "garbage.mcap"
     garbage.write_bytes(b"not an mcap file at all")
     args = [a.format(garbage=garbage, log=short_log, tmp=tmp_path) for a in args]
     for key in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_CONFIG"):
         monkeypatch.delenv(key, raising=False)
     monkeypatch.setenv("HOME", str(tmp_path))  # no ~/.canrc
-    run = hil(*args, cwd=tmp_path)
-    assert run.returncode == 2, (run.returncode, run.stderr)
-    assert said in run.stderr and "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1, \
-        run.stderr
+    monkeypatch.chdir(tmp_path)
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2, (code, err)
+    assert said in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_bad_input_from_a_real_process_exits_2(tmp_path):
+    run = hil("inspect", tmp_path / "missing.mcap")
+    assert run.returncode == 2 and run.stderr.strip() == f"hil: {tmp_path / 'missing.mcap'}: no such file"
 
 
 def test_replay_and_rig_find_the_bus_in_python_cans_configuration(short_log, tmp_path):
@@ -166,6 +177,7 @@ def test_export_through_python_can_writers(short_log, tmp_path, fmt):
         assert {f.channel for f in frames} == {0}  # channel 1 in the file, python-can counts from 0
 
 
+@pytest.mark.slow
 def test_two_runs_into_one_out_dir_do_not_mix(tmp_path, fmu_path):
     out = tmp_path / "out"
     out.mkdir()
@@ -194,6 +206,7 @@ def _frames_so_far(path) -> int:
         return 0
 
 
+@pytest.mark.slow
 def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
                             "--duration", "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL,

@@ -70,6 +70,7 @@ def test_frames_from_another_node_are_logged_and_reported_apart(paper, fmu_path,
     assert all(f.startswith("terminal_") for f in summary["failures"])  # no accounting failure
 
 
+@pytest.mark.slow
 def test_injected_bad_frames_are_rejected_counted_and_kept_off_the_decoded_topics(fmu_path, tmp_path):
     from hil.scenario import load_scenario
 
@@ -87,6 +88,7 @@ def test_injected_bad_frames_are_rejected_counted_and_kept_off_the_decoded_topic
     assert len(gyro) == 600  # one valid frame a cycle: no rejected frame on the decoded topic
 
 
+@pytest.mark.slow
 def test_a_crashed_autopilot_trips_the_watchdog_and_is_no_failure_of_honesty(fmu_path, tmp_path):
     from hil.scenario import load_scenario
 
@@ -165,6 +167,7 @@ def test_autopilot_node_runs_with_only_a_bus(paper):
     tester.shutdown()
 
 
+@pytest.mark.slow
 def test_real_time_pacing_reports_latency_and_jitter(fmu_path, tmp_path):
     from hil.scenario import load_scenario
 

@@ -5,6 +5,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from hil.cli import main
 from hil.flight.config import check_flyable
 from hil.icd.database import database
 from hil.plant.build import FMU_SOURCE_DIR
@@ -18,7 +19,6 @@ from hil.scenario import (
     load_scenario,
     parse_scenario,
 )
-from tests.conftest import hil
 
 BASE = {"name": "probe", "duration": 10.0, "manoeuvre": {"t_final": 10.0}}
 
@@ -160,8 +160,9 @@ def test_the_frame_modes_are_the_criteria_modes():
     ("duration = 10.0\n", "missing field manoeuvre"),
     ("duration = 10.0\n[manoeuvre]\nt_final = 10.0\n[motor]\nV_bus = 48.0\n", "motor.V_bus must be <= 32.767"),
 ])
-def test_the_cli_says_it_in_one_line_and_exits_2(tmp_path, content, said):
+def test_the_cli_says_it_in_one_line_and_exits_2(tmp_path, capsys, content, said):
     (tmp_path / "bad.toml").write_text(content)
-    run = hil("run", tmp_path / "bad.toml", "--out", tmp_path / "out")
-    assert run.returncode == 2, run.stderr
-    assert said in run.stderr and "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1
+    code = main(["run", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert said in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -221,16 +221,16 @@ def _autopilot(args: argparse.Namespace) -> int:
 def _read_log(path: str, keep_truth: bool = False):
     from hil.log.reader import read_run
 
-    log = read_run(path, keep_truth=keep_truth)
-    if not log.complete:
-        print(f"warning: {path} is damaged or cut short ({log.problem}); read {log.frame_count} frames before that",
-              file=sys.stderr)
-    return log
+    return read_run(path, keep_truth=keep_truth)
 
 
 def _damaged(log) -> int:
-    """Work done on what was intact still reports the damage: exit 2."""
-    return errors.PASSED if log.complete else errors.BAD_INPUT
+    """Work done on what was intact still reports the damage, in one line: exit 2."""
+    if log.complete:
+        return errors.PASSED
+    print(f"hil: {log.path} is damaged or cut short ({log.problem}); what was whole before that was used: "
+          f"{log.frame_count} frames", file=sys.stderr)
+    return errors.BAD_INPUT
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -6,7 +6,6 @@ import contextlib
 import hashlib
 import importlib.metadata
 import json
-import tempfile
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -60,17 +59,14 @@ def _metadata(s: Scenario, fmu: bytes, choice: BusChoice, epoch: float) -> dict[
     return metadata
 
 
-@contextlib.contextmanager
-def _attachments(s: Scenario, source: Path | None, fmu: bytes) -> Iterator[dict[str, Path]]:
+def _attachments(s: Scenario, source: Path | None, fmu: bytes) -> dict[str, bytes]:
     """The ICD, the FMU's interface and the scenario as flown (and as written, when it came from a file)."""
-    with tempfile.TemporaryDirectory(prefix="hil-run-") as tmp:
-        flown = Path(tmp) / "scenario.json"
-        flown.write_text(s.model_dump_json(indent=2))
-        files = {"spacecraft.dbc": DBC_PATH, "modelDescription.xml": unpacked(fmu) / "modelDescription.xml",
-                 "scenario.json": flown}
-        if source is not None:
-            files["scenario.toml"] = source
-        yield files
+    files = {"spacecraft.dbc": DBC_PATH.read_bytes(),
+             "modelDescription.xml": (unpacked(fmu) / "modelDescription.xml").read_bytes(),
+             "scenario.json": s.model_dump_json(indent=2).encode()}
+    if source is not None:
+        files["scenario.toml"] = source.read_bytes()
+    return files
 
 
 def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, external: bool = False,
@@ -90,7 +86,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
     history, cycles = History(), s.cycles
     with contextlib.ExitStack() as stack:
         config = stack.enter_context(bus_config(choice))
-        files = stack.enter_context(_attachments(s, source, plant_fmu))
+        files = _attachments(s, source, plant_fmu)
         recorder = RecorderProcess(out_dir / "run.mcap", _metadata(s, plant_fmu, choice, epoch), files)
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)

@@ -246,7 +246,7 @@ NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 class Scenario(Section):
     name: Text
     description: Text = ""
-    duration: Annotated[Real, Field(gt=0)]
+    duration: Annotated[Real, Field(gt=0, le=1e7)]  # s; the run-length limit (HIL_MAX_CYCLES) bounds it further
     manoeuvre: Manoeuvre
     spacecraft: Spacecraft = Field(default_factory=Spacecraft)
     motor: Motor = Field(default_factory=Motor)

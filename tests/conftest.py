@@ -8,11 +8,17 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from hil.icd.database import AUTOPILOT, RIG, frames_per_cycle
 from hil.plant.build import build_fmu
 from hil.scenario import Scenario, library, load_scenario
 from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
+
+# property-based tests: 60 examples each in CI; `--hypothesis-profile=campaign` for the runs made by hand
+settings.register_profile("ci", max_examples=60)
+settings.register_profile("campaign", max_examples=2000)
+settings.load_profile("ci")
 
 ROOT = Path(__file__).parents[1]
 LIBRARY = library()

@@ -33,6 +33,7 @@ def with_(**tables) -> dict:
 @pytest.mark.parametrize(("data", "named"), [
     (with_(duration="long"), "duration must be a finite number, got 'long'"),
     (with_(duration="10"), "duration must be a finite number, got '10'"),  # a number in quotes is a string
+    (with_(duration=1e308), "duration must be <= 1e+07"),
     (with_(colour=3), "unknown key colour (expected one of: autopilot, bus, criteria"),
     (with_(spacecraft={"bogus": 1}), "unknown key spacecraft.bogus (expected one of: I0, IA)"),
     ({"name": "probe", "duration": 10.0}, "missing field manoeuvre"),
@@ -72,7 +73,7 @@ def with_(**tables) -> dict:
     (with_(criteria={"final_mode": "HLD"}), "criteria.final_mode must be 'ACQUIRE', 'SLEW', 'HOLD' or 'SAFE'"),
     (with_(name="../../escaped"), "name must be letters, digits, '_', '.' or '-'"),
     (with_(name=".hidden"), "name must be letters, digits"),
-    (with_(duration=1e308, manoeuvre={"waypoints": [{"time": 5.0, "axis": [1, 0, 0], "angle_deg": 1.0},
+    (with_(manoeuvre={"waypoints": [{"time": 5.0, "axis": [1, 0, 0], "angle_deg": 1.0},
                                                      {"time": 4.0, "axis": [1, 0, 0], "angle_deg": 1.0}]}),
      "manoeuvre.waypoints times must increase"),
 ])
@@ -83,10 +84,10 @@ def test_bad_fields_are_refused_naming_the_file_and_field(data, named):
 
 
 def test_a_run_longer_than_the_run_length_limit_is_refused(monkeypatch):
-    long = parse_scenario(with_(duration=1e9, autopilot={"rate_hz": 1000.0}), "probe.toml")
-    with pytest.raises(ScenarioError, match="1000000000000 cycles, more than the run-length limit of 200000"):
+    long = parse_scenario(with_(duration=1e7, autopilot={"rate_hz": 1000.0}), "probe.toml")
+    with pytest.raises(ScenarioError, match="10000000000 cycles, more than the run-length limit of 200000"):
         check_run_length(long, "probe.toml")
-    monkeypatch.setenv("HIL_MAX_CYCLES", "2000000000000")
+    monkeypatch.setenv("HIL_MAX_CYCLES", "20000000000")
     check_run_length(long, "probe.toml")  # the limit is the user's to raise
 
 

@@ -18,13 +18,14 @@ from typing import Any, BinaryIO
 import can
 import zstandard
 from can.io.generic import BinaryIOMessageReader
-from mcap.records import Attachment, Channel, Chunk, McapRecord, Message, Metadata
+from mcap.records import Attachment, Channel, Chunk, Footer, McapRecord, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from hil.log.record import FRAMES, TRUTH, LogError, message
 
 RECORD_LIMIT = 256 * 2**20  # bytes: no record of a run log is anywhere near this; a larger length is damage
 CHUNK_LIMIT = 128 * 2**20  # bytes a chunk may claim to hold uncompressed (the bench writes 16 KB chunks)
+FOOTER_CRC = 4  # bytes: the footer record ends in its CRC, which covers what comes before it
 
 
 class Records:
@@ -58,11 +59,27 @@ class Records:
                 if isinstance(record, Chunk):
                     yield from _opened(record)
                 else:
+                    if isinstance(record, Footer):
+                        _check_summary(stream, record)
                     yield record
         except Exception as error:  # the mcap library raises what it meets: struct, EOF, CRC, zstd, ...
             if seen == 0:
                 raise LogError(f"{self.name}: not an MCAP file ({_why(error)})") from None
             self.complete, self.problem = False, _why(error)
+
+
+def _check_summary(stream: BinaryIO, footer: Footer) -> None:
+    """The summary section (indexes, statistics: what other tools seek by) against the footer's CRC,
+    which the streaming reader leaves unchecked."""
+    if not footer.summary_start or not footer.summary_crc or not stream.seekable():
+        return
+    here = stream.tell()
+    end = here - FOOTER_CRC  # the stream stands just past the footer record
+    stream.seek(footer.summary_start)
+    crc = zlib.crc32(stream.read(end - footer.summary_start))
+    stream.seek(here)
+    if crc != footer.summary_crc:
+        raise ValueError("the summary section does not match its CRC")
 
 
 def _opened(chunk: Chunk) -> list[McapRecord]:
@@ -92,7 +109,7 @@ def frames(source: str | os.PathLike | BinaryIO, records: Records | None = None)
         if isinstance(item, Channel) and item.topic == FRAMES:
             channels.add(item.id)
         elif isinstance(item, Message) and item.channel_id in channels:
-            yield message(_json(item, stream.name))
+            yield _frame(_json(item, stream.name), stream.name)
 
 
 def _json(item: Message, name: str) -> Any:
@@ -100,6 +117,13 @@ def _json(item: Message, name: str) -> Any:
         return json.loads(item.data)
     except ValueError:
         raise LogError(f"{name}: a message on {FRAMES} is not JSON: not a log of this bench") from None
+
+
+def _frame(fields: Any, name: str) -> can.Message:
+    try:
+        return message(fields)
+    except LogError as error:
+        raise LogError(f"{name}: a message on {FRAMES} is {error}") from None
 
 
 class McapReader(BinaryIOMessageReader):
@@ -152,7 +176,7 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
             log.topic_counts[topic] += 1
             if topic == FRAMES:
                 fields = _json(item, stream.name)
-                frame = message(fields)
+                frame = _frame(fields, stream.name)
                 log.senders[fields.get("sender", "unknown")] += 1
                 _span(log.log_times, item.log_time, log.frame_count)
                 _span(log.publish_times, item.publish_time, log.frame_count)

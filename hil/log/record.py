@@ -104,6 +104,8 @@ def _checked(fields: dict[str, Any]) -> None:
         value = fields[name]
         if not isinstance(value, allowed) or (isinstance(value, bool) and bool not in allowed):
             raise ValueError(f"{name} = {value!r}")
+    if not (math.isfinite(fields["timestamp"]) and 0 <= fields["timestamp"] < LOG_TIME_LIMIT):
+        raise ValueError(f"timestamp = {fields['timestamp']!r} s, not a time")
 
 
 def _message(fields: dict[str, Any]) -> can.Message:

@@ -65,7 +65,7 @@ def _signal_schema(message: Any) -> dict:
 
 class McapWriter(BinaryIOMessageWriter):
     def __init__(self, file: str | os.PathLike | BinaryIO, append: bool = False,
-                 metadata: Mapping[str, str] | None = None, attachments: Mapping[str, Path] | None = None,
+                 metadata: Mapping[str, str] | None = None, attachments: Mapping[str, bytes] | None = None,
                  **_python_can_options: object) -> None:
         self._target: Path | None = None
         if append and isinstance(file, str | os.PathLike) and Path(file).exists() and Path(file).stat().st_size:
@@ -73,7 +73,7 @@ class McapWriter(BinaryIOMessageWriter):
             file = self._target.with_name(f".{self._target.name}.appending")
         super().__init__(file, mode="wb")
         self._writer = Writer(typing.cast(BinaryIO, self.file), chunk_size=CHUNK_BYTES,
-                              compression=CompressionType.ZSTD)
+                              compression=CompressionType.ZSTD, enable_data_crcs=True)  # damage shows on reading
         self._writer.start(profile="", library=f"spacecraft-hil {version('spacecraft-hil')}")
         self._lock = threading.Lock()
         self._channels: dict[str, int] = {}
@@ -84,10 +84,10 @@ class McapWriter(BinaryIOMessageWriter):
         if self._target is not None:
             self._copy(self._target)
         self._writer.add_metadata("run", dict(metadata or {"source": "python-can logger"}))
-        for name, path in (attachments or {}).items():
+        for name, data in (attachments or {}).items():
             self._writer.add_attachment(log_time=0, create_time=time.time_ns(), name=name,
                                         media_type=MEDIA_TYPES.get(Path(name).suffix, "application/octet-stream"),
-                                        data=Path(path).read_bytes())
+                                        data=data)
 
     def _channel(self, topic: str, schema_name: str, encoding: str, schema: bytes) -> int:
         if topic not in self._channels:

@@ -38,7 +38,7 @@ def _serve(pipe: Connection) -> None:
 
     path, metadata, attachments = pipe.recv()
     try:
-        writer = McapWriter(path, metadata=metadata, attachments={name: Path(p) for name, p in attachments.items()})
+        writer = McapWriter(path, metadata=metadata, attachments=attachments)
     except OSError as error:
         pipe.send(f"cannot write {path}: {error.strerror or error}")
         return
@@ -72,7 +72,7 @@ class RecorderProcess(can.Listener):
     to an MCAP writer in a child process, one batch per plant-truth record (once per cycle)."""
 
     def __init__(self, file: str | Path, metadata: dict[str, str] | None = None,
-                 attachments: dict[str, Path] | None = None, timeout: float = 30.0) -> None:
+                 attachments: dict[str, bytes] | None = None, timeout: float = 30.0) -> None:
         self.path = Path(file)
         self.frames = 0
         self.by_sender: Counter = Counter()
@@ -84,7 +84,7 @@ class RecorderProcess(can.Listener):
             self._process = child_process.start("hil.log.writer_process", [str(theirs.fileno())],
                                                 pass_fds=[theirs.fileno()])
         self._pipe = Connection(ours.detach())
-        self._pipe.send((str(self.path), metadata, {name: str(p) for name, p in (attachments or {}).items()}))
+        self._pipe.send((str(self.path), metadata, attachments or {}))
         self._ready = False
 
     def wait_ready(self) -> None:

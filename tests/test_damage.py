@@ -1,0 +1,251 @@
+"""Bad input of every kind meets one line and a documented exit code, never a traceback: damaged, foreign
+and hostile logs through every reading path (inspect, replay, export, the firmware check, python-can's
+reader), and generated scenario files through run and suite. Property-based (hypothesis) as well as
+by name."""
+
+import contextlib
+import io
+import json
+import math
+import random
+import struct
+from pathlib import Path
+
+import can
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from hil.cli import main
+from hil.log.record import LogError
+from hil.runner import run_scenario
+from tests.conftest import PAPER_FILE, short
+
+DOCUMENTED = {0, 1, 2}  # of 0/1/2/3/130/143, what a reading or a refusal may give; 3 would be a bug of the bench
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory, fmu_path) -> bytes:
+    from hil.scenario import load_scenario
+
+    out = tmp_path_factory.mktemp("base")
+    run_scenario(short(load_scenario(PAPER_FILE), 3.0), out, source=PAPER_FILE)
+    return (out / "run.mcap").read_bytes()
+
+
+def hil(*args) -> tuple[int, str, str]:
+    """The CLI in this process: (exit code, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in args])
+    return code, out.getvalue(), err.getvalue()
+
+
+def every_reader(path: Path, work: Path) -> dict[str, tuple[int, str]]:
+    """Each reading verb on one file: its exit code and what it said on stderr."""
+    results = {}
+    for verb, args in {"inspect": ["inspect", path], "inspect --json": ["inspect", path, "--json"],
+                       "replay": ["replay", path, "--bus", "virtual", "--as-fast-as-possible"],
+                       "export asc": ["export", path, "--out", work / "x.asc"],
+                       "export blf": ["export", path, "--out", work / "x.blf"],
+                       "check-firmware": ["replay", path, "--check-firmware"]}.items():
+        code, _, err = hil(*args)
+        results[verb] = (code, err)
+    return results
+
+
+def assert_one_line_and_documented(results: dict[str, tuple[int, str]]) -> None:
+    for verb, (code, err) in results.items():
+        assert code in DOCUMENTED, (verb, code, err)
+        assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, (verb, err)
+
+
+def python_can_reads(path: Path) -> int | str:
+    """What can.LogReader makes of it: the frames, or the one error it raised (our LogError)."""
+    try:
+        return len(list(can.LogReader(str(path))))
+    except LogError as error:
+        return str(error)
+
+
+def rewritten(base: bytes, target: Path, frame=None, attachments=None) -> Path:
+    """A copy of the log with its frame records (or attachments) replaced."""
+    with open(target, "wb") as dst:
+        reader, writer = make_reader(io.BytesIO(base)), Writer(dst)
+        writer.start()
+        schemas, channels, count = {}, {}, 0
+        for schema, channel, message in reader.iter_messages():
+            schemas.setdefault(schema.id, writer.register_schema(schema.name, schema.encoding, schema.data))
+            channels.setdefault(channel.id, writer.register_channel(channel.topic, channel.message_encoding,
+                                                                    schemas[schema.id]))
+            data = message.data
+            if frame and channel.topic == "/can/frames":
+                data, count = frame(count, message.data), count + 1
+            writer.add_message(channels[channel.id], message.log_time, data, message.publish_time)
+        for a in reader.iter_attachments():
+            writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type,
+                                  (attachments or {}).get(a.name, a.data))
+        writer.finish()
+    return target
+
+
+def bomb(target: Path) -> Path:
+    """A log whose one chunk claims a terabyte uncompressed."""
+    with open(target, "wb") as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start()
+        channel = writer.register_channel("/can/frames", "json", writer.register_schema("s", "jsonschema", b"{}"))
+        writer.add_message(channel, 0, b"{}", 0)
+        writer.finish()
+    raw = bytearray(target.read_bytes())
+    chunk = raw.index(bytes([0x06]), 8)  # the chunk record's opcode, after the magic and the header
+    struct.pack_into("<Q", raw, chunk + 1 + 8 + 16, 2**40)  # its uncompressed_size field
+    target.write_bytes(raw)
+    return target
+
+
+def flipped(data: bytes, position: int) -> bytes:
+    damaged = bytearray(data)
+    damaged[position] ^= 0x04
+    return bytes(damaged)
+
+
+DAMAGES = {  # name: (how to make it from the base log, whether any frame reads back)
+    "one byte": lambda b, p: p.write_bytes(b[:1]),
+    "empty": lambda b, p: p.write_bytes(b""),
+    "the magic alone": lambda b, p: p.write_bytes(b[:8]),
+    "cut 1 byte short": lambda b, p: p.write_bytes(b[:-1]),
+    "cut 100 bytes short": lambda b, p: p.write_bytes(b[:-100]),
+    "cut at 99 %": lambda b, p: p.write_bytes(b[:len(b) * 99 // 100]),
+    "cut at half": lambda b, p: p.write_bytes(b[:len(b) // 2]),
+    "a flip in the header": lambda b, p: p.write_bytes(flipped(b, 20)),
+    "a flip in the ICD attachment": lambda b, p: p.write_bytes(flipped(b, b.index(b"BO_ 16 SYNC") + 3)),
+    "a flip in a chunk": lambda b, p: p.write_bytes(flipped(b, len(b) // 2)),
+    "a flip in the summary": lambda b, p: p.write_bytes(flipped(b, len(b) - 200)),
+    "a zstd bomb": lambda b, p: bomb(p),
+    "frames of a foreign schema": lambda b, p: rewritten(b, p, frame=lambda k, d: b'{"foo": 1}'),
+    "frames that are not JSON": lambda b, p: rewritten(b, p, frame=lambda k, d: b"\x00\x01binary"),
+    "a frame stamped 1e308 s": lambda b, p: rewritten(b, p, frame=lambda k, d: d if k != 20 else json.dumps(
+        {**json.loads(d), "timestamp": 1e308}).encode()),
+    "a binary ICD attachment": lambda b, p: rewritten(b, p, attachments={"spacecraft.dbc": bytes(range(256))}),
+    "a binary scenario attachment": lambda b, p: rewritten(b, p, attachments={"scenario.json": bytes(range(256))}),
+    "a scenario attachment the bench refuses": lambda b, p: rewritten(b, p, attachments={"scenario.json": b"{}"}),
+}
+
+
+WHOLE_FILE_BAD_ATTACHMENT = {"a binary ICD attachment", "a binary scenario attachment",
+                             "a scenario attachment the bench refuses"}  # the file itself is whole
+
+
+@pytest.mark.parametrize("damage", list(DAMAGES))
+def test_every_reader_meets_a_damaged_log_with_one_line(base, tmp_path, damage):
+    path = tmp_path / "damaged.mcap"
+    DAMAGES[damage](base, path)
+    results = every_reader(path, tmp_path)
+    assert_one_line_and_documented(results)
+    attachment_only = damage in WHOLE_FILE_BAD_ATTACHMENT
+    for verb, (code, err) in results.items():
+        if attachment_only and verb != "check-firmware":
+            assert code == 0, (verb, err)  # the frames are whole: only the firmware check needs the attachment
+        else:
+            assert code == 2, (verb, code, err)
+    assert isinstance(python_can_reads(path), int | str)
+
+
+def test_a_log_cut_short_reads_as_far_as_it_is_whole(base, tmp_path):
+    path = tmp_path / "cut.mcap"
+    path.write_bytes(base[:len(base) * 99 // 100])
+    code, out, err = hil("inspect", path, "--json")
+    facts = json.loads(out)
+    assert code == 2 and "is damaged or cut short" in err
+    assert facts["complete"] is False and facts["frames"] > 0.9 * 30 * 16
+    assert 0 < python_can_reads(path) <= 30 * 16
+
+
+def test_an_intact_log_reads_clean_everywhere(base, tmp_path):
+    path = tmp_path / "run.mcap"
+    path.write_bytes(base)
+    results = every_reader(path, tmp_path)
+    assert {verb: code for verb, (code, _) in results.items()} == dict.fromkeys(results, 0)
+
+
+@settings(deadline=60_000, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["flip", "cut", "splice", "zero"]),
+       count=st.integers(1, 16))
+def test_fuzz_mutated_logs_through_every_reader(base, tmp_path, seed, kind, count):
+    rng = random.Random(seed)
+    data = bytearray(base)
+    if kind == "flip":
+        for _ in range(count):
+            data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+    elif kind == "cut":
+        data = data[:rng.randrange(len(data))]
+    elif kind == "splice":
+        at = rng.randrange(len(data))
+        data[at:at] = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 4096)))
+    else:
+        at = rng.randrange(len(data))
+        data[at:at + count * 64] = bytes(len(data[at:at + count * 64]))
+    path = tmp_path / "fuzzed.mcap"
+    path.write_bytes(bytes(data))
+    assert_one_line_and_documented(every_reader(path, tmp_path))
+    assert isinstance(python_can_reads(path), int | str)
+
+
+KEYS = {  # a sample of each table's fields, and some that do not exist
+    "": ["duration", "name", "description", "colour"],
+    "manoeuvre": ["t_final", "target_axis", "target_angle_deg", "waypoints", "bogus"],
+    "initial": ["quaternion", "axis", "angle_deg", "omega", "Omega"],
+    "spacecraft": ["I0", "IA"],
+    "motor": ["k_m", "R", "i_max", "V_bus", "Omega_max", "friction_coulomb"],
+    "autopilot": ["rate_hz", "guidance", "regulator", "min_gamma0", "inertia_scale"],
+    "sensors": ["seed", "gyro_bias", "st_noise", "st_rate"],
+    "faults": ["frame_loss", "corrupt_every", "command_delay_cycles", "autopilot_crash_at"],
+    "bus": ["mode", "bitrate", "pacing", "watchdog_cycles"],
+    "criteria": ["terminal_attitude_error_rad", "final_mode", "max_replans"],
+}
+scalars = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-2**63, 2**63 - 1), st.booleans(),
+                    st.text(max_size=12), st.sampled_from([0.0, 1.0, 10.0, 0.1, -1.0, 3, "virtual", "lockstep"]))
+values = st.one_of(scalars, st.lists(scalars, max_size=4), st.lists(st.lists(st.floats(-2, 2), max_size=4), max_size=4))
+
+
+def toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    return "[" + ", ".join(toml_value(v) for v in value) + "]"
+
+
+@st.composite
+def scenario_files(draw) -> str:
+    lines = [f"duration = {toml_value(draw(st.sampled_from([0.5, 2.0, 1e-9, 1e308, -1.0])))}"]
+    tables: dict[str, list[str]] = {"manoeuvre": ["t_final = 2.0"]}
+    for _ in range(draw(st.integers(0, 6))):
+        table = draw(st.sampled_from(sorted(KEYS)))
+        key = draw(st.sampled_from(KEYS[table]))
+        entry = f"{key} = {toml_value(draw(values))}"
+        (lines if table == "" else tables.setdefault(table, [])).append(entry)
+    for table, entries in tables.items():
+        lines += [f"[{table}]", *dict.fromkeys(entries)]
+    return "\n".join(dict.fromkeys(lines)) + "\n"
+
+
+@pytest.mark.slow
+@settings(deadline=60_000, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=scenario_files())
+def test_fuzz_generated_scenarios_through_run_and_suite(fmu_path, tmp_path, monkeypatch, text):
+    monkeypatch.setenv("HIL_MAX_CYCLES", "40")  # a scenario that runs, runs briefly
+    folder = tmp_path / "fuzz"
+    folder.mkdir(exist_ok=True)
+    (folder / "probe.toml").write_text(text)
+    for args in (["run", folder / "probe.toml", "--out", tmp_path / "run"], ["suite", folder, "--out", tmp_path / "s"]):
+        code, _, err = hil(*args)
+        assert code in DOCUMENTED, (args[0], code, err, text)
+        assert "Traceback" not in err, (text, err)

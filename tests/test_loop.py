@@ -232,3 +232,49 @@ def test_socketcan_vcan0(paper, tmp_path, fmu_path):
 
     summary = run_scenario(paper, tmp_path, bus=parse_bus("socketcan:vcan0")).summary
     assert summary["terminal_attitude_error_rad"] <= 1e-6
+
+
+def test_a_flight_computer_that_dies_is_never_a_pass(paper, fmu_path, tmp_path, monkeypatch):
+    """The firmware raising mid-run (a crash the scenario did not ask for): the rig's watchdog takes over,
+    the run goes to its end, and the verdict says the flight computer died."""
+    from firmware_model.autopilot import Autopilot
+
+    step = Autopilot.step
+
+    def crashing(self, m):
+        if m.time >= 1.0:
+            raise ZeroDivisionError("the flight software fell over")
+        return step(self, m)
+
+    monkeypatch.setattr(Autopilot, "step", crashing)
+    summary = run_scenario(short(paper, 2.0, criteria__terminal_attitude_error_rad=None), tmp_path).summary
+    assert summary["status"] == "fail" and "ZeroDivisionError" in summary["autopilot_died"]
+    assert summary["failures"][0].startswith("the flight computer died") and summary["watchdog_trips"] == 1
+
+
+def test_a_rig_facing_no_flight_computer_is_never_a_pass(paper, fmu_path, tmp_path):
+    s = short(paper, 0.5, bus__command_timeout=0.05, criteria__terminal_attitude_error_rad=None,
+              criteria__terminal_rate_error_rad_s=None, criteria__max_wheel_torque_nm=None,
+              criteria__max_bus_load_percent=None)
+    summary = run_scenario(s, tmp_path, bus=BusChoice(VIRTUAL, {"channel": "nobody-there"}), external=True).summary
+    assert summary["status"] == "fail" and "the flight computer sent no frame" in summary["failures"]
+
+
+def test_a_killed_run_leaves_nothing_in_the_temp_dir(tmp_path, fmu_path):
+    import os
+    import signal
+    import time as clock
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
+                            "--out", str(tmp_path / "out")], env={**os.environ, "TMPDIR": str(scratch)},
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    end = clock.monotonic() + 30
+    while not (tmp_path / "out" / "run.mcap").exists() and clock.monotonic() < end:
+        clock.sleep(0.1)
+    clock.sleep(1.0)
+    run.send_signal(signal.SIGKILL)
+    run.wait()
+    clock.sleep(1.0)
+    assert list(scratch.iterdir()) == []

@@ -218,10 +218,10 @@ def _autopilot(args: argparse.Namespace) -> int:
     return errors.PASSED
 
 
-def _read_log(path: str, keep_truth: bool = False):
+def _read_log(path: str, keep_frames: bool = True):
     from hil.log.reader import read_run
 
-    return read_run(path, keep_truth=keep_truth)
+    return read_run(path, keep_frames=keep_frames)
 
 
 def _damaged(log) -> int:
@@ -271,7 +271,7 @@ def _inspect(args: argparse.Namespace) -> int:
 
     from hil.inspection import describe, render
 
-    log = _read_log(args.log)
+    log = _read_log(args.log, keep_frames=False)  # one pass, the frames counted, not kept
     facts = describe(log)
     if args.json:
         print(json.dumps(facts, indent=2))

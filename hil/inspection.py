@@ -14,10 +14,10 @@ DEFAULT_BITRATE = 1_000_000  # logs written before the bitrate was recorded
 
 def _last(log: RunLog, name: str, signal: str) -> int | None:
     definition = database().get_message_by_name(name)
-    for frame in reversed(log.frames):
-        if frame.arbitration_id == definition.frame_id and len(frame.data) == definition.length:
-            return int(signals(definition, bytes(frame.data))[signal])
-    return None
+    frame = log.last.get(definition.frame_id)
+    if frame is None or len(frame.data) != definition.length:
+        return None
+    return int(signals(definition, bytes(frame.data))[signal])
 
 
 def describe(log: RunLog) -> dict[str, Any]:

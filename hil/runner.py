@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from hil import quaternion
 from hil.flight.config import check_flyable
 from hil.flight.node import NodeSummary
 from hil.icd.bus import BusChoice, close_bus, drain, open_bus
@@ -41,10 +42,13 @@ class RunResult:
     pacing: Pacing
 
 
-def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np.ndarray) -> dict:
-    """The /plant/state record of one communication point."""
+def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np.ndarray,
+                  target: np.ndarray) -> dict:
+    """The /plant/state record of one communication point; `gamma` is the attitude's reduced parameters
+    relative to the target (Eq. 11), what Fig. D1 plots."""
     payload: dict = {"time": sample.time, "saturated": list(sample.saturated),
-                     "voltage_command": voltages.tolist(), "external_torque": external_torque.tolist()}
+                     "voltage_command": voltages.tolist(), "external_torque": external_torque.tolist(),
+                     "gamma": quaternion.error(sample.beta, target)[1:].tolist()}
     for name in ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied"):
         payload[name] = getattr(sample, name).tolist()
     return payload
@@ -101,7 +105,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
         def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
             history.add(sample, voltages)
             recorder.write_truth(epoch + sample.time if lockstep else time.time(),
-                                 truth_payload(sample, voltages, torque))
+                                 truth_payload(sample, voltages, torque, s.target))
 
         recorder.wait_ready()
         started = time.perf_counter()

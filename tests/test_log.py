@@ -238,3 +238,50 @@ def test_a_frame_timestamp_that_cannot_be_a_log_time_is_refused_and_the_file_sta
 def test_np_arrays_in_truth_records_are_plain_numbers(paper_log):
     state = json.loads(messages(paper_log[0], "/plant/state")[0][2].data)
     assert all(isinstance(v, float) for v in state["beta"]) and np.isclose(np.linalg.norm(state["beta"]), 1.0)
+
+
+def test_the_foxglove_layout_shows_what_a_run_logs(paper_log):
+    """The shipped layout is the one the code builds, and every path it plots is in a run's log."""
+    import re
+
+    from hil.log.layout import LAYOUT_PATH, as_text
+
+    assert LAYOUT_PATH.read_text() == as_text()
+    paths = re.findall(r'"(?:value|topicToRender)": "(/[^"]+)"', LAYOUT_PATH.read_text())
+    assert len(paths) >= 12
+    log = read_run(paper_log[0])
+    first = {topic: json.loads(messages(paper_log[0], topic)[0][2].data) for topic in ("/plant/state", "/can/AP_STATUS",
+                                                                                      "/can/RIG_STATUS")}
+    for path in paths:
+        topic, _, field = path.partition(".")
+        assert log.topic_counts[topic] > 0, path
+        if field:
+            name, _, index = field.partition("[")
+            value = first[topic][name]
+            assert not index or int(index.rstrip("]")) < len(value), path
+
+
+def test_a_log_from_before_simulated_time_still_reads(tmp_path):
+    """The frame record of earlier releases: hex bytes, the channel as a string, no direction or FD
+    flags, wall-clock stamps and no time_base in the metadata."""
+    path = tmp_path / "old.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        channel = writer.register_channel("/can/frames", "json", writer.register_schema("can.Frame", "jsonschema",
+                                                                                        b"{}"))
+        for k in range(20):
+            record = {"timestamp": 1.7e9 + k * 0.01, "arbitration_id": 0x020, "is_extended_id": False, "is_fd": False,
+                      "is_remote_frame": False, "is_error_frame": False, "dlc": 8, "data": bytes([k] * 8).hex(),
+                      "channel": "None" if k % 2 else "hil-1a2b3c4d", "sender": "RIG"}
+            writer.add_message(channel, int(record["timestamp"] * 1e9), json.dumps(record).encode(),
+                               int(record["timestamp"] * 1e9))
+        writer.add_metadata("run", {"scenario": "old"})
+        writer.finish()
+    log = read_run(path)
+    assert [bytes(f.data) for f in log.frames] == [bytes([k] * 8) for k in range(20)]
+    assert log.frames[1].channel is None and log.frames[0].channel == "hil-1a2b3c4d"
+    run = hil("inspect", path, "--json")
+    facts = json.loads(run.stdout)
+    assert run.returncode == 0 and facts["time_base"] == "wall" and facts["simulated_duration_s"] is None
+    assert facts["wall_duration_s"] == pytest.approx(0.19, abs=1e-6)

@@ -1,6 +1,7 @@
 """The plant FMU against an independent scipy integration, conservation laws, FMI validation and a C host."""
 
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -195,3 +196,12 @@ def test_the_c_defaults_are_the_start_values_the_fmu_declares(fmu_path):
                 if v.causality == "parameter" and v.type == "Real"}
     with Plant(fmu_path) as plant:
         assert dict(zip(declared, plant.read(list(declared)))) == declared
+
+
+def test_fmu_manipulation_toolbox_finds_it_conform(fmu_path):
+    """A second, independent checker of the FMI standard (fmutool -check)."""
+    run = subprocess.run([str(Path(sys.executable).with_name("fmutool")), "-input", str(fmu_path), "-check"],
+                         capture_output=True, text=True, timeout=120)
+    said = run.stdout + run.stderr
+    assert run.returncode == 0 and "seems to be compliant with FMI-2.0" in said, said
+    assert "No semantic error" in said and "ERROR" not in said

@@ -151,6 +151,7 @@ class RunLog:
     log_times: list[int] = field(default_factory=lambda: [0, 0])  # first and last frame, ns
     publish_times: list[int] = field(default_factory=lambda: [0, 0])
     senders: Counter = field(default_factory=Counter)
+    last: dict[int, can.Message] = field(default_factory=dict)  # the last frame of each id
     complete: bool = True
     problem: str = ""
 
@@ -177,6 +178,7 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
             if topic == FRAMES:
                 fields = _json(item, stream.name)
                 frame = _frame(fields, stream.name)
+                log.last[frame.arbitration_id] = frame
                 log.senders[fields.get("sender", "unknown")] += 1
                 _span(log.log_times, item.log_time, log.frame_count)
                 _span(log.publish_times, item.publish_time, log.frame_count)

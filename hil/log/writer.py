@@ -45,6 +45,7 @@ TRUTH_VECTORS = ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_
 TRUTH_SCHEMA = {"type": "object", "title": "plant.State", "properties": {
     "time": {"type": "number", "description": "s, simulated"},
     "beta": {"type": "array", "items": {"type": "number"}, "description": "attitude quaternion, scalar first"},
+    "gamma": {"type": "array", "items": {"type": "number"}, "description": "reduced attitude relative to the target"},
     **{name: {"type": "array", "items": {"type": "number"}} for name in TRUTH_VECTORS},
     "saturated": {"type": "array", "items": {"type": "boolean"}}}}
 REJECTED_SCHEMA = {"type": "object", "title": "can.Rejected", "properties": {
@@ -197,3 +198,11 @@ class McapWriter(BinaryIOMessageWriter):
 
 def _timestamp(stamp_ns: int) -> Timestamp:
     return Timestamp(sec=stamp_ns // 1_000_000_000, nsec=stamp_ns % 1_000_000_000)
+
+
+class SizedRotatingMcapLogger(can.SizedRotatingLogger):
+    """python-can's size-rotating logger, admitting `.mcap`: python-can 4.6.1 lists the formats it rotates
+    in a closed set (`_supported_formats`), so `python -m can.logger -s` refuses every plug-in format,
+    whatever the plug-in does. The writer itself is a SizedMessageWriter: this is all it needs."""
+
+    _supported_formats = {*can.SizedRotatingLogger._supported_formats, ".mcap"}

@@ -15,10 +15,11 @@ from typing import Any
 import numpy as np
 
 from hil import quaternion
-from hil.flight.config import check_flyable
+from hil.flight.config import check_flyable, firmware_record
 from hil.flight.node import NodeSummary
 from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
+from hil.log.memory import MemoryRecorder
 from hil.log.writer_process import RecorderProcess
 from hil.plant.build import build_fmu, unpacked
 from hil.plant.faults import FaultInjector
@@ -54,13 +55,16 @@ def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np
     return payload
 
 
-def _metadata(s: Scenario, fmu: bytes, choice: BusChoice, epoch: float) -> dict[str, str]:
-    metadata = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": str(choice), "pacing": s.bus.pacing,
-                "time_base": "simulated" if s.bus.pacing == LOCKSTEP else "wall", "epoch_ns": str(round(epoch * 1e9)),
-                "bitrate": str(s.bus.bitrate), "period_s": repr(s.period),
-                "fmu_sha256": hashlib.sha256(fmu).hexdigest()}
-    metadata.update({f"version.{p}": importlib.metadata.version(p) for p in VERSIONS})
-    return metadata
+def _metadata(s: Scenario, fmu: bytes, choice: BusChoice, epoch: float, plant: Plant) -> dict[str, dict[str, str]]:
+    """The log's metadata records: the run; the plant's parameters as the FMU holds them (read back, not
+    as asked); the firmware's configuration as the flight software was loaded with it."""
+    run = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": str(choice), "pacing": s.bus.pacing,
+           "time_base": "simulated" if s.bus.pacing == LOCKSTEP else "wall", "epoch_ns": str(round(epoch * 1e9)),
+           "bitrate": str(s.bus.bitrate), "period_s": repr(s.period), "fmu_sha256": hashlib.sha256(fmu).hexdigest()}
+    run.update({f"version.{p}": importlib.metadata.version(p) for p in VERSIONS})
+    names = list(plant_parameters(s))
+    return {"run": run, "plant": {n: repr(v) for n, v in zip(names, plant.read(names))},
+            "firmware": firmware_record(s)}
 
 
 def _attachments(s: Scenario, source: Path | None, fmu: bytes) -> dict[str, bytes]:
@@ -73,54 +77,56 @@ def _attachments(s: Scenario, source: Path | None, fmu: bytes) -> dict[str, byte
     return files
 
 
+STREAM, ALL, FAILURES, NONE = "stream", "all", "failures", "none"  # what becomes of a run's log
+Recorder = RecorderProcess | MemoryRecorder
+
+
+def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Recorder:
+    """`stream`: written as the run goes, by a writer process (a killed run keeps what it recorded). The
+    others keep the frames in memory and write the log after the verdict: always (`all`), if the run did
+    not pass (`failures`), or never (`none`)."""
+    if log not in (STREAM, ALL, FAILURES, NONE):
+        raise ValueError(f"log must be one of stream, all, failures, none, not {log!r}")
+    return RecorderProcess(path, metadata, attachments) if log == STREAM else MemoryRecorder(metadata, attachments)
+
+
 def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, external: bool = False,
                  progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None,
-                 source: Path | None = None) -> RunResult:
+                 source: Path | None = None, log: str = STREAM) -> RunResult:
     """Run `s` through the bench, recording it to out_dir/run.mcap. `bus`: where the frames go (default the
     scenario's bus.mode); `external`: the flight computer is whatever answers on that bus (`hil rig`);
-    `fmu`: the plant (default: built from the sources); `source`: the scenario file, attached to the log."""
+    `fmu`: the plant (default: built from the sources); `source`: the scenario file, attached to the log;
+    `log`: stream (default), all, failures or none (see _recorder)."""
     where = str(source or s.name)
-    out_dir.mkdir(parents=True, exist_ok=True)
     check_run_length(s, where)
     check_flyable(s, where)
+    out_dir.mkdir(parents=True, exist_ok=True)
     choice = bus or s.bus.choice
     plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
     lockstep = s.bus.pacing == LOCKSTEP
     epoch, spacing = time.time(), frame_seconds(s.bus.bitrate)
-    history, cycles = History(), s.cycles
     with contextlib.ExitStack() as stack:
         config = stack.enter_context(bus_config(choice))
-        files = _attachments(s, source, plant_fmu)
-        recorder = RecorderProcess(out_dir / "run.mcap", _metadata(s, plant_fmu, choice, epoch), files)
+        plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
+        recorder = _recorder(log, out_dir / "run.mcap", _metadata(s, plant_fmu, choice, epoch, plant),
+                             _attachments(s, source, plant_fmu))
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
         rig_bus, recorder_bus = open_bus(config), open_bus(config)
         stack.callback(close_bus, rig_bus)
         stack.callback(close_bus, recorder_bus)
-
-        def feed_recorder() -> None:  # the recorder node takes what the bus carried, in the loop: no thread
-            drain(recorder_bus, recorder.on_message_received)
-
-        def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
-            history.add(sample, voltages)
-            recorder.write_truth(epoch + sample.time if lockstep else time.time(),
-                                 truth_payload(sample, voltages, torque, s.target))
-
+        rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), FaultInjector(s.sensors.seed, s.faults.frame_loss,
+                                                                                s.faults.corrupt_every))
+        history = History()
+        schedule = Schedule(rig, host, Pacing(None if lockstep else s.period), _observer(history, recorder, s, epoch),
+                            lambda: drain(recorder_bus, recorder.on_message_received), s.faults.autopilot_crash_at)
         recorder.wait_ready()
         started = time.perf_counter()
-        plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
-        settings = RigSettings(period=s.period, lockstep=lockstep, command_timeout=s.bus.command_timeout,
-                               watchdog_cycles=s.bus.watchdog_cycles,
-                               command_delay_cycles=s.faults.command_delay_cycles,
-                               external_torque=s.disturbance.torque, epoch=epoch, frame_seconds=spacing)
-        rig = Rig(rig_bus, plant, settings, FaultInjector(s.sensors.seed, s.faults.frame_loss, s.faults.corrupt_every))
-        pacing = Pacing(None if lockstep else s.period)
-        schedule = Schedule(rig, host, pacing, observe, feed_recorder, s.faults.autopilot_crash_at)
-        schedule.run(cycles, progress=(lambda k: progress(k, cycles)) if progress else None)
+        schedule.run(s.cycles, progress=(lambda k: progress(k, s.cycles)) if progress else None)
         node = finish(rig.report.frames_sent)
         node_sent = node.sent if node.sent is not None else recorder.by_sender[AUTOPILOT]
-        _drain(recorder, rig.report.frames_sent + node_sent, feed_recorder)
+        _drain(recorder, rig.report.frames_sent + node_sent, lambda: drain(recorder_bus, recorder.on_message_received))
         events = _events(rig.report, node, schedule, s)
         for t, who, text in events:
             recorder.write_event(epoch + t if lockstep else time.time(), "warning" if who == "bench" else "info", who,
@@ -128,7 +134,27 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
         recorder.stop()  # the file is finished, every frame written, before the clock stops
         wall = time.perf_counter() - started
     summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
-    return RunResult(summary, history, events, rig.report, pacing)
+    if isinstance(recorder, MemoryRecorder) and (log == ALL or (log == FAILURES and not summary["passed"])):
+        recorder.save(out_dir / "run.mcap")
+    return RunResult(summary, history, events, rig.report, schedule.pacing)
+
+
+def _rig_settings(s: Scenario, epoch: float, spacing: float) -> RigSettings:
+    return RigSettings(period=s.period, lockstep=s.bus.pacing == LOCKSTEP, command_timeout=s.bus.command_timeout,
+                       watchdog_cycles=s.bus.watchdog_cycles, command_delay_cycles=s.faults.command_delay_cycles,
+                       external_torque=s.disturbance.torque, epoch=epoch, frame_seconds=spacing)
+
+
+def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float):
+    """What the scheduler calls at each communication point: the history for the report, truth for the log."""
+    lockstep = s.bus.pacing == LOCKSTEP
+
+    def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
+        history.add(sample, voltages)
+        recorder.write_truth(epoch + sample.time if lockstep else time.time(),
+                             truth_payload(sample, voltages, torque, s.target))
+
+    return observe
 
 
 @contextlib.contextmanager
@@ -154,7 +180,7 @@ def _quietly(function: Callable, *args: object) -> None:
         function(*args)
 
 
-def _drain(recorder: RecorderProcess, expected: int, feed: Callable[[], object], timeout: float = 10.0) -> None:
+def _drain(recorder: Recorder, expected: int, feed: Callable[[], object], timeout: float = 10.0) -> None:
     """Wait, feeding the recorder, until it has every frame the nodes sent (some may still be in flight)."""
     end = time.monotonic() + timeout
     while True:
@@ -180,7 +206,8 @@ def _events(rig: RigReport, node: NodeSummary, schedule: Schedule, s: Scenario) 
     return sorted(events, key=lambda e: e[0])
 
 
-def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_sent: int, recorder: RecorderProcess,
+def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_sent: int,
+             recorder: Recorder,
              schedule: Schedule, wall: float) -> dict:
     report, pacing = rig.report, schedule.pacing
     sent = report.frames_sent + node_sent

@@ -37,3 +37,15 @@ def check_flyable(s: Scenario, source: str) -> None:
         raise ScenarioError(f"{source}: initial.omega: Appendix C rejects the direct slew (gamma0 falls to "
                             f"{report.min_gamma0:.3g}, below autopilot.min_gamma0 = {s.autopilot.min_gamma0}) and "
                             "autopilot.fallback is false")
+
+
+def firmware_record(s: Scenario) -> dict[str, str]:
+    """The firmware's configuration for the log, field by field: what the flight software believed."""
+    c = autopilot_config(s)
+    record = {f"I0[{i + 1},{j + 1}]": repr(float(c.I0[i, j])) for i in range(3) for j in range(3)}
+    record.update({f"wheels.{name}": repr(float(value)) for name, value in vars(c.wheels).items()})
+    record.update({f"target[{k}]": repr(float(v)) for k, v in enumerate(c.target)})
+    record.update(period=repr(c.period), t_final=repr(c.t_final), guidance=c.guidance.value,
+                  regulator=str(c.regulator), saturation_reset=str(c.saturation_reset), fallback=str(c.fallback),
+                  min_gamma0=repr(c.min_gamma0), waypoints=str(len(c.waypoints)))
+    return record

@@ -147,7 +147,8 @@ class RunLog:
     topic_counts: Counter = field(default_factory=Counter)
     attachments: dict[str, bytes] = field(default_factory=dict)
     media_types: dict[str, str] = field(default_factory=dict)
-    metadata: dict[str, str] = field(default_factory=dict)
+    metadata: dict[str, str] = field(default_factory=dict)  # the "run" record
+    records: dict[str, dict[str, str]] = field(default_factory=dict)  # every metadata record, by name
     log_times: list[int] = field(default_factory=lambda: [0, 0])  # first and last frame, ns
     publish_times: list[int] = field(default_factory=lambda: [0, 0])
     senders: Counter = field(default_factory=Counter)
@@ -190,7 +191,9 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
             log.attachments[item.name] = item.data
             log.media_types[item.name] = item.media_type
         elif isinstance(item, Metadata):
-            log.metadata.update(item.metadata)
+            log.records[item.name] = dict(item.metadata)
+            if item.name == "run":
+                log.metadata.update(item.metadata)
     log.complete, log.problem = stream.complete, stream.problem
     if not log.frame_count and not log.topic_counts[TRUTH]:
         raise LogError(f"{path}: not a run log (no {FRAMES} or {TRUTH} messages)"

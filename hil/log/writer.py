@@ -66,7 +66,8 @@ def _signal_schema(message: Any) -> dict:
 
 class McapWriter(BinaryIOMessageWriter):
     def __init__(self, file: str | os.PathLike | BinaryIO, append: bool = False,
-                 metadata: Mapping[str, str] | None = None, attachments: Mapping[str, bytes] | None = None,
+                 metadata: Mapping[str, Mapping[str, str]] | None = None,
+                 attachments: Mapping[str, bytes] | None = None,
                  **_python_can_options: object) -> None:
         self._target: Path | None = None
         if append and isinstance(file, str | os.PathLike) and Path(file).exists() and Path(file).stat().st_size:
@@ -84,7 +85,8 @@ class McapWriter(BinaryIOMessageWriter):
         self.frames = 0
         if self._target is not None:
             self._copy(self._target)
-        self._writer.add_metadata("run", dict(metadata or {"source": "python-can logger"}))
+        for name, values in (metadata or {"run": {"source": "python-can logger"}}).items():
+            self._writer.add_metadata(name, dict(values))
         for name, data in (attachments or {}).items():
             self._writer.add_attachment(log_time=0, create_time=time.time_ns(), name=name,
                                         media_type=MEDIA_TYPES.get(Path(name).suffix, "application/octet-stream"),

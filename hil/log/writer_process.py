@@ -71,7 +71,7 @@ class RecorderProcess(can.Listener):
     """The recorder node's side: a python-can Listener whose frames, with plant truth and events, go
     to an MCAP writer in a child process, one batch per plant-truth record (once per cycle)."""
 
-    def __init__(self, file: str | Path, metadata: dict[str, str] | None = None,
+    def __init__(self, file: str | Path, metadata: dict[str, dict[str, str]] | None = None,
                  attachments: dict[str, bytes] | None = None, timeout: float = 30.0) -> None:
         self.path = Path(file)
         self.frames = 0

@@ -1,0 +1,53 @@
+"""A recorder node that keeps what it hears in memory and writes the MCAP log only when asked: a campaign
+keeps the logs its retention policy names (none, the failures, all) and pays the writing (JSON, the E2E
+check, decoding, zstd) for those alone. Same interface as RecorderProcess; every frame is counted as it
+arrives, so a run's accounting is the same whether or not its log is kept."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from pathlib import Path
+
+import can
+
+from hil.icd.database import sender_of
+from hil.log import record
+from hil.log.writer import McapWriter
+
+
+class MemoryRecorder(can.Listener):
+    def __init__(self, metadata: dict[str, dict[str, str]] | None = None,
+                 attachments: dict[str, bytes] | None = None) -> None:
+        self.frames = 0
+        self.by_sender: Counter = Counter()
+        self._metadata, self._attachments = metadata, attachments
+        self._items: list[tuple] = []
+
+    def wait_ready(self) -> None:
+        """Nothing to wait for: there is no writer process."""
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self._items.append((record.values(msg), time.time_ns()))
+        self.frames += 1
+        self.by_sender[sender_of(msg.arbitration_id)] += 1
+
+    def write_truth(self, stamp: float, payload: dict) -> None:
+        self._items.append((stamp, payload))
+
+    def write_event(self, stamp: float, level: str, source: str, text: str) -> None:
+        self._items.append((stamp, level, source, text))
+
+    def stop(self) -> None:
+        """The run is over; what was kept stays until `save` or until this recorder is dropped."""
+
+    def save(self, path: Path) -> None:
+        """Write everything that was kept as the MCAP log a RecorderProcess would have written."""
+        with McapWriter(path, metadata=self._metadata, attachments=self._attachments) as writer:
+            for item in self._items:
+                if len(item) == 2 and isinstance(item[0], tuple):
+                    writer.write_frame(*item)
+                elif len(item) == 2:
+                    writer.write_truth(*item)
+                else:
+                    writer.write_event(*item)

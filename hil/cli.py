@@ -55,6 +55,17 @@ def _number(low: float, high: float):
     return parse
 
 
+def _count(low: int, high: int):
+    """An argparse type: a whole number in [low, high]."""
+
+    def parse(text: str) -> int:
+        if not text.strip().isdigit() or not low <= int(text) <= high:
+            raise argparse.ArgumentTypeError(f"must be a whole number from {low} to {high}, got {text!r}")
+        return int(text)
+
+    return parse
+
+
 def _bus(args: argparse.Namespace, fallback: bool) -> BusChoice | None:
     """--bus, else python-can's options (-i, -c, ...); with `fallback`, else python-can's own configuration."""
     if getattr(args, "bus", None):
@@ -102,17 +113,18 @@ def _scenario(args: argparse.Namespace):
     return (scenario.with_values(overrides, str(path)) if overrides else scenario), path
 
 
-def _list() -> int:
+def _list(kind: str = "") -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from hil.campaign.spec import load_campaign
     from hil.scenario import library, load_scenario
 
-    table = Table(title="scenario library (hil run NAME)")
+    table = Table(title="campaign library (hil campaign NAME)" if kind else "scenario library (hil run NAME)")
     table.add_column("name", no_wrap=True)
     table.add_column("description")
-    for name, path in library().items():
-        table.add_row(name, load_scenario(path).description)
+    for name, path in library(kind).items():
+        table.add_row(name, load_campaign(path)[0].description if kind else load_scenario(path).description)
     Console().print(table)
     return errors.PASSED
 
@@ -204,6 +216,79 @@ def _suite(args: argparse.Namespace) -> int:
     print(f"runs in {out}")
     statuses = {v.status for v in verdicts}
     return errors.BAD_INPUT if ERROR in statuses else errors.FAILED if FAIL in statuses else errors.PASSED
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    if args.list:
+        return _list("campaigns")
+    if args.target[:1] == ["rerun"]:
+        return _rerun(args)
+    if len(args.target) != 1:
+        raise errors.BadInputError("hil campaign: give one campaign file or library name (or rerun DIR CASE)")
+    from hil.campaign.runner import run_campaign
+    from hil.campaign.spec import load_campaign
+
+    campaign, _, _ = load_campaign(args.target[0])
+    out = Path(args.out or Path("runs") / campaign.name)
+    args.error_dir = out
+    with _progress() as bar:
+        task = bar.add_task(campaign.name, total=campaign.runs)
+
+        def progress(done: int, total: int, bad: int) -> None:
+            bar.update(task, completed=done, description=f"{campaign.name}: {bad} not passed")
+
+        result = run_campaign(args.target[0], out, workers=args.workers, scheduler=args.scheduler,
+                              resume=args.resume, bus=args.bus, progress=progress,
+                              announce=lambda link: bar.console.print(f"Dask dashboard: {link}"))
+    _print_campaign(result.summary)
+    print(f"wrote {out / 'results.parquet'}, {out / 'campaign.json'} and plots in {out}")
+    return errors.PASSED if result.summary["passed"] else errors.FAILED
+
+
+def _print_campaign(summary: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    low, high = summary["success_rate_95"]
+    rate = summary["success_rate"]
+    table = Table(title=f"campaign {summary['campaign']}: {summary['status'].upper()}: "
+                        f"{summary['passed_cases']} passed, {summary['failed_cases']} failed, "
+                        f"{summary['error_cases']} errors of {summary['finished']}; success rate "
+                        f"{_shown(rate)} (95 % {low:.4f} to {high:.4f})")
+    table.add_column("quantity")
+    for column in ("p50", "p90", "p99", "max", "missing"):
+        table.add_column(column, justify="right")
+    labels = {"terminal_attitude_error_rad": "attitude error (rad)", "terminal_rate_error_rad_s": "rate error (rad/s)",
+              "max_wheel_torque_nm": "peak torque (N m)", "max_wheel_speed_rad_s": "peak wheel speed (rad/s)",
+              "arrival_time_s": "arrival time (s)"}
+    for key, spread in summary["percentiles"].items():
+        table.add_row(labels.get(key, key), *(_shown(spread[c]) if spread[c] is not None else "-"
+                             for c in ("p50", "p90", "p99", "max", "missing")))
+    Console().print(table)
+    for failure in summary["failures"]:
+        print(f"FAIL: {failure}")
+
+
+def _rerun(args: argparse.Namespace) -> int:
+    if len(args.target) != 3 or not args.target[2].isdigit():
+        raise errors.BadInputError("hil campaign rerun: give the campaign's directory and a case number")
+    if args.workers or args.scheduler or args.resume or args.bus:
+        raise errors.BadInputError("hil campaign rerun: a case runs alone, as the campaign ran it "
+                                   "(no --workers, --scheduler, --resume or --bus)")
+    from hil.campaign.runner import rerun_case
+
+    directory, k = Path(args.target[1]), int(args.target[2])
+    out = Path(args.out or directory / "rerun" / f"{k:05d}")
+    args.error_dir = out
+    with _progress() as bar:
+        task = bar.add_task(f"case {k}", total=None)
+        result, differences = rerun_case(directory, k, out,
+                                         progress=lambda done, n: bar.update(task, completed=done, total=n))
+    _print_run(result, f"case {k}")
+    if differences:
+        raise errors.BenchError(f"case {k} did not reproduce the campaign's row: {', '.join(differences)} differ")
+    print(f"case {k} reproduces the campaign's row (timing left out); its run is in {out}")
+    return errors.PASSED if result.summary["passed"] else errors.FAILED
 
 
 def _autopilot(args: argparse.Namespace) -> int:
@@ -331,6 +416,20 @@ def parser() -> argparse.ArgumentParser:
     suite.add_argument("--junit", help="write a JUnit XML report here")
     _bus_options(suite, "where the frames go (default: each scenario's bus.mode)")
     suite.set_defaults(run=_suite)
+    campaign = commands.add_parser(
+        "campaign", help="a Monte Carlo campaign: dispersed cases through the bench, on a Dask cluster",
+        usage="hil campaign CAMPAIGN [--out DIR] [--workers N | --scheduler ADDRESS] [--resume] [--bus MODE]\n"
+              "       hil campaign rerun DIR CASE [--out OUT]\n       hil campaign --list")
+    campaign.add_argument("target", nargs="*", metavar="CAMPAIGN | rerun DIR CASE",
+                          help="a campaign file or library name; or `rerun`, a campaign's directory and a case")
+    campaign.add_argument("--list", action="store_true", help="list the campaign library")
+    campaign.add_argument("--out", help="output directory (default runs/NAME; for rerun DIR/rerun/CASE)")
+    campaign.add_argument("--workers", type=_count(1, 4096), help="worker processes of the local cluster "
+                                                                 "(default one per core)")
+    campaign.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask cluster, e.g. tcp://HOST:8786")
+    campaign.add_argument("--resume", action="store_true", help="run only the cases DIR does not hold yet")
+    campaign.add_argument("--bus", help="every case's bus: virtual (default), processes, INTERFACE:CHANNEL")
+    campaign.set_defaults(run=_campaign)
     autopilot = commands.add_parser("autopilot", help="the emulated flight computer alone, on a bus")
     autopilot.add_argument("scenario", help="scenario file or library name (the firmware's configuration)")
     _bus_options(autopilot, "the bus to serve on (default: python-can's configuration)")

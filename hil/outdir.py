@@ -22,9 +22,9 @@ class OutputError(BadInputError):
 
 
 @contextlib.contextmanager
-def claimed(out_dir: Path) -> Iterator[Path]:
+def claimed(out_dir: Path, artefacts: tuple[str, ...] = ARTEFACTS) -> Iterator[Path]:
     """Create `out_dir` if need be, lock it for this run, and clear what an earlier run left there (the
-    bench's own artefacts only; a symbolic link among them is removed, never followed)."""
+    bench's own `artefacts` only; a symbolic link among them is removed, never followed)."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
@@ -43,7 +43,7 @@ def claimed(out_dir: Path) -> Iterator[Path]:
                 raise OutputError(f"{out_dir}: another run is writing there now (it holds {LOCK}); "
                                   "choose another --out") from None
             raise
-        for name in ARTEFACTS:
+        for name in artefacts:
             (out_dir / name).unlink(missing_ok=True)
         yield out_dir
     finally:

@@ -35,7 +35,7 @@ def gammas(history: History, target: np.ndarray) -> np.ndarray:
     return quaternion.error(np.array(history.beta), target)[:, 1:]
 
 
-def _figure(width: float, height: float) -> Figure:
+def figure(width: float, height: float) -> Figure:
     """A figure drawn straight to PNG (Agg, no pyplot: nothing of a GUI is loaded), margins fixed (a
     computed tight layout costs more than the drawing). matplotlib is imported here, on first use."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -56,7 +56,7 @@ def write_plots(history: History, target: np.ndarray, out_dir: Path, title: str)
         ("Wheel voltage commands", "V (V)", np.array(history.voltage)),
     ]
     paths = []
-    fig = _figure(7, 4)
+    fig = figure(7, 4)
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.86)
     ax = fig.add_subplot()
     ax.set_xlabel("t (s)")
@@ -71,11 +71,11 @@ def write_plots(history: History, target: np.ndarray, out_dir: Path, title: str)
         ax.autoscale_view()
         ax.set_ylabel(ylabel)
         ax.set_title(f"{heading}\n{title}", fontsize=10)
-        paths.append(_save(fig, out_dir / filename))
+        paths.append(save(fig, out_dir / filename))
     return paths
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save(fig: Figure, path: Path) -> Path:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", pil_kwargs={"compress_level": 1})  # fast to write; a few KB more
     write_atomically(path, buffer.getvalue())
@@ -87,7 +87,7 @@ def write_timing_plot(jitter: list[float], latencies: list[float], period: float
     """A real-time run: how late each cycle started (against the deadline-miss line at half a period)
     and the distribution of command latency (SYNC sent to its command received)."""
     late_ms, latency_ms = np.array(jitter) * 1e3, np.array(latencies) * 1e3
-    fig = _figure(10, 4)
+    fig = figure(10, 4)
     ax_late, ax_latency = fig.subplots(1, 2)
     ax_late.plot(np.arange(late_ms.size) * period, np.maximum(late_ms, 1e-3), ".", markersize=2)
     ax_late.axhline(0.5 * period * 1e3, color="C3", label="deadline miss")
@@ -104,7 +104,7 @@ def write_timing_plot(jitter: list[float], latencies: list[float], period: float
         ax.grid(alpha=0.3)
     fig.suptitle(f"Real-time pacing at {1 / period:.0f} Hz: {title}", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out_dir / TIMING_PLOT)
+    return save(fig, out_dir / TIMING_PLOT)
 
 
 def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: Plotter | None = None) -> None:
@@ -124,7 +124,7 @@ def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: P
 def main() -> None:
     child_process.die_with_parent()
     os.nice(10)  # the run comes first: this process imports and waits on what the two cores leave over
-    _figure(1, 1)  # matplotlib imported now, while the run goes on
+    figure(1, 1)  # matplotlib imported now, while the run goes on
     request = pickle.load(sys.stdin.buffer)
     draw(request)
 

@@ -16,7 +16,7 @@ def from_axis_angle(axis: Sequence[float], angle_deg: float) -> np.ndarray:
     return np.concatenate([[math.cos(half)], math.sin(half) * e / np.linalg.norm(e)])
 
 
-def normalized(q: Sequence[float]) -> np.ndarray:
+def normalized(q: np.ndarray | Sequence[float]) -> np.ndarray:
     v = np.asarray(q, dtype=float)
     return v / np.linalg.norm(v)
 
@@ -46,3 +46,11 @@ def angle(q: np.ndarray) -> np.ndarray:
 def angle_to(q: np.ndarray, target: np.ndarray) -> np.ndarray:
     """How far attitude q (or each of a stack) is from the target, rad."""
     return angle(product(q, inverse(target)))
+
+
+def rotation_matrix(q: np.ndarray) -> np.ndarray:
+    """The rotation a unit quaternion turns vectors by (the transpose of C(q), Eq. 6)."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])

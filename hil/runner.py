@@ -26,6 +26,7 @@ from hil.plant.faults import FaultInjector
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant, PlantSample
 from hil.plant.rig import Rig, RigReport, RigSettings
+from hil.report import write_atomically
 from hil.scenario import Scenario, check_run_length
 from hil.scheduler import Pacing, Schedule
 from hil.score import ARRIVAL_DEFAULT, History, arrival_time, failed_criteria, honest, peak
@@ -41,7 +42,7 @@ class RunResult:
     events: list[tuple[float, str, str]]  # (simulated time, source, text)
     rig: RigReport
     pacing: Pacing
-
+    log: bytes | None = None  # the MCAP log, when it was kept in memory and the policy kept it
 
 def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np.ndarray,
                   target: np.ndarray) -> dict:
@@ -90,17 +91,21 @@ def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Record
     return RecorderProcess(path, metadata, attachments) if log == STREAM else MemoryRecorder(metadata, attachments)
 
 
-def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, external: bool = False,
+def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None, external: bool = False,
                  progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None,
                  source: Path | None = None, log: str = STREAM) -> RunResult:
     """Run `s` through the bench, recording it to out_dir/run.mcap. `bus`: where the frames go (default the
     scenario's bus.mode); `external`: the flight computer is whatever answers on that bus (`hil rig`);
     `fmu`: the plant (default: built from the sources); `source`: the scenario file, attached to the log;
-    `log`: stream (default), all, failures or none (see _recorder)."""
+    `log`: stream (default), all, failures or none (see _recorder); only `stream` needs an out_dir, the
+    others write run.mcap there if they have one, and hand the log back in the result."""
     where = str(source or s.name)
     check_run_length(s, where)
     check_flyable(s, where)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if log == STREAM and out_dir is None:
+        raise ValueError("a streamed log needs an out_dir")
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
     choice = bus or s.bus.choice
     plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
     lockstep = s.bus.pacing == LOCKSTEP
@@ -108,7 +113,7 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
     with contextlib.ExitStack() as stack:
         config = stack.enter_context(bus_config(choice))
         plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
-        recorder = _recorder(log, out_dir / "run.mcap", _metadata(s, plant_fmu, choice, epoch, plant),
+        recorder = _recorder(log, (out_dir or Path()) / "run.mcap", _metadata(s, plant_fmu, choice, epoch, plant),
                              _attachments(s, source, plant_fmu))
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
@@ -134,9 +139,12 @@ def run_scenario(s: Scenario, out_dir: Path, bus: BusChoice | None = None, exter
         recorder.stop()  # the file is finished, every frame written, before the clock stops
         wall = time.perf_counter() - started
     summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
+    kept = None
     if isinstance(recorder, MemoryRecorder) and (log == ALL or (log == FAILURES and not summary["passed"])):
-        recorder.save(out_dir / "run.mcap")
-    return RunResult(summary, history, events, rig.report, schedule.pacing)
+        kept = recorder.log()
+        if out_dir is not None:
+            write_atomically(out_dir / "run.mcap", kept)
+    return RunResult(summary, history, events, rig.report, schedule.pacing, kept)
 
 
 def _rig_settings(s: Scenario, epoch: float, spacing: float) -> RigSettings:

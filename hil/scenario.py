@@ -72,6 +72,9 @@ class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+M = typing.TypeVar("M", bound=BaseModel)
+
+
 def _default_inertia() -> tuple[Vector, Vector, Vector]:
     d = plant_defaults()
     row = [(d[f"I0[{i},1]"], d[f"I0[{i},2]"], d[f"I0[{i},3]"]) for i in (1, 2, 3)]
@@ -84,17 +87,22 @@ class Spacecraft(Section):
 
     @model_validator(mode="after")
     def _physical(self) -> Spacecraft:
-        I0 = np.asarray(self.I0)
-        if not np.allclose(I0, I0.T, rtol=0, atol=1e-12 * abs(np.trace(I0))):
-            raise ValueError("I0: must be symmetric")
-        moments = np.linalg.eigvalsh(I0)
-        if not moments.min() > 0:
-            raise ValueError("I0: must be positive definite")
-        if moments.max() > 1e9:
-            raise ValueError(f"I0: principal moments up to 1e9 kg m2, got {moments.max():.3g}")
-        if not np.linalg.eigvalsh(I0 - self.IA * np.eye(3)).min() > 0:
-            raise ValueError("IA: leaves I0 - IA not positive definite (Eq. 4 needs it)")
+        check_inertia(np.asarray(self.I0), self.IA, "I0", "IA")
         return self
+
+
+def check_inertia(I0: np.ndarray, IA: float, field: str, blamed_for_IA: str) -> None:
+    """A body's inertia: symmetric, positive definite, bounded, and I0 - IA positive definite (Eq. 4; the
+    field `blamed_for_IA` is named when that fails)."""
+    if not np.allclose(I0, I0.T, rtol=0, atol=1e-12 * abs(np.trace(I0))):
+        raise ValueError(f"{field}: must be symmetric")
+    moments = np.linalg.eigvalsh(I0)
+    if not moments.min() > 0:
+        raise ValueError(f"{field}: must be positive definite")
+    if moments.max() > 1e9:
+        raise ValueError(f"{field}: principal moments up to 1e9 kg m2, got {moments.max():.3g}")
+    if not np.linalg.eigvalsh(I0 - IA * np.eye(3)).min() > 0:
+        raise ValueError(f"{blamed_for_IA}: leaves I0 - IA not positive definite (Eq. 4 needs it)")
 
 
 class Motor(Section):
@@ -177,7 +185,8 @@ class Autopilot(Section):
     saturation_reset: Flag = True
     fallback: Flag = True
     min_gamma0: Annotated[Real, Field(gt=0, le=0.99)] = 0.1
-    inertia_scale: Annotated[Real, Field(ge=0.5, le=2.0)] = 1.0  # the firmware's I0 is the true one times this
+    I0: tuple[Vector, Vector, Vector] | None = None  # the firmware's belief of I0; default the true one
+    inertia_scale: Annotated[Real, Field(ge=0.5, le=2.0)] = 1.0  # the firmware's I0 is its belief times this
 
 
 class Sensors(Section):
@@ -270,6 +279,8 @@ class Scenario(Section):
     def _wheels_reach(self) -> Scenario:
         if max(abs(w) for w in self.initial.Omega) > self.motor.Omega_max:
             raise ValueError("initial.Omega: a wheel starts beyond motor.Omega_max")
+        if self.autopilot.I0 is not None:
+            check_inertia(np.asarray(self.autopilot.I0), self.spacecraft.IA, "autopilot.I0", "autopilot.I0")
         return self
 
     @property
@@ -299,6 +310,16 @@ class Scenario(Section):
                 raise ScenarioError(f"{source or self.name}: no field {dotted}")
             table[leaf] = value
         return parse_scenario(data, source or self.name)
+
+
+def field_value(s: Scenario, dotted: str, source: str = "") -> Any:
+    """A scenario's field by dotted name (`motor.k_m`); ScenarioError when it has none."""
+    value: Any = s
+    for part in dotted.split("."):
+        if not isinstance(value, BaseModel) or part not in type(value).model_fields:
+            raise ScenarioError(f"{source or s.name}: a scenario has no field {dotted}")
+        value = getattr(value, part)
+    return value
 
 
 def max_cycles() -> int:
@@ -370,10 +391,10 @@ def _fields_at(section: type[BaseModel], loc: tuple) -> list[str]:
     return sorted(section.model_fields)
 
 
-def parse_scenario(data: Mapping[str, Any], source: str) -> Scenario:
-    """A scenario from a TOML table (or its JSON twin); ScenarioError naming `source` and the field."""
+def validated(model: type[M], data: Mapping[str, Any], source: str) -> M:
+    """`data` as a `model` (a scenario, a campaign); ScenarioError naming `source` and the first bad field."""
     try:
-        return Scenario.model_validate(dict(data))
+        return model.model_validate(dict(data))
     except ValidationError as error:
         errors = typing.cast(list[dict], error.errors(include_url=False))
         first = errors[0]
@@ -381,7 +402,12 @@ def parse_scenario(data: Mapping[str, Any], source: str) -> Scenario:
         components = 1 + max(e["loc"][-1] for e in errors if e["type"] == first["type"]
                              and e["loc"][:-1] == first["loc"][:-1] and isinstance(e["loc"][-1], int)) \
             if first["loc"] and isinstance(first["loc"][-1], int) else 0
-        raise ScenarioError(f"{source}: {_explain(first, Scenario, components)}") from None
+        raise ScenarioError(f"{source}: {_explain(first, model, components)}") from None
+
+
+def parse_scenario(data: Mapping[str, Any], source: str) -> Scenario:
+    """A scenario from a TOML table (or its JSON twin); ScenarioError naming `source` and the field."""
+    return validated(Scenario, data, source)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -404,19 +430,20 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(data, str(path))
 
 
-def library() -> dict[str, Path]:
-    """The scenarios that ship with the bench, by name."""
-    folder = Path(str(files("hil.scenarios")))
+def library(kind: str = "") -> dict[str, Path]:
+    """The scenarios (kind "campaigns": the campaigns) that ship with the bench, by name."""
+    folder = Path(str(files("hil.scenarios"))) / kind
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 
-def find_scenario(name_or_path: str) -> Path:
-    """A scenario file by path, or by the name of one in the library."""
+def find_scenario(name_or_path: str, kind: str = "") -> Path:
+    """A scenario (or campaign) file by path, or by the name of one in the library."""
     path = Path(name_or_path)
     if path.exists() or path.suffix == ".toml" or os.sep in name_or_path:
         return path
-    bundled = library()
+    bundled = library(kind)
     if name_or_path in bundled:
         return bundled[name_or_path]
-    raise ScenarioError(f"{name_or_path}: no such file, and no scenario of that name in the library "
-                        f"({', '.join(bundled)}; `hil run --list`)")
+    what, listing = ("campaign", "hil campaign --list") if kind else ("scenario", "hil run --list")
+    raise ScenarioError(f"{name_or_path}: no such file, and no {what} of that name in the library "
+                        f"({', '.join(bundled)}; `{listing}`)")

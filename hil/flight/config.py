@@ -17,7 +17,7 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
     wheels = WheelModel(IA=s.spacecraft.IA, k_m=s.motor.k_m, R=s.motor.R, i_max=s.motor.i_max, V_bus=s.motor.V_bus,
                         Omega_max=s.motor.Omega_max, friction_coulomb=s.motor.friction_coulomb,
                         friction_viscous=s.motor.friction_viscous, friction_speed=s.motor.friction_speed)
-    return AutopilotConfig(I0=np.asarray(s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
+    return AutopilotConfig(I0=np.asarray(s.autopilot.I0 or s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
                            period=s.period, target=s.target, t_final=s.manoeuvre.t_final,
                            waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
                            guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,

@@ -5,9 +5,10 @@ arrives, so a run's accounting is the same whether or not its log is kept."""
 
 from __future__ import annotations
 
+import io
 import time
 from collections import Counter
-from pathlib import Path
+from typing import BinaryIO
 
 import can
 
@@ -41,9 +42,14 @@ class MemoryRecorder(can.Listener):
     def stop(self) -> None:
         """The run is over; what was kept stays until `save` or until this recorder is dropped."""
 
-    def save(self, path: Path) -> None:
-        """Write everything that was kept as the MCAP log a RecorderProcess would have written."""
-        with McapWriter(path, metadata=self._metadata, attachments=self._attachments) as writer:
+    def log(self) -> bytes:
+        """Everything that was kept, as the MCAP log a RecorderProcess would have written."""
+        buffer = _Kept()
+        self._save(buffer)
+        return buffer.kept
+
+    def _save(self, file: BinaryIO) -> None:
+        with McapWriter(file, metadata=self._metadata, attachments=self._attachments) as writer:
             for item in self._items:
                 if len(item) == 2 and isinstance(item[0], tuple):
                     writer.write_frame(*item)
@@ -51,3 +57,14 @@ class MemoryRecorder(can.Listener):
                     writer.write_truth(*item)
                 else:
                     writer.write_event(*item)
+
+
+class _Kept(io.BytesIO):
+    """A buffer whose content outlives the close a writer ends with."""
+
+    kept = b""
+
+    def close(self) -> None:
+        if not self.closed:
+            self.kept = self.getvalue()
+        super().close()

@@ -1,0 +1,164 @@
+"""Runs a campaign: every case not yet in DIR through the bench on a Dask cluster, each row on the disk as
+it arrives; then the verdict (campaign.json) and the pictures. A case whose worker dies is run again on
+another (Dask reschedules it); one that keeps killing its workers is an error row, and the campaign goes
+on. `rerun_case` flies one case alone with its full log and plots, and says whether it reproduced."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hil.campaign.cases import case
+from hil.campaign.cluster import client
+from hil.campaign.plots import DISPERSIONS, HISTOGRAMS, write_campaign_plots
+from hil.campaign.results import JOURNAL, TABLE, Results, read_journal
+from hil.campaign.spec import Campaign, load_campaign
+from hil.campaign.verdict import campaign_summary
+from hil.campaign.worker import ERROR, TIMING, Outcome, Plan, case_row, flown_row, run_case
+from hil.errors import BadInputError
+from hil.outdir import OutputError, claimed
+from hil.plant.build import build_fmu
+from hil.report import write_atomically
+from hil.runner import RunResult, run
+from hil.scenario import parse_scenario, validated
+
+SPEC = "spec.json"  # the campaign and its base scenario as validated: what --resume and rerun work from
+SUMMARY = "campaign.json"
+CASES = "cases"  # the retained logs: cases/<case>/run.mcap
+ARTEFACTS = (TABLE, SUMMARY, HISTOGRAMS, DISPERSIONS)  # rebuilt from the journal every time
+Progress = Callable[[int, int, int], None]  # cases finished, cases in all, finished without a pass
+
+
+@dataclass
+class CampaignResult:
+    summary: dict[str, Any]
+    rows: list[dict[str, Any]]
+    out_dir: Path
+
+
+def run_campaign(path: str | Path, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
+                 resume: bool = False, bus: str | None = None, progress: Progress | None = None,
+                 announce: Callable[[str], None] | None = None, fmu: Path | None = None) -> CampaignResult:
+    """Run the campaign file at `path` into `out`. `workers`: the size of the local cluster (default: a
+    worker per core); `scheduler`: a running cluster's address instead; `resume`: run only the cases `out`
+    does not hold yet; `bus`: a bus mode for every case (default the base scenario's); `announce` is told
+    where the Dask dashboard is."""
+    campaign, base, _ = load_campaign(path)
+    plan = Plan(campaign, base, bus)
+    with claimed(Path(out), ARTEFACTS) as out_dir:
+        _take(out_dir, _spec(plan), resume)
+        results = Results(out_dir, resume)
+        todo = [k for k in range(campaign.runs) if k not in results.done]
+        started = time.perf_counter()
+        try:
+            if todo:
+                plant = Path(fmu or build_fmu()).read_bytes()
+                with client(workers, scheduler) as dask:
+                    if announce:
+                        announce(dask.dashboard_link)
+                    _fly(dask, plan, todo, plant, results, out_dir, progress)
+        finally:
+            results.close()
+            wall = time.perf_counter() - started
+            summary = campaign_summary(campaign, results.rows, wall)
+            summary["cases_per_hour"] = len(todo) / wall * 3600 if todo and wall > 0 else None
+            write_atomically(out_dir / SUMMARY, (json.dumps(summary, indent=2) + "\n").encode())
+        write_campaign_plots(campaign, base, results.rows, out_dir)
+    return CampaignResult(summary, results.rows, out_dir)
+
+
+def _spec(plan: Plan) -> dict[str, Any]:
+    return {"campaign": plan.campaign.model_dump(mode="json"), "base": plan.base.model_dump(mode="json"),
+            "bus": plan.bus}
+
+
+def _take(out_dir: Path, spec: dict[str, Any], resume: bool) -> None:
+    """Refuse to mix two campaigns, or to start afresh over finished cases; write the campaign's spec."""
+    held = read_journal(out_dir / JOURNAL)
+    if held and not resume:
+        raise OutputError(f"{out_dir} holds {len(held)} finished cases of a campaign: --resume completes it, "
+                          "another --out starts afresh")
+    if held and (out_dir / SPEC).is_file():
+        earlier = json.loads((out_dir / SPEC).read_text())
+        changed = [key for key in spec if earlier.get(key) != spec[key]]
+        if changed:
+            raise OutputError(f"{out_dir} holds another campaign (its {', '.join(changed)} differ): --resume "
+                              "completes a campaign with the same file, another --out starts this one")
+    write_atomically(out_dir / SPEC, (json.dumps(spec, indent=2) + "\n").encode())
+
+
+def _fly(dask: Any, plan: Plan, todo: list[int], fmu: bytes, results: Results, out_dir: Path,
+         progress: Progress | None) -> None:
+    from distributed import KilledWorker, as_completed
+
+    shipped_plan, shipped_fmu = dask.scatter([plan, fmu], broadcast=True)
+    tag = uuid.uuid4().hex[:8]
+    futures = {dask.submit(run_case, shipped_plan, k, shipped_fmu, key=f"hil-case-{tag}-{k}", pure=False): k
+               for k in todo}
+    total, bad = plan.campaign.runs, sum(row["status"] != "pass" for row in results.rows)
+    for future in as_completed(list(futures)):
+        k = futures.pop(future)
+        try:
+            outcome = future.result()
+        except KilledWorker as error:
+            outcome = Outcome({**case_row(k, None, {}), "status": ERROR,
+                               "reason": f"the case killed every worker that ran it ({error})"})
+        future.release()
+        row = outcome.row
+        if outcome.log is not None:
+            kept = out_dir / CASES / f"{k:05d}" / "run.mcap"
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            write_atomically(kept, outcome.log)
+            row["log"] = str(kept.relative_to(out_dir))
+        results.add(row)
+        bad += row["status"] != "pass"
+        if progress:
+            progress(len(results.done), total, bad)
+
+
+def read_plan(out_dir: Path) -> Plan:
+    """The campaign a DIR holds, validated afresh from its spec.json."""
+    path = out_dir / SPEC
+    try:
+        spec = json.loads(path.read_text())
+        return Plan(validated(Campaign, spec["campaign"], str(path)), parse_scenario(spec["base"], str(path)),
+                    spec.get("bus"))
+    except FileNotFoundError:
+        raise BadInputError(f"{out_dir}: not a campaign's directory (no {SPEC})") from None
+    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        raise BadInputError(f"{path}: not a campaign spec ({error})") from None
+
+
+def rerun_case(campaign_dir: str | Path, k: int, out: str | Path,
+               progress: Callable[[int, int], None] | None = None) -> tuple[RunResult, list[str]]:
+    """Case k of the campaign in `campaign_dir`, flown alone into `out` with its full log and plots, and
+    the columns where its row differs from the campaign's (timing left out; none, for a lock-step run)."""
+    campaign_dir = Path(campaign_dir)
+    plan = read_plan(campaign_dir)
+    rows = dict(read_journal(campaign_dir / JOURNAL))
+    if k not in rows:
+        raise BadInputError(f"{campaign_dir}: no case {k} among its {len(rows)} finished cases")
+    scenario, values = case(plan.campaign, plan.base, k)
+    result = run(scenario, out, bus=plan.bus, progress=progress)
+    return result, differences(rows[k], flown_row(k, scenario, values, result.summary))
+
+
+def differences(row: dict[str, Any], again: dict[str, Any]) -> list[str]:
+    """The columns two rows of one case disagree in, leaving out timing and where the log went."""
+    def compared(name: str) -> bool:
+        return name not in ("log", "traceback") and not any(name == t or name.startswith(t + "[") for t in TIMING)
+
+    return [name for name in dict.fromkeys([*row, *again])
+            if compared(name) and not _same(row.get(name), again.get(name))]
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b

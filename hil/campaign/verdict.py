@@ -1,0 +1,91 @@
+"""A campaign's verdict from its rows: counts, the success rate with its 95 % Wilson score interval, the
+percentiles of what a slew is judged on, and the campaign's own criteria (the success rate judged on its
+lower bound; limits on percentiles of any summary key). Without criteria a campaign passes when every
+case does."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from hil.campaign.spec import Campaign
+from hil.campaign.worker import ERROR
+
+Z95 = 1.959963984540054  # the two-sided 95 % quantile of the standard normal
+REPORTED = ("terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm",
+            "max_wheel_speed_rad_s", "arrival_time_s")
+
+
+def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (Wilson 1927): sound near 0 and 1, unlike the
+    normal approximation."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def finite(rows: list[dict[str, Any]], key: str) -> np.ndarray:
+    values = [row.get(key) for row in rows if row.get("status") != ERROR]
+    numbers = np.array([v for v in values if isinstance(v, int | float) and not isinstance(v, bool)], dtype=float)
+    return numbers[np.isfinite(numbers)]
+
+
+def spread(rows: list[dict[str, Any]], key: str) -> dict[str, float | int | None]:
+    """p50, p90, p99 and max of a key over the cases that flew, and how many have no finite value."""
+    values = finite(rows, key)
+    flown = sum(row.get("status") != ERROR for row in rows)
+    quantiles: dict[str, float | int | None] = {
+        name: float(np.percentile(values, q)) if values.size else None
+        for name, q in (("p50", 50), ("p90", 90), ("p99", 99), ("max", 100))}
+    quantiles["missing"] = flown - int(values.size)
+    return quantiles
+
+
+def campaign_summary(campaign: Campaign, rows: list[dict[str, Any]], wall_s: float) -> dict[str, Any]:
+    counts = {status: sum(row["status"] == status for row in rows) for status in ("pass", "fail", ERROR)}
+    low, high = wilson(counts["pass"], len(rows))
+    summary: dict[str, Any] = {
+        "campaign": campaign.name,
+        "runs": campaign.runs,
+        "finished": len(rows),
+        "passed_cases": counts["pass"],
+        "failed_cases": counts["fail"],
+        "error_cases": counts[ERROR],
+        "success_rate": counts["pass"] / len(rows) if rows else None,
+        "success_rate_95": [low, high],
+        "percentiles": {key: spread(rows, key) for key in REPORTED},
+        "wall_time_s": wall_s,
+    }
+    failures = _failures(campaign, rows, low)
+    summary["failures"] = failures
+    summary["passed"] = not failures
+    summary["status"] = "pass" if not failures else "fail"
+    return summary
+
+
+def _failures(campaign: Campaign, rows: list[dict[str, Any]], low: float) -> list[str]:
+    criteria, failures = campaign.criteria, []
+    if len(rows) < campaign.runs:
+        failures.append(f"incomplete: {len(rows)} of {campaign.runs} cases finished")
+    if criteria.min_success_rate is not None:
+        if low < criteria.min_success_rate:
+            failures.append(f"success rate: its 95 % lower bound {low:.4f} is below {criteria.min_success_rate}")
+    elif not criteria.percentiles:
+        bad = [row for row in rows if row["status"] != "pass"]
+        if bad:
+            failures.append(f"{len(bad)} of {len(rows)} cases did not pass (first: case {bad[0]['case']}: "
+                            f"{bad[0].get('reason') or bad[0]['status']})")
+    for limit in criteria.percentiles:
+        values = finite(rows, limit.key)
+        if not values.size:
+            failures.append(f"{limit.key}: no case has a value")
+            continue
+        value = float(np.percentile(values, limit.percentile))
+        if not value <= limit.max:
+            failures.append(f"{limit.key}: p{limit.percentile:g} = {value:.4g} exceeds {limit.max:g}")
+    return failures

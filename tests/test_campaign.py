@@ -1,0 +1,245 @@
+"""Campaigns through the whole bench on real Dask clusters: a LocalCluster, and a `dask scheduler` with two
+`dask worker` processes on 127.0.0.1; the rows are the same on both. Every dispersion is read back from
+what the FMU and the firmware used; a killed worker or a killed campaign loses no case and repeats none;
+a rerun reproduces its row."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from hil.campaign.results import JOURNAL, read_journal, read_table
+from hil.campaign.runner import differences, run_campaign
+from hil.campaign.spec import load_campaign
+from hil.campaign.verdict import wilson
+from hil.campaign.worker import TIMING
+from tests.conftest import hil
+
+pytestmark = pytest.mark.slow
+SMOKE_RUNS = load_campaign("smoke")[0].runs
+DASK = str(Path(sys.executable).parent / "dask")
+
+
+def flight(row: dict) -> dict:
+    """A row without what measures the machine (wall time, latencies) or names where its log went, and
+    without its nulls (the table has a null where the journal has no key)."""
+    return {k: v for k, v in row.items()
+            if v is not None and k != "log" and not any(k == t or k.startswith(t + "[") for t in TIMING)}
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    out = tmp_path_factory.mktemp("campaign") / "local"
+    return out, hil("campaign", "smoke", "--out", out, "--workers", "2", timeout=600)
+
+
+@contextlib.contextmanager
+def dask_cluster(folder: Path, workers: int) -> Iterator[tuple[str, list[subprocess.Popen]]]:
+    """A real `dask scheduler` and `dask worker` processes on 127.0.0.1, each in its own process group."""
+    file = folder / "scheduler.json"
+    started = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                 "--scheduler-file", str(file)], start_new_session=True,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        while not file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(file.read_text())["address"]
+        for n in range(workers):
+            started.append(subprocess.Popen([DASK, "worker", "--scheduler-file", str(file), "--nworkers", "1",
+                                             "--nthreads", "1", "--no-dashboard", "--name", f"w{n}"],
+                                            start_new_session=True, stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL))
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(workers, timeout=60)
+        yield address, started[1:]
+    finally:
+        for process in started:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+
+
+def wait_for_rows(out: Path, count: int, process: subprocess.Popen, timeout: float = 300) -> None:
+    deadline = time.monotonic() + timeout
+    while len(read_journal(out / JOURNAL)) < count:
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+
+
+def test_the_local_cluster_runs_every_case_once_with_a_verdict_and_pictures(local):
+    out, run = local
+    assert run.returncode in (0, 1), run.stderr
+    assert "Dask dashboard: http://" in run.stderr
+    rows = read_table(out)
+    assert [row["case"] for row in rows] == list(range(SMOKE_RUNS))
+    assert [flight(r) for r in rows] == [flight(r) for _, r in sorted(read_journal(out / JOURNAL))]  # the journal
+    assert {"seed", "status", "reason", "initial.omega[1]", "initial.quaternion[4]", "spacecraft.I0[2,3]",
+            "sensors.gyro_noise_density", "faults.command_delay_cycles", "terminal_attitude_error_rad",
+            "arrival_time_s", "replans"} <= set(rows[0])
+    assert all(row["status"] in ("pass", "fail") for row in rows)
+    summary = json.loads((out / "campaign.json").read_text())
+    passed = sum(row["status"] == "pass" for row in rows)
+    assert (summary["finished"], summary["passed_cases"]) == (SMOKE_RUNS, passed)
+    assert summary["success_rate_95"] == pytest.approx(list(wilson(passed, SMOKE_RUNS)))
+    errors = [row["terminal_attitude_error_rad"] for row in rows]
+    assert summary["percentiles"]["terminal_attitude_error_rad"]["p90"] == pytest.approx(np.percentile(errors, 90))
+    assert summary["percentiles"]["terminal_attitude_error_rad"]["max"] == max(errors)
+    assert run.returncode == (0 if summary["passed"] else 1)
+    for row in rows:  # retain = "failures": a log for each case that did not pass, and only for those
+        assert ("log" in row) == (row["status"] != "pass")
+        if "log" in row:
+            assert (out / row["log"]).read_bytes()[:8] == b"\x89MCAP0\r\n"
+    for picture in ("histograms.png", "dispersions.png"):
+        assert (out / picture).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_dask_scheduler_and_two_workers_give_the_local_clusters_rows(local, tmp_path):
+    out, first = local
+    with dask_cluster(tmp_path, 2) as (address, _):
+        run = hil("campaign", "smoke", "--out", tmp_path / "remote", "--scheduler", address, timeout=600)
+    assert run.returncode == first.returncode, run.stderr
+    assert [flight(r) for r in read_table(tmp_path / "remote")] == [flight(r) for r in read_table(out)]
+
+
+def test_rerun_reproduces_a_cases_row_exactly(local, tmp_path):
+    out, _ = local
+    rows = read_table(out)
+    k = next((row["case"] for row in rows if row["status"] != "pass"), 3)
+    run = hil("campaign", "rerun", out, k, "--out", tmp_path / "again")
+    assert run.returncode == (0 if rows[k]["status"] == "pass" else 1), run.stderr
+    assert f"case {k} reproduces the campaign's row" in run.stdout
+    summary = json.loads((tmp_path / "again" / "summary.json").read_text())
+    for key in ("terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm", "frames_sent",
+                "frames_logged", "arrival_time_s", "status"):
+        assert summary[key] == rows[k][key]
+    assert (tmp_path / "again" / "run.mcap").is_file() and (tmp_path / "again" / "fig_d1_gamma.png").is_file()
+    assert differences(rows[k], {**rows[k], "terminal_attitude_error_rad": 1.0}) == ["terminal_attitude_error_rad"]
+
+
+def test_a_worker_killed_mid_campaign_has_its_case_run_again_elsewhere(tmp_path):
+    out = tmp_path / "killed-worker"
+    with dask_cluster(tmp_path, 2) as (address, workers):
+        campaign = subprocess.Popen([sys.executable, "-m", "hil", "campaign", "smoke", "--out", str(out),
+                                     "--scheduler", address], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True)
+        wait_for_rows(out, 3, campaign)
+        os.killpg(workers[0].pid, signal.SIGKILL)  # the worker and its nanny, in the middle of a case
+        _, err = campaign.communicate(timeout=600)
+    assert campaign.returncode in (0, 1), err
+    cases = [k for k, _ in read_journal(out / JOURNAL)]
+    assert sorted(cases) == list(range(SMOKE_RUNS))  # every case exactly once
+    assert [row["case"] for row in read_table(out)] == list(range(SMOKE_RUNS))
+    assert all(row["status"] != "error" for row in read_table(out))
+
+
+def test_resume_after_a_killed_campaign_completes_the_table_without_duplicates(local, tmp_path):
+    out = tmp_path / "resumed"
+    command = [sys.executable, "-m", "hil", "campaign", "smoke", "--out", str(out), "--workers", "2"]
+    campaign = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    wait_for_rows(out, 4, campaign)
+    os.killpg(campaign.pid, signal.SIGKILL)  # the campaign and its cluster, without a chance to tidy up
+    campaign.wait()
+    before = dict(read_journal(out / JOURNAL))
+    again = hil("campaign", "smoke", "--out", out, "--workers", "2")
+    assert again.returncode == 2 and "--resume completes it" in again.stderr  # finished cases are not thrown away
+    resumed = hil("campaign", "smoke", "--out", out, "--workers", "2", "--resume", timeout=600)
+    assert resumed.returncode in (0, 1), resumed.stderr
+    rows = read_table(out)
+    assert [row["case"] for row in rows] == list(range(SMOKE_RUNS))
+    assert len(read_journal(out / JOURNAL)) == SMOKE_RUNS
+    assert all(flight(rows[k]) == flight(row) for k, row in before.items())  # kept, not run again
+    assert [flight(r) for r in rows] == [flight(r) for r in read_table(local[0])]  # as if never interrupted
+
+
+APPLIED = """
+description = "every kind of dispersion, each read back from the plant and the firmware"
+base = "vadali_junkins_100deg"
+runs = 4
+seed = 7
+retain = "all"
+[set]
+duration = 2.0
+"autopilot.I0" = [[87.212, -0.2237, -0.2237], [-0.2237, 86.067, -0.2237], [-0.2237, -0.2237, 114.562]]
+[[dispersion]]
+field = "motor.k_m"
+normal = { sigma = 0.002, truncate = 3 }
+[[dispersion]]
+field = "sensors.st_noise"
+uniform = [1.0, 10.0]
+[[dispersion]]
+field = "faults.command_delay_cycles"
+choice = [0, 1, 2]
+[[dispersion]]
+field = "initial.omega"
+direction = { magnitude = { uniform = [0.0, 0.3], of = "wheel_storage" } }
+[[dispersion]]
+field = "initial.quaternion"
+rotation = {}
+[[dispersion]]
+field = "spacecraft.I0"
+inertia = { moments_percent = 10, axes_deg = 5 }
+[[dispersion]]
+field = "autopilot.I0"
+inertia = { moments_percent = 5 }
+[[dispersion]]
+field = "autopilot.inertia_scale"
+uniform = [0.95, 1.05]
+"""
+
+
+def test_every_dispersion_is_what_the_plant_and_the_firmware_used(tmp_path):
+    path = tmp_path / "applied.toml"
+    path.write_text(APPLIED)
+    result = run_campaign(path, tmp_path / "out", workers=2)
+    for row in result.rows:
+        with (tmp_path / "out" / row["log"]).open("rb") as file:
+            reader = make_reader(file)
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}
+            flown = json.loads(next(a.data for a in reader.iter_attachments() if a.name == "scenario.json"))
+        plant, firmware = meta["plant"], meta["firmware"]
+        assert float(meta["run"]["seed"]) == row["seed"]
+        assert float(plant["k_m"]) == row["motor.k_m"] and float(plant["st_noise"]) == row["sensors.st_noise"]
+        assert flown["faults"]["command_delay_cycles"] == row["faults.command_delay_cycles"]
+        for i in (1, 2, 3):
+            assert float(plant[f"omega_init[{i}]"]) == row[f"initial.omega[{i}]"]
+            for j in (1, 2, 3):
+                assert float(plant[f"I0[{i},{j}]"]) == row[f"spacecraft.I0[{i},{j}]"]
+                believed = row[f"autopilot.I0[{i},{j}]"] * row["autopilot.inertia_scale"]
+                assert float(firmware[f"I0[{i},{j}]"]) == pytest.approx(believed, rel=1e-15)
+        drawn = [row[f"initial.quaternion[{i}]"] for i in (1, 2, 3, 4)]
+        held = [float(plant[n]) for n in ("beta0_init", "beta_init[1]", "beta_init[2]", "beta_init[3]")]
+        assert held == pytest.approx(drawn, rel=0, abs=1e-15)
+    assert len({row["spacecraft.I0[1,1]"] for row in result.rows}) == len(result.rows)  # drawn, not the base
+
+
+def test_a_case_that_errors_is_a_row_with_its_reason_and_the_campaign_goes_on(tmp_path):
+    text = 'base = "vadali_junkins_100deg"\nruns = 6\nseed = {seed}\nretain = "none"\n[set]\nduration = 1.0\n' \
+           '[[dispersion]]\nfield = "motor.k_m"\nchoice = [0.04, -1.0]\n'
+    path = tmp_path / "erring.toml"
+    for seed in range(100):  # a seed whose case 0 can run (the file is refused if case 0 cannot)
+        path.write_text(text.format(seed=seed))
+        with contextlib.suppress(Exception):
+            load_campaign(path)
+            break
+    result = run_campaign(path, tmp_path / "out", workers=1)
+    errors = [row for row in result.rows if row["status"] == "error"]
+    assert len(result.rows) == 6 and errors and len(errors) < 6
+    assert all("motor.k_m must be > 0" in row["reason"] and row["motor.k_m"] == -1.0 for row in errors)
+    assert result.summary["error_cases"] == len(errors) and not result.summary["passed"]
+    assert all(math.isfinite(row["terminal_attitude_error_rad"]) for row in result.rows if row["status"] != "error")

@@ -1,0 +1,82 @@
+"""Campaign files: each mistake gets one line naming the file and the field, exit 2, and nothing runs;
+the library's campaigns all load."""
+
+from __future__ import annotations
+
+import pytest
+
+from hil.campaign.spec import load_campaign
+from hil.cli import main
+from hil.scenario import library
+
+GOOD = 'base = "vadali_junkins_100deg"\nruns = 4\nseed = 1\n'
+
+
+@pytest.mark.parametrize(("text", "said"), [
+    ("runs = 4\nseed = 1\n", "missing field base"),
+    (GOOD.replace("runs = 4", "runs = 0"), "runs must be >= 1, got 0"),
+    (GOOD.replace("seed = 1", "seed = -1"), "seed must be >= 0, got -1"),
+    (GOOD.replace("vadali_junkins_100deg", "nosuch"), "base: nosuch: no such file, and no scenario of that name"),
+    (GOOD + "colour = 1\n", "unknown key colour"),
+    (GOOD + 'retain = "some"\n', "retain must be 'none', 'failures' or 'all'"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\n', "give exactly one of normal, uniform, choice"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\nuniform = [1, 2]\nchoice = [1]\n', "got uniform, choice"),
+    (GOOD + '[[dispersion]]\nfield = "motor.km"\nuniform = [0.01, 0.02]\n', "a scenario has no field motor.km"),
+    (GOOD + '[[dispersion]]\nfield = "motor"\nuniform = [0.01, 0.02]\n', "motor is a section; name one of its fields"),
+    (GOOD + '[[dispersion]]\nfield = "initial.omega"\nuniform = [0.0, 0.1]\n',
+     "case 0 draws a scenario the bench refuses"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\nrotation = {}\n', "a rotation disperses initial.quaternion"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\ninertia = { moments_percent = 5 }\n',
+     "an inertia dispersion disperses spacecraft.I0 or autopilot.I0"),
+    (GOOD + '[[dispersion]]\nfield = "spacecraft.I0"\ninertia = { moments_percent = 60 }\n',
+     "dispersion.inertia.moments_percent must be < 50"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\nnormal = { sigma = -1 }\n', "sigma"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\nchoice = []\n', "dispersion.choice must not be empty"),
+    (GOOD + '[[dispersion]]\nfield = "initial.quaternion"\nrotation = { cone_deg = 200 }\n',
+     "dispersion.rotation.cone_deg must be <= 180"),
+    (GOOD + '[[dispersion]]\nfield = "autopilot.I0"\nnormal = { sigma = 1.0 }\n',
+     "autopilot.I0 has no value in the base scenario"),
+    (GOOD + '[[dispersion]]\nfield = "motor.k_m"\ndirection = { magnitude = { uniform = [0, 1], '
+            'of = "wheel_storage" } }\n', "a magnitude of the wheels' storage is for initial.omega"),
+    (GOOD + '[set]\n"motor.k_m" = -1.0\n', "set: motor.k_m must be > 0"),
+    (GOOD + '[set]\n"motor.nope" = 1.0\n', "no field motor.nope"),
+    (GOOD + '[criteria]\nmin_success_rate = 1.5\n', "criteria.min_success_rate must be <= 1"),
+    ("runs = [", "not a TOML file"),
+])
+def test_a_bad_campaign_file_gets_one_line_and_exit_2(tmp_path, capsys, text, said):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code = main(["campaign", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, (code, err)
+    assert said in err and str(path) in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()  # nothing ran
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["campaign"], "give one campaign file or library name"),
+    (["campaign", "nosuch_campaign"], "no campaign of that name in the library"),
+    (["campaign", "smoke", "--workers", "0"], "--workers: must be a whole number from 1"),
+    (["campaign", "smoke", "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], "--workers sizes a local"),
+    pytest.param(["campaign", "smoke", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach a Dask scheduler there",
+                 marks=pytest.mark.slow),  # Dask tries for its connect timeout
+    (["campaign", "rerun", "{tmp}"], "give the campaign's directory and a case number"),
+    (["campaign", "rerun", "{tmp}", "3"], "not a campaign's directory"),
+    (["campaign", "rerun", "{tmp}", "3", "--workers", "2"], "a case runs alone"),
+])
+def test_bad_campaign_options_get_one_line_and_exit_2(tmp_path, capsys, monkeypatch, args, said):
+    monkeypatch.chdir(tmp_path)
+    code = main([a.format(tmp=tmp_path) for a in args])
+    err = capsys.readouterr().err
+    assert code == 2, (code, err)
+    assert said in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_library_campaigns_load_and_list(capsys):
+    campaigns = library("campaigns")
+    assert {"smoke"} <= set(campaigns)
+    for path in campaigns.values():
+        campaign, base, _ = load_campaign(path)
+        assert campaign.runs >= 1 and campaign.description
+    assert main(["campaign", "--list"]) == 0
+    assert "smoke" in capsys.readouterr().out

@@ -12,10 +12,15 @@ from collections.abc import Iterator
 
 from hil.errors import BadInputError, BenchError
 
+# A case is one long pure-Python loop in the worker's thread: Dask's statistical profiler (a stack sample
+# every 10 ms, taking the GIL from the case) costs it more than 10 %; a campaign has no use for it.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 
 @contextlib.contextmanager
 def client(workers: int | None = None, scheduler: str | None = None) -> Iterator:
     """A connected dask.distributed Client, closed (and its LocalCluster stopped) on leaving."""
+    import dask
     from distributed import Client, LocalCluster
 
     if not logging.getLogger("hil").isEnabledFor(logging.INFO):  # Dask's own news, unless `hil -v`
@@ -34,6 +39,7 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
             yield connected
         return
     count = workers or len(os.sched_getaffinity(0))
+    dask.config.set(LOCAL_WORKER_CONFIG)  # read by the LocalCluster's workers as they start
     try:
         cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
                                silence_logs=logging.ERROR)

@@ -1,5 +1,5 @@
-"""Terminal control: the closed form (Eqs. 27-29), its command generator, the singularity test of
-Appendix C and, when that test fails, a prior detumble in the transformed coordinates."""
+"""Terminal guidance: the closed form (Eqs. 27-29), its command generator, its sampled-data twin (the
+discrete minimum-energy input), and the singularity test of Appendix C."""
 
 from __future__ import annotations
 
@@ -7,44 +7,47 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_model.trajectory import Segment, Trajectory
-
 
 class GuidanceRefusedError(ValueError):
     """No plan keeps gamma0 > 0; the message says why."""
 
 
-def terminal_segment(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: float) -> Segment:
-    """Eq. 27 as a cubic in t - start:
-    x1 = gamma (1 - 3s^2 + 2s^3) + T gamma_dot (s - 2s^2 + s^3), s = (t - start)/T."""
-    T = end - start
-    return Segment(start, end, np.array([gamma, gamma_dot, -3 * gamma / T**2 - 2 * gamma_dot / T,
-                                         2 * gamma / T**3 + gamma_dot / T**2]))
-
-
 class CommandGenerator:
-    """Three integrators driven by step inputs (section "Command Generation"): u is a ramp (Eq. 29),
-    x2 and x1 its integrals, all propagated exactly between samples."""
+    """Three integrators driven by step inputs (section "Command Generation"): u is a ramp (Eq. 29), x2
+    and x1 its integrals, in closed form at any time; at rest at the target after the end. The plan the
+    discrete guidance may re-solve from each measured state, being Eq. 27 from the state it was made at."""
+
+    resolvable = True
 
     def __init__(self, gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: float) -> None:
         T = end - start
         self.jerk = 6.0 / T**2 * (2.0 / T * gamma + gamma_dot)  # step amplitudes
-        self.u = -2.0 / T * (3.0 / T * gamma + 2.0 * gamma_dot)  # integrator initial conditions
-        self.x1, self.x2 = gamma.astype(float).copy(), gamma_dot.astype(float).copy()
-        self.time, self.end = start, end
+        self.u0 = -2.0 / T * (3.0 / T * gamma + 2.0 * gamma_dot)  # integrator initial conditions
+        self.x1_0, self.x2_0 = np.array(gamma, dtype=float), np.array(gamma_dot, dtype=float)
+        self.start, self.end = start, end
 
-    def advance(self, dt: float) -> None:
-        dt = min(dt, self.end - self.time)
-        if dt <= 0:
-            self.x2[:] = 0.0
-            self.u[:] = 0.0
-            return
-        self.x1 += self.x2 * dt + self.u * dt**2 / 2 + self.jerk * dt**3 / 6
-        self.x2 += self.u * dt + self.jerk * dt**2 / 2
-        self.u += self.jerk * dt
-        self.time += dt
-        if self.time >= self.end:
-            self.u[:] = 0.0
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s = min(max(t - self.start, 0.0), self.end - self.start)
+        x1 = self.x1_0 + self.x2_0 * s + self.u0 * s**2 / 2 + self.jerk * s**3 / 6
+        if t >= self.end:
+            return x1, np.zeros(3), np.zeros(3)
+        return x1, self.x2_0 + self.u0 * s + self.jerk * s**2 / 2, self.u0 + self.jerk * s
+
+
+def discrete_terminal_input(x1: np.ndarray, x2: np.ndarray, period: float, steps: int) -> np.ndarray:
+    """First input of the minimum-energy sequence that brings the sampled double integrator exactly to
+    rest at the origin in `steps` samples (dead-beat at two); with one sample left, the least-squares
+    input, which continues a dead-beat plan exactly. Input j acts through A^(N-1-j) B = T ((N-j-1/2) T, 1)."""
+    T, N = period, steps
+    free1, free2 = x1 + N * T * x2, x2  # A^N x
+    if N <= 1:
+        b1, b2 = T * T / 2, T
+        return -(b1 * free1 + b2 * free2) / (b1 * b1 + b2 * b2)
+    # Gram matrix G G^T / T^2 in closed form: sums of (j + 1/2)^2, (j + 1/2) and 1 over j < N
+    w11, w12, w22 = T * T * N * (4 * N * N - 1) / 12, T * N * N / 2, N
+    det = w11 * w22 - w12 * w12
+    y1, y2 = (w22 * free1 - w12 * free2) / det, (w11 * free2 - w12 * free1) / det
+    return -((N - 0.5) * T * y1 + y2) / T
 
 
 @dataclass(frozen=True)
@@ -69,37 +72,3 @@ def singularity_test(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end
     inside = sorted(end - s for s in sigmas if 0 < s < T)
     norms = [gamma @ gamma] + [float(np.sum((s**3 * p + s**2 * q) ** 2)) for s in (end - t for t in inside)]  # Eq. C3
     return SingularityReport(tuple(inside), float(np.sqrt(max(0.0, 1.0 - max(norms)))))
-
-
-def detumble_first(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: float,
-                   min_gamma0: float) -> Trajectory:
-    """Brake gamma_dot to zero at constant u along a straight line, then a rest-to-rest Eq. 27 slew,
-    which Appendix C shows never nears the singularity. The braking lasts as long as it can while
-    |x1| stays inside the allowed ball, and at most half the manoeuvre."""
-    radius2 = 1.0 - min_gamma0**2
-    speed2 = gamma_dot @ gamma_dot
-    if gamma @ gamma >= radius2:
-        raise GuidanceRefusedError(f"the initial attitude already has gamma0 = {np.sqrt(1 - gamma @ gamma):.3g} "
-                                   f"<= {min_gamma0} (Eq. 11)")
-    along = gamma @ gamma_dot
-    reach = (-along + np.sqrt(along**2 - speed2 * (gamma @ gamma - radius2))) / speed2  # |gamma + gamma_dot phi| = r
-    brake = min(2.0 * reach, (end - start) / 2.0)
-    stop = gamma + gamma_dot * brake / 2.0
-    braking = Segment(start, start + brake, np.array([gamma, gamma_dot, -gamma_dot / (2.0 * brake), np.zeros(3)]))
-    return Trajectory((braking, terminal_segment(stop, np.zeros(3), start + brake, end)))
-
-
-def plan_terminal(gamma: np.ndarray, gamma_dot: np.ndarray, start: float, end: float, min_gamma0: float,
-                  fallback: bool) -> tuple[Trajectory, SingularityReport, bool]:
-    """The Eq. 27 plan if Appendix C passes; otherwise the detumble fallback, or a refusal that says why.
-    Returns (trajectory, report, used_fallback)."""
-    if end <= start:
-        raise GuidanceRefusedError(f"the target time {end} s is not after the start {start} s")
-    report = singularity_test(gamma, gamma_dot, start, end)
-    if report.safe(min_gamma0):
-        return Trajectory((terminal_segment(gamma, gamma_dot, start, end),)), report, False
-    why = (f"Appendix C: gamma0 falls to {report.min_gamma0:.3g} (limit {min_gamma0}) at t = "
-           + ", ".join(f"{t:.2f}" for t in report.extrema_times) + " s")
-    if not fallback:
-        raise GuidanceRefusedError(why + "; no fallback enabled")
-    return detumble_first(gamma, gamma_dot, start, end, min_gamma0), report, True

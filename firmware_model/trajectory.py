@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -27,7 +28,11 @@ class Segment:
 
 @dataclass(frozen=True)
 class Trajectory:
+    """Segments end to end; the discrete guidance tracks it (dead-beat on the deviation), it does not
+    re-solve it from the measured state."""
+
     segments: tuple[Segment, ...]
+    resolvable: ClassVar[bool] = False
 
     @property
     def start(self) -> float:

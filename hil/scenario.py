@@ -209,6 +209,8 @@ class Faults(Section):
     corrupt_every: Count = 0  # every n-th cycle four frames a receiver must reject
     autopilot_crash_at: NonNegative | None = None  # s
     command_delay_cycles: Annotated[int, Strict(), Field(ge=0, le=10_000)] = 0  # the driver applies commands late
+    driver_current: Annotated[Real, Field(gt=0, le=1)] = 1.0  # of motor.i_max a degraded driver gives; unknown to
+    # the firmware, which plans with motor.i_max
 
 
 class Bus(Section):

@@ -10,14 +10,17 @@ from firmware_model.attitude import (
     Gamma,
     Gamma_inv,
     compose,
+    conjugate,
     direction_cosines,
     inertial_momentum,
     reduced_attitude,
     rotation_angle,
 )
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
+from firmware_model.estimator import Estimate
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
-from firmware_model.terminal import CommandGenerator, GuidanceRefusedError, plan_terminal, singularity_test
+from firmware_model.planner import TORQUE_MARGIN, Planner, halfway
+from firmware_model.terminal import CommandGenerator, singularity_test
 from firmware_model.wheels import WheelModel
 from tests.support.reference_plant import (
     I_MAX,
@@ -108,18 +111,21 @@ def test_reduced_attitude_is_sign_free_and_keeps_the_rotation(q):
     assert np.allclose(direction_cosines(gamma) @ direction_cosines(-gamma), np.eye(3), atol=1e-12)  # Eq. 12
 
 
-def test_command_generator_integrates_to_the_closed_form():
+def test_command_generator_is_the_closed_form_and_its_integrators():
+    """state(t) is Eq. 27 and Eq. 29, and x2, x1 are the integrals of u (trapezoids on a fine grid)."""
     gamma, gamma_dot = reduced_attitude(PAPER_BETA), to_transformed(reduced_attitude(PAPER_BETA), PAPER_OMEGA)[1]
     generator = CommandGenerator(gamma, gamma_dot, 0.0, 100.0)
-    for k in range(1, 1001):
-        generator.advance(0.1)
-        s = k * 0.1 / 100.0
-        x1 = 2 * (1 - s) ** 2 * (0.5 + s) * gamma + (1 - s) ** 2 * s * 100 * gamma_dot  # Eq. 27
-        u = 12 / 100**2 * (s - 0.5) * gamma + 6 / 100 * (s - 2 / 3) * gamma_dot  # Eq. 29
-        assert np.allclose(generator.x1, x1, atol=1e-12)
-        if k < 1000:
-            assert np.allclose(generator.u, u, atol=1e-14)
-    assert np.allclose(generator.x1, 0, atol=1e-12) and np.allclose(generator.x2, 0, atol=1e-13)
+    times = np.linspace(0.0, 100.0, 20001)
+    states = [generator.state(t) for t in times]
+    x1, x2, u = (np.array([s[i] for s in states]) for i in range(3))
+    s = times[:, None] / 100.0
+    assert np.allclose(x1, 2 * (1 - s) ** 2 * (0.5 + s) * gamma + (1 - s) ** 2 * s * 100 * gamma_dot, atol=1e-12)
+    assert np.allclose(u[:-1], (12 / 100**2 * (s - 0.5) * gamma + 6 / 100 * (s - 2 / 3) * gamma_dot)[:-1], atol=1e-14)
+    dt, ramp, rate = times[1] - times[0], u[:-1], x2[:-1]  # u drops to zero at the end itself
+    assert np.allclose(gamma_dot + np.cumsum((ramp[1:] + ramp[:-1]) / 2, axis=0) * dt, rate[1:], atol=1e-12)
+    assert np.allclose(gamma + np.cumsum((rate[1:] + rate[:-1]) / 2, axis=0) * dt, x1[1:-1], atol=1e-8)
+    assert np.allclose(x1[-1], 0, atol=1e-12) and np.all(x2[-1] == 0) and np.all(u[-1] == 0)
+    assert generator.state(150.0)[0] == pytest.approx(x1[-1])  # at rest at the target after the end
 
 
 def test_continuous_closed_loop_reaches_target_exactly():
@@ -142,14 +148,18 @@ def test_continuous_closed_loop_reaches_target_exactly():
     assert np.linalg.norm(y[4:7]) <= 1e-10
 
 
-def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None):
+def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None, state=None,
+        torque=lambda v: lambda W: wheel_torque(v, W), events: list[str] | None = None):
+    """The firmware on the reference plant: (angle to the target, body rate, the autopilot); its events
+    appended to `events`."""
     autopilot = Autopilot(config)
-    y, T = paper_state(), config.period
-    steps = round(seconds / T)
-    for k in range(steps):
+    y, T = paper_state() if state is None else state, config.period
+    for k in range(round(seconds / T)):
         command = autopilot.step(Measurement(k * T, y[4:7].copy(), y[7:10].copy(), y[:4].copy()))
-        y = hold_step(y, k * T, T, lambda W, v=command.voltages: wheel_torque(v, W), I0=I0, external=external)
-    return rotation_angle(y[:4]), float(np.linalg.norm(y[4:7])), autopilot
+        if events is not None:
+            events.extend(command.events)
+        y = hold_step(y, k * T, T, torque(command.voltages), I0=I0, external=external)
+    return rotation_angle(compose(y[:4], conjugate(config.target))), float(np.linalg.norm(y[4:7])), autopilot
 
 
 @pytest.mark.slow
@@ -187,37 +197,39 @@ def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
     s = t / 100
     x1 = 2 * (1 - s) ** 2 * (0.5 + s) * gamma + (1 - s) ** 2 * s * 100 * tumble
     assert report.min_gamma0 == pytest.approx(np.sqrt(max(0, 1 - np.max(np.sum(x1**2, axis=1)))), abs=1e-6)
-    with pytest.raises(GuidanceRefusedError, match="Appendix C"):
-        plan_terminal(gamma, tumble, 0.0, 100.0, 0.1, fallback=False)
-    plan, _, used_fallback = plan_terminal(gamma, tumble, 0.0, 100.0, 0.1, fallback=True)
-    assert used_fallback and np.all(1 - np.sum(plan.sample(2000) ** 2, axis=1) > 0.1**2)
-    assert np.allclose(plan.state(100.0)[0], 0, atol=1e-12)
+
+
+def arrival_error(autopilot: Autopilot, events: list[str]) -> float:
+    """The attitude error the firmware measured when it declared HOLD."""
+    return float(next(e for e in events if "-> HOLD: at the target:" in e).split("target: ")[1].split(" rad")[0])
 
 
 @pytest.mark.slow
-def test_saturation_reset_reaches_the_target_in_the_extended_time():
-    """The paper's slew in 40 s asks for ~0.5 N m of 0.2 N m wheels."""
+def test_saturation_reset_re_plans_while_saturated_and_arrives_at_the_target():
+    """Drivers that give half their rated current: the plan, made for the rated wheels, saturates them; the
+    reset re-plans from the saturated state while they are saturated, at most once a second, asking less
+    of them each time, and arrives on the target where without it the regulator arrives 5e-5 rad off."""
+    degraded = lambda v: lambda W: wheel_torque(v, W, current_limit=I_MAX / 2)  # noqa: E731
     fast = {"guidance": Guidance.OPEN_LOOP, "regulator": True, "t_final": 40.0}
-    angle, _, autopilot = fly(config(**fast), 70.0)
-    stuck, _, without = fly(config(**fast, saturation_reset=False), 70.0)
-    assert 40.0 < autopilot.t_final < 70.0 and autopilot.replans >= 1
-    assert angle <= 1e-6
-    assert without.replans == 0 and stuck > 1e-4
+    events: list[str] = []
+    angle, _, autopilot = fly(config(**fast), 120.0, torque=degraded, events=events)
+    plain: list[str] = []
+    _, _, without = fly(config(**fast, saturation_reset=False), 120.0, torque=degraded, events=plain)
+    replans = [float(e.split()[0][2:]) for e in events if "saturated: re-planned" in e]
+    assert len(replans) == autopilot.replans >= 1 and np.all(np.diff(replans) >= 1.0)
+    assert arrival_error(autopilot, events) <= 1e-6 and angle <= 1e-6 and autopilot.mode.name == "HOLD"
+    assert without.replans == 0 and arrival_error(without, plain) > 1e-5
 
 
 @pytest.mark.slow
 def test_any_target_attitude_is_reached():
     """The attitude is expressed relative to the target frame (the paper's freely chosen inertial frame)."""
-    from firmware_model.attitude import conjugate
-
     target = np.array([np.cos(np.radians(15)), 0.0, 0.0, np.sin(np.radians(15))])  # 30 deg about z
-    autopilot = Autopilot(config(guidance=Guidance.DISCRETE, target=target, t_final=60.0))
-    y, T = np.concatenate([PAPER_BETA, np.zeros(6)]), 0.1
-    for k in range(600):
-        command = autopilot.step(Measurement(k * T, y[4:7].copy(), y[7:10].copy(), y[:4].copy()))
-        y = hold_step(y, k * T, T, lambda W, v=command.voltages: wheel_torque(v, W))
-    assert rotation_angle(compose(y[:4], conjugate(target))) <= 1e-7
-    assert rotation_angle(y[:4]) > 0.5  # and not the identity
+    cfg = config(guidance=Guidance.DISCRETE, target=target, t_final=60.0)
+    arrival = Autopilot(cfg).step(Measurement(0.0, np.zeros(3), np.zeros(3), PAPER_BETA)).t_final
+    angle, _, autopilot = fly(cfg, arrival + 1.0, state=np.concatenate([PAPER_BETA, np.zeros(6)]))
+    assert angle <= 1e-7 and autopilot.mode.name == "HOLD"
+    assert rotation_angle(compose(PAPER_BETA, conjugate(target))) > 0.5  # and not the identity
 
 
 def test_modes_safe_on_missing_data_and_back():
@@ -232,12 +244,88 @@ def test_modes_safe_on_missing_data_and_back():
     assert command.mode.name == "SLEW" and any("SAFE -> SLEW" in e for e in command.events)
 
 
-def test_detumble_beyond_the_wheels_is_refused_with_its_reason():
-    autopilot = Autopilot(config(t_final=200.0, fallback=True))
-    tumble = Measurement(0.0, np.full(3, 0.03), np.zeros(3), PAPER_BETA)
-    command = autopilot.step(tumble)
+def test_momentum_beyond_the_wheels_storage_is_refused_at_once_with_the_numbers():
+    """|h| above what a wheel can hold at rest at the target: SAFE at t = 0, the refusal saying why."""
+    omega = np.array([0.0, 0.0, 1.0]) * 0.97 * IA * OMEGA_MAX / PAPER_I0[2, 2]  # wheel 3 would need 97 %
+    command = Autopilot(config(t_final=200.0)).step(Measurement(0.0, omega, np.zeros(3), np.array([1.0, 0, 0, 0])))
     assert command.mode.name == "SAFE" and np.all(command.voltages == 0)
-    assert any("no detumble within the wheels' torque and speed limits" in e for e in command.events)
-    gentle = config(t_final=200.0, fallback=True, min_gamma0=0.3)
-    command = Autopilot(gentle).step(Measurement(0.0, np.full(3, 0.02), np.zeros(3), PAPER_BETA))
-    assert command.mode.name == "SLEW" and any("detumbling first" in e for e in command.events)
+    refusal = next(e for e in command.events if "guidance refused" in e)
+    assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 6" in refusal
+    assert "0.95 x Omega_max = 597 rad/s" in refusal
+
+
+def estimate(attitude=PAPER_BETA, omega=PAPER_OMEGA, time=0.0):
+    return Estimate(time, np.asarray(attitude, float), np.asarray(omega, float), np.zeros(3))
+
+
+def h_target(e: Estimate) -> np.ndarray:
+    return inertial_momentum(reduced_attitude(e.attitude), e.omega, e.Omega, PAPER_I0, IA * np.ones(3))
+
+
+def test_every_plan_is_within_the_wheels_and_an_arrival_they_cannot_meet_is_moved():
+    planner = Planner(config(t_final=40.0))
+    e = estimate()
+    flight = planner.plan(e, h_target(e), 40.0)
+    assert 60.0 < flight.arrival < 90.0 and flight.why.startswith("the wheels cannot give")
+    (leg,) = flight.legs
+    assert planner.excess(leg.plan, leg.h) <= 1.0
+    assert planner.excess(CommandGenerator(*to_transformed(reduced_attitude(PAPER_BETA), PAPER_OMEGA), 0.0,
+                                           0.98 * flight.arrival), leg.h) > 1.0  # and not much earlier
+    command = Autopilot(config(t_final=40.0)).step(Measurement(0.0, PAPER_OMEGA, np.zeros(3), PAPER_BETA))
+    assert command.t_final == pytest.approx(flight.arrival) and command.arrival_moved
+    assert any(f"arrival moved from 40.00 s to {flight.arrival:.2f} s" in e for e in command.events)
+    paper = planner.plan(e, h_target(e), 100.0)
+    assert paper.arrival == 100.0 and paper.why == ""  # the paper's case flies as asked
+
+
+def test_braking_torque_is_bang_bang_within_the_envelope_and_takes_energy_out():
+    from firmware_model.detumble import braking_torque
+
+    omega, Omega = np.array([0.1, -0.05, 0.08]), np.array([100.0, -300.0, 590.0])
+    tau = braking_torque(omega, Omega, J, WHEELS, 0.1, TORQUE_MARGIN)
+    available = WHEELS.available_torque(Omega, tau)
+    assert np.allclose(np.abs(tau), TORQUE_MARGIN * available)  # each wheel as hard as it can
+    assert np.all(np.sign(tau) == np.sign(omega)) and available[2] < available[0]  # wheel 3 near its top speed
+    h = PAPER_I0 @ omega + IA * Omega
+    omega_dot = np.linalg.solve(J, np.cross(h, omega) - tau)  # Eq. 3
+    assert omega @ J @ omega_dot == pytest.approx(-omega @ tau) and omega @ tau > 0  # the energy falls
+    slow = np.array([1e-5, -2e-5, 0.0])
+    assert np.allclose(braking_torque(slow, Omega, J, WHEELS, 0.1, TORQUE_MARGIN), np.diag(J) / 0.2 * slow)
+
+
+@pytest.mark.slow
+def test_a_tumble_ten_times_the_papers_is_braked_then_slewed_to_the_target():
+    """The user's case: |omega(0)| = 0.12 rad/s, a third of a wheel's storage: DETUMBLE at once (not SAFE),
+    the arrival it can meet announced at t = 0, then the target at rest at that time."""
+    omega = PAPER_OMEGA / np.linalg.norm(PAPER_OMEGA) * 0.12
+    state = np.concatenate([PAPER_BETA, omega, np.zeros(3)])
+    first = Autopilot(config(guidance=Guidance.DISCRETE)).step(Measurement(0.0, omega, np.zeros(3), PAPER_BETA))
+    assert first.mode.name == "DETUMBLE" and first.t_final > 100.0 and first.arrival_moved
+    angle, rate, autopilot = fly(config(guidance=Guidance.DISCRETE), first.t_final + 10.0, state=state)
+    assert angle <= 1e-6 and rate <= 1e-6 and autopilot.mode.name == "HOLD" and autopilot.replans == 0
+    assert autopilot.t_final == pytest.approx(first.t_final, abs=1.0)  # the arrival announced at t = 0 held
+
+
+@pytest.mark.slow
+def test_a_start_near_180_deg_flies_through_an_intermediate_attitude():
+    """At rest 179 deg from the target (gamma0 = 0.009): two legs of about 90 deg each, not a refusal."""
+    start = np.concatenate([[np.cos(np.radians(89.5))], np.sin(np.radians(89.5)) * np.array([0.0, 0.6, 0.8])])
+    flight = Planner(config(t_final=60.0)).plan(estimate(start, np.zeros(3)), np.zeros(3), 60.0)
+    assert len(flight.legs) == 2 and np.allclose(flight.legs[0].frame, halfway(start, np.array([1.0, 0, 0, 0])))
+    assert rotation_angle(compose(flight.legs[0].frame, conjugate(start))) == pytest.approx(np.radians(89.5))
+    state = np.concatenate([start, np.zeros(6)])
+    angle, rate, autopilot = fly(config(guidance=Guidance.DISCRETE, t_final=60.0), flight.arrival + 10.0,
+                                 state=state)
+    assert angle <= 1e-6 and rate <= 1e-6 and autopilot.mode.name == "HOLD"
+
+
+def test_at_the_planned_arrival_off_the_target_it_re_plans_rather_than_hold():
+    autopilot = Autopilot(config(t_final=60.0))
+    rest = dict(gyro=np.zeros(3), tach=np.zeros(3))
+    first = autopilot.step(Measurement(0.0, attitude=np.array([np.cos(0.1), np.sin(0.1), 0.0, 0.0]), **rest))
+    assert first.t_final == 60.0 and not first.arrival_moved
+    command = autopilot.step(Measurement(60.0, attitude=np.array([np.cos(0.05), np.sin(0.05), 0.0, 0.0]), **rest))
+    assert command.mode.name == "SLEW" and command.replans == 1 and command.t_final > 60.0
+    assert any("at the planned arrival 0.1 rad" in e and "re-planned" in e for e in command.events)
+    command = autopilot.step(Measurement(command.t_final, attitude=np.array([1.0, 0, 0, 0]), **rest))
+    assert command.mode.name == "HOLD"

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from firmware_model.attitude import reduced_attitude, relative_to_target
-from firmware_model.autopilot import AutopilotConfig, Guidance
+from firmware_model.config import AutopilotConfig, Guidance
 from firmware_model.linearization import to_transformed
 from firmware_model.terminal import singularity_test
 from firmware_model.wheels import WheelModel
-from hil.scenario import Scenario, ScenarioError
+from hil.scenario import T_FINAL_LIMIT, Scenario, ScenarioError
 
 
 def autopilot_config(s: Scenario) -> AutopilotConfig:
@@ -22,7 +22,7 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
                            waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
                            guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
                            saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
-                           min_gamma0=s.autopilot.min_gamma0)
+                           min_gamma0=s.autopilot.min_gamma0, latest_arrival=T_FINAL_LIMIT)
 
 
 def check_flyable(s: Scenario, source: str) -> None:

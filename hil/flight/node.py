@@ -90,6 +90,7 @@ class AutopilotNode:
 
     def _status(self, command: Command) -> dict[str, float]:
         status = {"mode": int(command.mode), "replans": min(command.replans, 255),
+                  "arrival_moved": int(command.arrival_moved),
                   "t_final": min(command.t_final, 1048.575), "ap_rejected": min(self.codec.rejected.total, 65535)}
         status.update({f"saturated_{i + 1}": int(command.saturated[i]) for i in range(3)})
         return status

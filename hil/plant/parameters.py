@@ -19,5 +19,6 @@ def plant_parameters(s: Scenario) -> dict[str, float]:
     for i, row in enumerate(s.spacecraft.I0, start=1):
         p.update({f"I0[{i},{j}]": float(v) for j, v in enumerate(row, start=1)})
     p.update({name: float(getattr(s.motor, name)) for name in MOTOR})
+    p["i_max"] *= s.faults.driver_current  # a degraded driver: the plant's, not the firmware's belief
     p.update({name: float(getattr(s.sensors, name)) for name in SENSORS})
     return p

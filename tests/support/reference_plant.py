@@ -14,10 +14,10 @@ K_M, R_W, I_MAX, V_BUS = 0.04, 2.0, 5.0, 28.0
 OMEGA_MAX = 6000 * np.pi / 30
 
 
-def wheel_torque(voltage, W, friction=(0.0, 0.0, 0.5)):
+def wheel_torque(voltage, W, friction=(0.0, 0.0, 0.5), current_limit=I_MAX):
     coulomb, viscous, speed = friction
     v = np.clip(voltage, -V_BUS, V_BUS)
-    current = np.clip((v - K_M * W) / R_W, -I_MAX, I_MAX)
+    current = np.clip((v - K_M * W) / R_W, -current_limit, current_limit)
     return K_M * current - coulomb * np.tanh(W / speed) - viscous * W
 
 

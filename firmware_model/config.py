@@ -1,0 +1,46 @@
+"""What the flight software is loaded with: its belief of the body and its wheels, the manoeuvre, and the
+settings of its guidance, planner and mode machine."""
+
+from __future__ import annotations
+
+import enum
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from firmware_model.wheels import WheelModel
+
+
+class Guidance(enum.Enum):
+    OPEN_LOOP = "open_loop"  # the paper's command generator, optionally with the regulator
+    DISCRETE = "discrete"  # re-solve the terminal problem on the sampled double integrators each sample
+
+
+@dataclass(frozen=True)
+class AutopilotConfig:
+    I0: np.ndarray  # the firmware's belief of the system inertia
+    wheels: WheelModel
+    period: float = 0.1
+    target: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    t_final: float = 100.0  # the requested arrival; the planner moves it later when the wheels cannot meet it
+    latest_arrival: float = 1000.0  # s: no plan ends later (what telemetry can announce)
+    waypoints: tuple[tuple[float, np.ndarray], ...] = ()  # (time, quaternion): path following
+    guidance: Guidance = Guidance.OPEN_LOOP
+    regulator: bool = False
+    regulator_bandwidth: float = 0.3  # rad/s
+    hold_bandwidth: float = 1.0  # rad/s
+    saturation_reset: bool = True
+    reset_interval: float = 1.0  # s: while a wheel stays saturated, a re-plan at most this often
+    fallback: bool = True  # a detumble first, or a path through an intermediate attitude, when the direct slew fails
+    min_gamma0: float = 0.1
+    detumbled_rate: float = 1e-3  # rad/s: a detumble ends below this body rate
+    arrival_attitude: float = 1e-3  # rad: at the planned arrival, HOLD within this of the target, else re-plan
+    arrival_rate: float = 1e-3  # rad/s: and with the body rate within this
+    zoh_midpoint: bool = True  # evaluate Eq. 24 half-way through the sample it is held for
+    sensor_timeout: int = 3  # cycles without gyro or tachometers before SAFE
+    retry_period: float = 1.0  # s between planning attempts after guidance refused
+
+    @functools.cached_property
+    def J(self) -> np.ndarray:
+        return self.I0 - self.wheels.IA * np.eye(3)  # Eq. 17

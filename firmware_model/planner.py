@@ -1,0 +1,236 @@
+"""The planner: every manoeuvre the firmware flies, made and checked against its own model of the wheels
+before it is flown. Along a plan each wheel's torque (Eq. 24) must stay within a margin of what the wheel
+can give at the speed the momentum forces on it (Eq. 2), and that speed within its limit; when the
+requested arrival asks more, the planner finds the earliest arrival that fits. The manoeuvres: the direct
+slew (Eq. 27, or a minimum-jerk restart from a saturated state), a detumble first when the tumble is too
+fast for it, and a path through an intermediate attitude when the start is near the feedback singularity
+(rotations near 180 deg, gamma0 near 0): each leg flown in coordinates relative to its own frame."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_model.attitude import (
+    body_momentum,
+    compose,
+    reduced_attitude,
+    relative_to_target,
+    rotation_angle,
+    scalar_part,
+)
+from firmware_model.config import AutopilotConfig
+from firmware_model.detumble import Stop, predict_stop
+from firmware_model.estimator import Estimate
+from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
+from firmware_model.path import path_trajectory
+from firmware_model.terminal import CommandGenerator, GuidanceRefusedError
+from firmware_model.trajectory import Trajectory, quintic
+
+Plan = CommandGenerator | Trajectory
+TORQUE_MARGIN = 0.85  # of what each wheel can give at its speed
+SPEED_MARGIN = 0.95  # of Omega_max
+SAMPLES = 64  # points along a plan where it is checked
+
+
+@dataclass(frozen=True)
+class Leg:
+    """A stretch of the manoeuvre flown in the coordinates relative to `frame` (Eq. 11: the target, or an
+    intermediate attitude), with the momentum `h` expressed in that frame (Eq. 13)."""
+
+    frame: np.ndarray
+    h: np.ndarray
+    plan: Plan
+
+    @property
+    def end(self) -> float:
+        return self.plan.end
+
+
+@dataclass(frozen=True)
+class Flight:
+    """A planned manoeuvre: its legs and arrival; with `detumble` the tumble is braked first and the legs,
+    planned from the predicted stop, are planned again from the measured one."""
+
+    legs: tuple[Leg, ...]
+    detumble: bool = False
+    why: str = ""  # what moved the arrival, when it moved
+
+    @property
+    def arrival(self) -> float:
+        return self.legs[-1].end
+
+
+class Planner:
+    def __init__(self, config: AutopilotConfig) -> None:
+        self.config = config
+
+    def momentum_in(self, frame: np.ndarray, h_target: np.ndarray) -> np.ndarray:
+        """The momentum, known in the target's frame, in another frame (Eq. 15 for the frames' relation)."""
+        return body_momentum(reduced_attitude(relative_to_target(frame, self.config.target)), h_target)
+
+    def check_storage(self, h_target: np.ndarray) -> None:
+        """At rest at the target the wheels hold all the momentum: Omega = h / IA in the target's axes."""
+        w = self.config.wheels
+        Omega = h_target / w.IA
+        i = int(np.argmax(np.abs(Omega)))
+        if abs(Omega[i]) > SPEED_MARGIN * w.Omega_max:
+            raise GuidanceRefusedError(
+                f"the momentum |h| = {np.linalg.norm(h_target):.4g} N m s exceeds what the wheels can store: at rest "
+                f"at the target wheel {i + 1} would turn at {abs(Omega[i]):.0f} rad/s, beyond "
+                f"{SPEED_MARGIN:g} x Omega_max = {SPEED_MARGIN * w.Omega_max:.0f} rad/s "
+                f"({SPEED_MARGIN * w.Omega_max * w.IA:.4g} N m s per wheel)")
+
+    def excess(self, plan: Plan, h: np.ndarray, margin: float = TORQUE_MARGIN) -> float:
+        """How much more the plan asks than the wheels give, at its worst point: the largest of each wheel's
+        torque over `margin` times what it can give at its speed, and of (its speed over the speed margin)
+        squared, both scaling about as 1/T^2 with the plan's duration T. At most 1: the wheels can fly it.
+        Infinite where gamma0 falls to min_gamma0, which no stretching mends."""
+        cfg, w = self.config, self.config.wheels
+        worst = 0.0
+        for t in np.linspace(plan.start, plan.end, SAMPLES):
+            x1, x2, u = plan.state(t)
+            if scalar_part(x1) <= cfg.min_gamma0:
+                return math.inf
+            gamma, omega = to_physical(x1, x2)
+            tau = u_to_torque(gamma, omega, u, cfg.J, h)  # Eq. 24
+            Omega = (body_momentum(gamma, h) - cfg.I0 @ omega) / w.IA  # Eq. 2
+            available = np.maximum(w.available_torque(Omega, tau), 1e-12)
+            speed = float(np.max(np.abs(Omega))) / (SPEED_MARGIN * w.Omega_max)
+            worst = max(worst, float(np.max(np.abs(tau) / available)) / margin, speed * speed)
+        return worst
+
+    def earliest(self, make: Callable[[float], Plan], start: float, wanted: float, h: np.ndarray,
+                 margin: float) -> Plan | None:
+        """make(end) at the wanted end if the wheels can fly it, else at the earliest end found that they
+        can: stretched by the square root of the excess (torque and speed scale about as 1/T^2), then
+        bisected to within 1 %."""
+        T, short = max(wanted - start, 2 * self.config.period), None
+        while True:
+            plan = self._made(make, start + T)
+            excess = math.inf if plan is None else self.excess(plan, h, margin)
+            if excess <= 1.0:
+                break
+            if not math.isfinite(excess) or start + T > self.config.latest_arrival:
+                return None
+            short, T = T, T * min(3.0, max(1.05, 1.02 * math.sqrt(excess)))
+        while short is not None and T - short > 0.01 * T:
+            middle = (short + T) / 2
+            candidate = self._made(make, start + middle)
+            if candidate is not None and self.excess(candidate, h, margin) <= 1.0:
+                T, plan = middle, candidate
+            else:
+                short = middle
+        return plan
+
+    @staticmethod
+    def _made(make: Callable[[float], Plan], end: float) -> Plan | None:
+        try:
+            return make(end)
+        except GuidanceRefusedError:
+            return None
+
+    def plan(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
+             margin: float = TORQUE_MARGIN, detumble: bool = True) -> Flight:
+        """The manoeuvre from the estimated state to rest at the target, arriving at `requested` or at
+        the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation)."""
+        cfg = self.config
+        self.check_storage(h_target)
+        if cfg.waypoints:
+            return self._path(estimate, h_target, requested, margin)
+        direct = self._direct(estimate, h_target, requested, smooth, margin)
+        if direct is not None and direct.end <= requested + 1e-9:
+            return Flight((direct,))
+        flights = [] if direct is None else [Flight((direct,), why="the wheels cannot give the torques an earlier "
+                                                                    "arrival asks")]
+        if cfg.fallback:
+            tumbling = bool(np.linalg.norm(estimate.omega) > cfg.detumbled_rate)
+            if not tumbling:
+                stop: Stop | None = Stop(estimate.time, estimate.attitude, estimate.omega, estimate.Omega)
+            else:
+                stop = self._stop(estimate, margin) if detumble else None
+            legs = self._from_rest(stop, h_target, requested, margin) if stop is not None else ()
+            if legs:
+                why = "the tumble is braked first" if tumbling else "the start is near 180 deg from the target"
+                flights.append(Flight(legs, detumble=tumbling, why=why))
+        if not flights:
+            raise GuidanceRefusedError(f"no manoeuvre within the wheels' torque and speed limits reaches the target "
+                                       f"by {cfg.latest_arrival:.0f} s" + ("" if cfg.fallback else
+                                                                          " (the direct slew alone: no fallback)"))
+        return min(flights, key=lambda f: f.arrival)
+
+    def _stop(self, e: Estimate, margin: float) -> Stop | None:
+        cfg = self.config
+        return predict_stop(e.time, e.attitude, e.omega, e.Omega, cfg.I0, cfg.J, cfg.wheels, cfg.period, margin,
+                            cfg.detumbled_rate, cfg.latest_arrival)
+
+    def _direct(self, e: Estimate, h: np.ndarray, requested: float, smooth: bool, margin: float) -> Leg | None:
+        """Eq. 27 from the estimated state (Appendix C holds where every sample keeps gamma0 above its
+        limit), or for a restart the minimum-jerk profile from zero torque, as the paper advises."""
+        cfg = self.config
+        gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
+        x1, x2 = to_transformed(gamma, e.omega)
+        if smooth:
+            start_u = torque_to_u(gamma, e.omega, np.zeros(3), cfg.J, h)
+            zero = np.zeros(3)
+            plan = self.earliest(lambda end: Trajectory((quintic(e.time, end, (x1, x2, start_u), (zero, zero, zero)),)),
+                                 e.time, requested, h, margin)
+        else:
+            plan = self.earliest(lambda end: CommandGenerator(x1, x2, e.time, end), e.time, requested, h, margin)
+        return None if plan is None else Leg(cfg.target, h, plan)
+
+    def _rest_to_rest(self, time: float, attitude: np.ndarray, omega: np.ndarray, frame: np.ndarray,
+                      h_target: np.ndarray, wanted: float, margin: float) -> Leg | None:
+        h = self.momentum_in(frame, h_target)
+        x1, x2 = to_transformed(reduced_attitude(relative_to_target(attitude, frame)), omega)
+        plan = self.earliest(lambda end: CommandGenerator(x1, x2, time, end), time, wanted, h, margin)
+        return None if plan is None else Leg(frame, h, plan)
+
+    def _from_rest(self, stop: Stop, h_target: np.ndarray, requested: float, margin: float) -> tuple[Leg, ...]:
+        """From (nearly) at rest: straight to the target, or through the attitude half-way along the
+        rotation to it (each leg then turns at most 90 deg, gamma0 >= 0.7), whichever arrives first."""
+        cfg = self.config
+        options: list[tuple[Leg, ...]] = []
+        direct = self._rest_to_rest(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested, margin)
+        if direct is not None:
+            options.append((direct,))
+        middle = halfway(stop.attitude, cfg.target)
+        first = self._rest_to_rest(stop.time, stop.attitude, stop.omega, middle, h_target,
+                                   stop.time + (requested - stop.time) / 2, margin)
+        if first is not None:
+            second = self._rest_to_rest(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
+            if second is not None:
+                options.append((first, second))
+        return min(options, key=lambda legs: legs[-1].end) if options else ()
+
+    def _path(self, e: Estimate, h: np.ndarray, requested: float, margin: float) -> Flight:
+        """Eq. 25 through the waypoints still ahead, the whole schedule stretched if the wheels need it."""
+        cfg = self.config
+        x1, x2 = to_transformed(reduced_attitude(relative_to_target(e.attitude, cfg.target)), e.omega)
+        ahead = [(t, reduced_attitude(relative_to_target(np.asarray(q, float), cfg.target)))
+                 for t, q in cfg.waypoints if t > e.time]
+
+        def make(end: float) -> Plan:
+            k = (end - e.time) / (requested - e.time)
+            return path_trajectory(x1, x2, e.time, [(e.time + (t - e.time) * k, g) for t, g in ahead], end,
+                                   cfg.min_gamma0)
+
+        plan = self.earliest(make, e.time, requested, h, margin)
+        if plan is None:
+            raise GuidanceRefusedError(f"no schedule through the waypoints within the wheels' limits by "
+                                       f"{cfg.latest_arrival:.0f} s")
+        return Flight((Leg(cfg.target, h, plan),), why="the wheels cannot follow the waypoints' schedule")
+
+
+def halfway(attitude: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The attitude half-way along the shortest rotation from `attitude` to `target`."""
+    relative = relative_to_target(attitude, target)
+    relative = relative if relative[0] >= 0 else -relative
+    angle = rotation_angle(relative)
+    if angle == 0.0:
+        return np.asarray(target, dtype=float)
+    axis = relative[1:] / np.linalg.norm(relative[1:])
+    return compose(np.concatenate([[math.cos(angle / 4)], math.sin(angle / 4) * axis]), target)

@@ -1,11 +1,18 @@
-"""Microseconds per autopilot control step (the flight-computer budget is 100 us), per guidance mode.
-The inputs are the sensor samples of a closed-loop run of the paper's scenario on the FMU, recorded
-first, so the firmware is timed alone on realistic data."""
+"""Microseconds per autopilot step (the flight-computer budget for a control step is 100 us). First per
+guidance mode on the paper's scenario: the sensor samples of a closed-loop run on the FMU, recorded
+first, so the firmware is timed alone on realistic data. Then over cases of the envelope campaign, flown
+closed loop on the FMU with each step timed: control steps, and the rarer steps that plan (acquisition,
+the end of a detumble, a re-plan), apart."""
 
+import argparse
 import dataclasses
 import time
 
+import numpy as np
+
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
+from hil.campaign.cases import case
+from hil.campaign.spec import load_campaign
 from hil.flight.config import autopilot_config
 from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
@@ -35,7 +42,38 @@ def us_per_step(config: AutopilotConfig, measurements: list[Measurement]) -> flo
     return (time.perf_counter() - start) / (len(measurements) - 1) * 1e6
 
 
+def counting(plan, calls: list[int]):
+    """The planner's plan(), counting its calls in calls[0]."""
+    def counted(*args, **kwargs):
+        calls[0] += 1
+        return plan(*args, **kwargs)
+    return counted
+
+
+def envelope_steps(cases: int) -> tuple[list[float], list[float]]:
+    """Seconds per control step and per planning step over the first `cases` cases of the envelope."""
+    campaign, base, _ = load_campaign("envelope")
+    control, planning = [], []
+    for k in range(cases):
+        scenario = case(campaign, base, k)[0]
+        autopilot, plans = Autopilot(autopilot_config(scenario)), [0]
+        autopilot.planner.plan = counting(autopilot.planner.plan, plans)  # type: ignore[method-assign]
+        with Plant(build_fmu(), plant_parameters(scenario), step=scenario.period) as plant:
+            sample = plant.sample()
+            for j in range(scenario.cycles):
+                before, start = plans[0], time.perf_counter()
+                command = autopilot.step(Measurement(j * scenario.period, sample.gyro, sample.tach, sample.st_beta))
+                (planning if plans[0] > before else control).append(time.perf_counter() - start)
+                sample = plant.step(command.voltages)
+                if autopilot.mode.name == "HOLD":
+                    break
+    return control, planning
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--cases", type=int, default=20, help="envelope cases to fly (default 20)")
+    args = parser.parse_args()
     base = autopilot_config(PAPER)
     for label, config in [
         ("discrete re-planning", dataclasses.replace(base, guidance=Guidance.DISCRETE)),
@@ -45,6 +83,11 @@ def main() -> None:
         measurements = closed_loop_measurements(config)
         runs = sorted(us_per_step(config, measurements) for _ in range(REPEATS))
         print(f"{label:30s} {runs[0]:7.1f} us per control step (best of {REPEATS}; median {runs[REPEATS // 2]:.1f})")
+    control, planning = (np.array(t) * 1e6 for t in envelope_steps(args.cases))
+    print(f"envelope, {args.cases} cases to HOLD: {control.size} control steps: median {np.median(control):.1f} us, "
+          f"p99 {np.percentile(control, 99):.1f} us, max {control.max():.0f} us")
+    print(f"  {planning.size} planning steps: median {np.median(planning) / 1e3:.1f} ms, "
+          f"max {planning.max() / 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

@@ -31,7 +31,8 @@ def direction_cosines(gamma: np.ndarray) -> np.ndarray:
 
 def reduced_attitude(beta: np.ndarray) -> np.ndarray:
     """gamma = beta' for the sign of the quaternion with beta0 > 0 (Eq. 11)."""
-    beta = np.asarray(beta, dtype=float) / np.linalg.norm(beta)
+    beta = np.asarray(beta, dtype=float)
+    beta = beta / math.sqrt(float(beta @ beta))
     return beta[1:] if beta[0] >= 0 else -beta[1:]
 
 

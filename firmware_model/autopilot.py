@@ -6,6 +6,7 @@ planner when a manoeuvre is to be made or remade. Called once per control period
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -181,20 +182,24 @@ class Autopilot:
                                       "singularity (Eq. 11)")
         x1, x2 = to_transformed(gamma, e.omega)
         u_nom, x1_nom, x2_nom, du = self._guidance(e.time, leg.plan, x1, x2)
-        tau = self._torque(gamma, e.omega, u_nom + du, h)
+        tau = self._torque(x1, x2, e.omega, u_nom + du, h)
         volts, clamped = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
-        if not np.all(np.isfinite(volts)):
+        if not math.isfinite(float(volts.sum())):
             return self._safe(e.time, "the control law produced a non-finite voltage")
         self._saturation(e, clamped)
         return self._command(voltages=volts, torque=tau, x1=x1, x2=x2, x1_nominal=x1_nom, x2_nominal=x2_nom,
                              u_nominal=u_nom, u_correction=du)
 
+    def _arrived(self, e: Estimate) -> bool:
+        cfg = self.config
+        return bool(rotation_angle(relative_to_target(e.attitude, cfg.target)) <= cfg.arrival_attitude
+                    and np.linalg.norm(e.omega) <= cfg.arrival_rate)
+
     def _arrive(self, e: Estimate) -> None:
         """At the planned arrival: HOLD at the target, or, if it is not there, a re-plan: never HOLD off it."""
-        cfg = self.config
-        error = rotation_angle(relative_to_target(e.attitude, cfg.target))
+        error = rotation_angle(relative_to_target(e.attitude, self.config.target))
         rate = float(np.linalg.norm(e.omega))
-        if error <= cfg.arrival_attitude and rate <= cfg.arrival_rate:
+        if self._arrived(e):
             self._transition(Mode.HOLD, e.time, f"at the target: {error:.3g} rad, {rate:.3g} rad/s")
         elif e.time >= self._next_reset:
             self._replan(e, f"at the planned arrival {error:.3g} rad and {rate:.3g} rad/s from the target",
@@ -218,11 +223,11 @@ class Autopilot:
             du = ZERO
         return u_nom, x1_nom, x2_nom, du
 
-    def _torque(self, gamma: np.ndarray, omega: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
+    def _torque(self, x1: np.ndarray, x2: np.ndarray, omega: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Eq. 24, at the state predicted half-way through the sample when zoh_midpoint is set."""
         cfg = self.config
+        gamma = x1
         if cfg.zoh_midpoint:
-            x1, x2 = to_transformed(gamma, omega)
             half = cfg.period / 2
             gamma, omega = to_physical(x1 + x2 * half + u * half**2 / 2, x2 + u * half)
         return u_to_torque(gamma, omega, u, cfg.J, h)
@@ -232,12 +237,15 @@ class Autopilot:
         state, at most once every reset_interval, each time asking less of the wheels. A wheel's saturation
         is news when it had been free of it for a reset_interval (a regulator frozen while saturated lets
         a wheel in and out of it cycle by cycle)."""
+        if not clamped.any() and not self.saturated.any():
+            return
         quiet = e.time - self._last_clamped > self.config.reset_interval  # free of saturation that long
         for i in np.flatnonzero(clamped & quiet):
             self._note(e.time, f"wheel {i + 1} saturated: the demanded torque exceeds what the driver can deliver")
         self._last_clamped[clamped] = e.time
         self.saturated = clamped.copy()
-        if clamped.any() and self.mode == Mode.SLEW and self.config.saturation_reset and e.time >= self._next_reset:
+        if clamped.any() and self.mode == Mode.SLEW and self.config.saturation_reset and e.time >= self._next_reset \
+                and not self._arrived(e):  # a saturation there is noise in the last steps, not a lost plan
             self._margin = max(LOWEST_MARGIN, self._margin * LEARNED_MARGIN)
             wheels = ", ".join(str(i + 1) for i in np.flatnonzero(clamped))
             self._replan(e, f"wheel {wheels} saturated", self.t_final)

@@ -46,21 +46,19 @@ def _rates(y: np.ndarray, tau: np.ndarray, I0: np.ndarray, J_inv: np.ndarray, IA
 def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np.ndarray, I0: np.ndarray,
                  J: np.ndarray, wheels: WheelModel, period: float, margin: float, done_rate: float,
                  limit: float) -> Stop | None:
-    """The detumble flown in the firmware's model, one control period at a time (the torque held, RK4 in
-    two sub-steps), until |omega| <= done_rate; None if it would not be done by `limit`."""
-    J_inv, IA = np.linalg.inv(J), wheels.IA
+    """The detumble flown in the firmware's model, one control period at a time (the torque held, one RK4
+    step), until |omega| <= done_rate; None if it would not be done by `limit`."""
+    J_inv, IA, h = np.linalg.inv(J), wheels.IA, period
     y = np.concatenate([attitude, omega, Omega]).astype(float)
-    h = period / 2
     while np.linalg.norm(y[4:7]) > done_rate:
         if time > limit:
             return None
         tau = braking_torque(y[4:7], y[7:10], J, wheels, period, margin)
-        for _ in range(2):
-            k1 = _rates(y, tau, I0, J_inv, IA)
-            k2 = _rates(y + h / 2 * k1, tau, I0, J_inv, IA)
-            k3 = _rates(y + h / 2 * k2, tau, I0, J_inv, IA)
-            k4 = _rates(y + h * k3, tau, I0, J_inv, IA)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        k1 = _rates(y, tau, I0, J_inv, IA)
+        k2 = _rates(y + h / 2 * k1, tau, I0, J_inv, IA)
+        k3 = _rates(y + h / 2 * k2, tau, I0, J_inv, IA)
+        k4 = _rates(y + h * k3, tau, I0, J_inv, IA)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         y[:4] /= np.linalg.norm(y[:4])
         time += period
     return Stop(time, y[:4], y[4:7], y[7:10])

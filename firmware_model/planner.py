@@ -107,7 +107,7 @@ class Planner:
                  margin: float) -> Plan | None:
         """make(end) at the wanted end if the wheels can fly it, else at the earliest end found that they
         can: stretched by the square root of the excess (torque and speed scale about as 1/T^2), then
-        bisected to within 1 %."""
+        bisected to within 2 %."""
         T, short = max(wanted - start, 2 * self.config.period), None
         while True:
             plan = self._made(make, start + T)
@@ -117,7 +117,7 @@ class Planner:
             if not math.isfinite(excess) or start + T > self.config.latest_arrival:
                 return None
             short, T = T, T * min(3.0, max(1.05, 1.02 * math.sqrt(excess)))
-        while short is not None and T - short > 0.01 * T:
+        while short is not None and T - short > 0.02 * T:
             middle = (short + T) / 2
             candidate = self._made(make, start + middle)
             if candidate is not None and self.excess(candidate, h, margin) <= 1.0:

@@ -25,13 +25,14 @@ class CommandGenerator:
         self.u0 = -2.0 / T * (3.0 / T * gamma + 2.0 * gamma_dot)  # integrator initial conditions
         self.x1_0, self.x2_0 = np.array(gamma, dtype=float), np.array(gamma_dot, dtype=float)
         self.start, self.end = start, end
+        self._half_u0, self._half_jerk, self._sixth_jerk = self.u0 / 2, self.jerk / 2, self.jerk / 6
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = min(max(t - self.start, 0.0), self.end - self.start)
-        x1 = self.x1_0 + self.x2_0 * s + self.u0 * s**2 / 2 + self.jerk * s**3 / 6
+        x1 = self.x1_0 + s * (self.x2_0 + s * (self._half_u0 + s * self._sixth_jerk))  # Horner: the integrals
         if t >= self.end:
             return x1, np.zeros(3), np.zeros(3)
-        return x1, self.x2_0 + self.u0 * s + self.jerk * s**2 / 2, self.u0 + self.jerk * s
+        return x1, self.x2_0 + s * (self.u0 + s * self._half_jerk), self.u0 + self.jerk * s
 
 
 def discrete_terminal_input(x1: np.ndarray, x2: np.ndarray, period: float, steps: int) -> np.ndarray:

@@ -29,7 +29,7 @@ from hil.plant.rig import Rig, RigReport, RigSettings
 from hil.report import write_atomically
 from hil.scenario import Scenario, check_run_length
 from hil.scheduler import Pacing, Schedule
-from hil.score import ARRIVAL_DEFAULT, History, arrival_time, failed_criteria, honest, peak
+from hil.score import ARRIVAL_DEFAULT, History, arrival_lower_bound, arrival_time, failed_criteria, honest, peak
 from hil.topology import LOCKSTEP, bus_config, flight_host
 
 VERSIONS = ("fmpy", "python-can", "python-can-remote", "cantools", "mcap", "numpy", "scipy", "spacecraft-hil")
@@ -125,7 +125,8 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
                                                                                 s.faults.corrupt_every))
         history = History()
         schedule = Schedule(rig, host, Pacing(None if lockstep else s.period), _observer(history, recorder, s, epoch),
-                            lambda: drain(recorder_bus, recorder.on_message_received), s.faults.autopilot_crash_at)
+                            lambda: drain(recorder_bus, recorder.on_message_received), s.faults.autopilot_crash_at,
+                            stop_after_hold=s.stop_after_hold_s)
         recorder.wait_ready()
         started = time.perf_counter()
         schedule.run(s.cycles, progress=(lambda k: progress(k, s.cycles)) if progress else None)
@@ -235,6 +236,9 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
         "max_wheel_speed_rad_s": peak(history.Omega),
         "max_wheel_voltage_v": peak(history.voltage),
         "arrival_time_s": arrival_time(history, target, threshold) if history.time else None,
+        "planned_arrival_s": report.planned_arrival,
+        "arrival_lower_bound_s": arrival_lower_bound(s),
+        "detumble_time_s": report.detumble_cycles * s.period if report.detumble_cycles else None,
         "h_inertial": node.h_inertial,
         "gamma_dot_0": [report.first_x2.get(f"x2_{i}") for i in (1, 2, 3)],
         "saturation_events": sum("saturated:" in e for e in node.events),
@@ -263,6 +267,9 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
     if pacing.jitter:
         summary["cycle_jitter_ms_p50_p99_max"] = _percentiles(pacing.jitter)
         summary["deadline_misses"] = pacing.deadline_misses
+    arrived = summary["arrival_time_s"]
+    summary["arrival_ratio"] = None if arrived is None else \
+        arrived / max(s.manoeuvre.t_final, summary["arrival_lower_bound_s"])  # late against the later of the two
     summary["failures"] = honest(summary) + failed_criteria(s, summary)
     summary["passed"] = not summary["failures"]
     summary["status"] = "pass" if summary["passed"] else "fail"

@@ -258,6 +258,7 @@ class Scenario(Section):
     name: Text
     description: Text = ""
     duration: Annotated[Real, Field(gt=0, le=1e7)]  # s; the run-length limit (HIL_MAX_CYCLES) bounds it further
+    stop_after_hold_s: Annotated[Real, Field(gt=0)] | None = None  # end this long after the firmware says HOLD
     manoeuvre: Manoeuvre
     spacecraft: Spacecraft = Field(default_factory=Spacecraft)
     motor: Motor = Field(default_factory=Motor)

@@ -54,6 +54,7 @@ class Schedule:
     crash_at: float | None = None  # s: the scenario's fault, the flight computer stops dead
     crashed: bool = False
     died_at: float | None = None  # s: when the flight computer stopped otherwise
+    stop_after_hold: float | None = None  # s: the run ends once the flight computer has held the target this long
 
     def run(self, cycles: int, progress: Callable[[int], None] | None = None) -> None:
         try:
@@ -82,4 +83,7 @@ class Schedule:
                 self.crashed = True
             if progress:
                 progress(k + 1)
+            held = rig.report.holding_since
+            if self.stop_after_hold is not None and held is not None and rig.sample.time - held >= self.stop_after_hold:
+                break
         self.observe(rig.sample, rig.voltages, rig.external_torque)  # the state the run ends in

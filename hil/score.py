@@ -5,6 +5,7 @@ that is not finite, frames lost) is never a pass."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,6 +46,19 @@ def arrival_time(history: History, target: np.ndarray, threshold: float) -> floa
     if not above.size:
         return history.time[0]
     return history.time[above[-1] + 1] if above[-1] + 1 < len(errors) else None
+
+
+def arrival_lower_bound(s: Scenario) -> float:
+    """A bound from the torque limit alone: the body's momentum |I0 omega(0)| over the largest torque the
+    wheel triad gives (sqrt(3) times one wheel's stall torque, along a diagonal), plus the bang-bang
+    rest-to-rest slew of the initial angle to the target, 2 sqrt(angle I / tau), about the largest
+    principal axis with that torque. Friction and back-EMF only lengthen a real manoeuvre."""
+    m = s.motor
+    torque = math.sqrt(3) * m.k_m * min(m.i_max * s.faults.driver_current, m.V_bus / m.R)
+    I0 = np.asarray(s.spacecraft.I0)
+    momentum = float(np.linalg.norm(I0 @ np.asarray(s.initial.omega)))
+    angle = float(quaternion.angle_to(s.initial.attitude, s.target))
+    return momentum / torque + 2 * math.sqrt(angle * float(np.linalg.eigvalsh(I0).max()) / torque)
 
 
 def peak(values: list[np.ndarray]) -> float:

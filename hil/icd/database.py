@@ -32,6 +32,13 @@ def message(name: str) -> Message:
     return database().get_message_by_name(name)
 
 
+@functools.cache
+def mode_number(name: str) -> int:
+    """The AP_STATUS.mode value of a flight mode, by its name in the ICD's value table."""
+    choices = database().get_message_by_name(AP_STATUS).get_signal_by_name("mode").choices
+    return next(int(value) for value, text in (choices or {}).items() if str(text) == name)
+
+
 def sent_by(node: str) -> tuple[Message, ...]:
     """The frames the ICD gives `node` (RIG or AUTOPILOT) to send, in DBC order."""
     return tuple(m for m in database().messages if node in m.senders)

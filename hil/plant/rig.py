@@ -14,7 +14,7 @@ import can
 import numpy as np
 
 from hil.icd.codec import Codec
-from hil.icd.database import AP_STATUS, RIG, RIG_STATUS, SYNC, WHEEL_CMD
+from hil.icd.database import AP_STATUS, RIG, RIG_STATUS, SYNC, WHEEL_CMD, mode_number
 from hil.plant.faults import FaultInjector
 from hil.plant.plant import Plant, PlantSample
 
@@ -44,6 +44,9 @@ class RigReport:
     autopilot_status: dict[str, float] = field(default_factory=dict)  # the last AP_STATUS heard
     first_x2: dict[str, float] = field(default_factory=dict)  # the firmware's gamma_dot(0), from its telemetry
     sensor_saturated_cycles: int = 0  # cycles with a gyro or tachometer reading beyond the ICD's range
+    planned_arrival: float | None = None  # AP_STATUS.t_final when the firmware first planned (SLEW or DETUMBLE)
+    detumble_cycles: int = 0  # cycles whose AP_STATUS said DETUMBLE
+    holding_since: float | None = None  # s: since when AP_STATUS has said HOLD, cycle after cycle
 
 
 class Rig:
@@ -121,7 +124,7 @@ class Rig:
             if decoded is None:
                 continue
             if decoded.name == AP_STATUS:
-                self.report.autopilot_status = decoded.signals
+                self._status(decoded.signals)
             elif decoded.name.startswith("AP_TLM_STATE"):
                 for key, value in decoded.signals.items():
                     if key.startswith("x2_"):
@@ -129,6 +132,19 @@ class Rig:
             elif decoded.name == WHEEL_CMD and int(decoded.signals["sync_echo"]) == cycle % 16:
                 self.report.latencies.append(time.perf_counter() - self._sync_time)
                 return np.array([decoded.signals[f"voltage_{i}"] for i in (1, 2, 3)])
+
+    def _status(self, status: dict[str, float]) -> None:
+        """What the flight computer says of its manoeuvre: the arrival it first announced, its detumble."""
+        report = self.report
+        report.autopilot_status = status
+        mode = int(status["mode"])
+        if report.planned_arrival is None and mode in (mode_number("SLEW"), mode_number("DETUMBLE")):
+            report.planned_arrival = status["t_final"]
+        report.detumble_cycles += mode == mode_number("DETUMBLE")
+        if mode != mode_number("HOLD"):
+            report.holding_since = None
+        elif report.holding_since is None:
+            report.holding_since = self.sample.time
 
     def apply(self, command: np.ndarray | None) -> None:
         """The wheel driver takes the command (or, through a delay line, the one of N cycles ago); with

@@ -1,0 +1,102 @@
+"""Guidance across the envelope, through the whole bench: an arrival the wheels cannot meet moved and
+announced on the bus when planned, a tumble ten times the paper's braked and flown, a start near 180 deg,
+a refusal only beyond the wheels' storage, and a sample of the envelope campaign's hardest cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hil.campaign.cases import case, final_momentum
+from hil.campaign.spec import load_campaign
+from hil.icd.codec import Codec
+from hil.icd.database import AP_STATUS, mode_number
+from hil.log.reader import read_run
+from hil.runner import run_scenario
+from tests.support.reference_plant import I_MAX, K_M, PAPER_BETA, PAPER_I0, PAPER_OMEGA
+
+ENVELOPE = "envelope"
+
+
+def statuses(log: bytes, tmp_path) -> list[dict[str, float]]:
+    """Every AP_STATUS the flight computer sent, decoded from the run's MCAP log."""
+    path = tmp_path / "run.mcap"
+    path.write_bytes(log)
+    codec = Codec()
+    return [d.signals for frame in read_run(path).frames if (d := codec.decode(frame)) and d.name == AP_STATUS]
+
+
+def test_the_papers_slew_flies_as_asked_against_a_lower_bound_computed_here(paper):
+    summary = run_scenario(paper, None, log="none").summary
+    assert summary["planned_arrival_s"] == 100.0 and summary["detumble_time_s"] is None
+    torque = math.sqrt(3) * K_M * I_MAX  # the triad's most, along a diagonal
+    bound = (np.linalg.norm(PAPER_I0 @ PAPER_OMEGA) / torque
+             + 2 * math.sqrt(2 * math.acos(PAPER_BETA[0]) * np.linalg.eigvalsh(PAPER_I0).max() / torque))
+    assert summary["arrival_lower_bound_s"] == pytest.approx(bound, rel=1e-7)  # PAPER_BETA has 8 digits
+    assert summary["arrival_ratio"] == pytest.approx(summary["arrival_time_s"] / 100.0)
+
+
+@pytest.mark.slow
+def test_an_arrival_the_wheels_cannot_meet_is_moved_and_announced_when_planned(paper, tmp_path):
+    """The paper's slew asked in 40 s of 0.2 N m wheels: AP_STATUS says the later arrival from its first
+    frame, and the body is there then, without saturating and without a re-plan."""
+    result = run_scenario(paper.with_values({"manoeuvre.t_final": 40.0, "duration": 90.0}), None, log="all")
+    summary, frames = result.summary, statuses(result.log, tmp_path)
+    assert frames[0]["arrival_moved"] == 1 and frames[0]["t_final"] == pytest.approx(summary["planned_arrival_s"])
+    assert 60.0 < summary["planned_arrival_s"] < 90.0 and summary["replans"] == 0
+    assert summary["arrival_time_s"] == pytest.approx(summary["planned_arrival_s"], abs=0.2)
+    assert summary["saturation_events"] == 0 and summary["max_wheel_torque_nm"] <= 0.2
+    assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["final_mode"] == "HOLD"
+    assert any("arrival moved from 40.00 s" in text for t, _, text in result.events if t == 0.0)
+
+
+@pytest.mark.slow
+def test_a_tumble_ten_times_the_papers_is_braked_and_flown_to_the_arrival_announced_at_once(paper, tmp_path):
+    """The user's case: |omega(0)| = 0.12 rad/s. DETUMBLE from the first cycle (never SAFE), the arrival
+    announced then is when the body is at the target, and it is there at rest within 1e-6."""
+    omega = (np.asarray(PAPER_OMEGA) / np.linalg.norm(PAPER_OMEGA) * 0.12).tolist()
+    s = paper.with_values({"initial.omega": omega, "duration": 600.0, "stop_after_hold_s": 10.0})
+    result = run_scenario(s, None, log="all")
+    summary, frames = result.summary, statuses(result.log, tmp_path)
+    assert frames[0]["mode"] == mode_number("DETUMBLE") and mode_number("SAFE") not in {f["mode"] for f in frames}
+    assert summary["detumble_time_s"] > 10.0 and summary["planned_arrival_s"] > 100.0 and summary["replans"] == 0
+    assert summary["arrival_time_s"] == pytest.approx(summary["planned_arrival_s"], abs=0.5)
+    assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
+    assert summary["final_mode"] == "HOLD" and summary["max_wheel_torque_nm"] <= 0.2
+    assert summary["sim_time_s"] == pytest.approx(summary["arrival_time_s"] + 10.0, abs=0.3)  # held 10 s, then ended
+
+
+def test_beyond_the_wheels_storage_the_refusal_is_immediate_and_says_why(paper):
+    direction = np.array([0.0, 0.0, 1.0])
+    omega = 1.1 * paper.spacecraft.IA * paper.motor.Omega_max / (np.asarray(paper.spacecraft.I0) @ direction)[2]
+    s = paper.with_values({"initial.quaternion": [1.0, 0.0, 0.0, 0.0], "initial.omega": (omega * direction).tolist(),
+                           "duration": 0.5})
+    result = run_scenario(s, None, log="none")
+    assert result.summary["final_mode"] == "SAFE" and result.summary["max_wheel_voltage_v"] == 0.0
+    refusal = next(text for t, _, text in result.events if t == 0.0 and "guidance refused" in text)
+    assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 691 rad/s" in refusal
+
+
+def hardest_envelope_cases(draws: int = 300) -> list[int]:
+    """From the envelope campaign's first cases: the largest tumble for the wheels, the start nearest
+    180 deg, the shortest t_final, and the largest tumble with a start beyond 150 deg."""
+    campaign, base, _ = load_campaign(ENVELOPE)
+    drawn = [case(campaign, base, k)[0] for k in range(draws)]
+    storage = [np.abs(final_momentum(s, np.asarray(s.initial.omega))).max() / (s.spacecraft.IA * s.motor.Omega_max)
+               for s in drawn]
+    angle = [2 * math.acos(min(1.0, abs(s.initial.attitude[0]))) for s in drawn]
+    far = [k for k in range(draws) if angle[k] > math.radians(150)]
+    return sorted({int(np.argmax(storage)), int(np.argmax(angle)), int(np.argmin([s.manoeuvre.t_final for s in drawn])),
+                   max(far, key=lambda k: storage[k])})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", hardest_envelope_cases())
+def test_the_hardest_envelope_cases_end_at_the_target_within_the_wheels(k):
+    campaign, base, _ = load_campaign(ENVELOPE)
+    summary = run_scenario(case(campaign, base, k)[0], None, log="none").summary
+    assert summary["passed"], summary["failures"]
+    assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
+    assert summary["final_mode"] == "HOLD" and summary["replans"] == 0

@@ -34,6 +34,10 @@ Plan = CommandGenerator | Trajectory
 TORQUE_MARGIN = 0.85  # of what each wheel can give at its speed
 SPEED_MARGIN = 0.95  # of Omega_max
 SAMPLES = 64  # points along a plan where it is checked
+# The slew after a detumble is planned from the predicted stop with this share of the torque margin, and
+# planned again from the measured stop with all of it: the body does not stop quite where the model says,
+# and the arrival announced at the start is to hold.
+DETUMBLE_RESERVE = 0.85
 
 
 @dataclass(frozen=True)
@@ -152,9 +156,11 @@ class Planner:
                 stop: Stop | None = Stop(estimate.time, estimate.attitude, estimate.omega, estimate.Omega)
             else:
                 stop = self._stop(estimate, margin) if detumble else None
-            legs = self._from_rest(stop, h_target, requested, margin) if stop is not None else ()
+            reserve = DETUMBLE_RESERVE if tumbling else 1.0
+            legs = self._from_rest(stop, h_target, requested, margin * reserve) if stop is not None else ()
             if legs:
-                why = "the tumble is braked first" if tumbling else "the start is near 180 deg from the target"
+                why = "the tumble is braked first" if tumbling else "the wheels cannot give the torques an earlier " \
+                    "arrival asks" + ("; through the attitude half-way to the target" if len(legs) == 2 else "")
                 flights.append(Flight(legs, detumble=tumbling, why=why))
         if not flights:
             raise GuidanceRefusedError(f"no manoeuvre within the wheels' torque and speed limits reaches the target "

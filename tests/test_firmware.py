@@ -167,8 +167,8 @@ def test_sampled_10hz_discrete_guidance_is_exact_and_naive_zoh_is_not():
     angle, rate, _ = fly(config(guidance=Guidance.DISCRETE), 100.0)
     naive_angle, naive_rate, _ = fly(config(guidance=Guidance.OPEN_LOOP, zoh_midpoint=False),
                                      100.0)
-    assert angle <= 5e-9 and rate <= 5e-10  # the README: 2.8e-9 rad, 1.3e-10 rad/s
-    assert naive_angle == pytest.approx(6.3e-3, rel=0.05)  # the README: the paper's law only at the samples
+    assert angle <= 5e-9 and rate <= 5e-10  # docs/results.md
+    assert naive_angle == pytest.approx(6.3e-3, rel=0.05)  # docs/results.md: the paper's law only at the samples
 
 
 @pytest.mark.slow
@@ -179,7 +179,7 @@ def test_regulator_rejects_inertia_error_and_disturbance():
     with_regulator, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP, regulator=True),
                                100.0, external=disturbance)
     discrete, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE), 100.0, external=disturbance)
-    # the README's figures: 0.080 rad open loop, 5.3e-4 rad with the regulator, 1.0e-6 rad re-planning
+    # docs/results.md: 0.080 rad open loop, 5.3e-4 rad with the regulator, 1.0e-6 rad re-planning
     assert without == pytest.approx(0.080, rel=0.05)
     assert with_regulator == pytest.approx(5.3e-4, rel=0.05)
     assert discrete == pytest.approx(1.0e-6, rel=0.1)

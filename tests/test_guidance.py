@@ -100,3 +100,18 @@ def test_the_hardest_envelope_cases_end_at_the_target_within_the_wheels(k):
     assert summary["passed"], summary["failures"]
     assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
     assert summary["final_mode"] == "HOLD" and summary["replans"] == 0
+
+
+@pytest.mark.slow
+def test_the_library_guidance_scenarios_keep_their_documented_figures():
+    """docs/results.md: the saturation reset and the detumble scenarios, through the bench."""
+    from hil.scenario import load_scenario
+    from tests.conftest import LIBRARY
+
+    reset = run_scenario(load_scenario(LIBRARY["saturation_reset"]), None, log="none").summary
+    assert reset["planned_arrival_s"] == pytest.approx(75.2, abs=0.1)  # moved from 40 s when planned
+    assert reset["replans"] == 2 and reset["t_final_s"] == pytest.approx(82.9, abs=0.1)
+    assert reset["terminal_attitude_error_rad"] <= 1e-6 and reset["final_mode"] == "HOLD"
+    braked = run_scenario(load_scenario(LIBRARY["singularity_fallback"]), None, log="none").summary
+    assert braked["detumble_time_s"] == pytest.approx(12.8, abs=0.2) and braked["planned_arrival_s"] == 200.0
+    assert braked["terminal_attitude_error_rad"] <= 1e-7 and braked["max_wheel_torque_nm"] <= 0.2

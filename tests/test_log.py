@@ -222,19 +222,6 @@ def _cmdline(pid):
         return ""
 
 
-def test_a_frame_timestamp_that_cannot_be_a_log_time_is_refused_and_the_file_stays_whole(tmp_path):
-    from hil.log.writer import McapWriter
-
-    path = tmp_path / "x.mcap"
-    writer = McapWriter(path)
-    writer(can.Message(timestamp=1.0, arbitration_id=1, data=b"\x01"))
-    for bad in (-1.0, float("nan"), float("inf"), 1e308):
-        with pytest.raises(ValueError, match="cannot be logged"):
-            writer(can.Message(timestamp=bad, arbitration_id=2))
-    writer.stop()
-    assert [m.arbitration_id for m in can.LogReader(str(path))] == [1] and read_run(path).complete
-
-
 def test_np_arrays_in_truth_records_are_plain_numbers(paper_log):
     state = json.loads(messages(paper_log[0], "/plant/state")[0][2].data)
     assert all(isinstance(v, float) for v in state["beta"]) and np.isclose(np.linalg.norm(state["beta"]), 1.0)

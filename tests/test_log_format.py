@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hil.icd.bus_server import confined_bus
-from hil.log.reader import McapReader
+from hil.log.reader import McapReader, read_run
 from hil.log.writer import McapWriter
 from tests.conftest import PAPER_FILE
 
@@ -174,7 +174,7 @@ def test_bad_timestamps_are_refused_and_leave_a_finished_file(tmp_path):
         with pytest.raises(ValueError, match="cannot be logged"):
             writer(can.Message(timestamp=bad, arbitration_id=2))
     writer.stop()
-    assert [m.arbitration_id for m in McapReader(path)] == [1]
+    assert [m.arbitration_id for m in McapReader(path)] == [1] and read_run(path).complete
 
 
 def test_a_sized_writer_reports_its_file_size(tmp_path):

@@ -193,7 +193,7 @@ def paper_runs(tmp_path_factory, fmu_path):
 @pytest.mark.parametrize("mode", [VIRTUAL, PROCESSES])
 def test_paper_scenario_through_the_loop(paper_runs, mode):
     summary, _ = paper_runs[mode]
-    assert summary["terminal_attitude_error_rad"] == pytest.approx(1.2e-7, rel=0.05)  # the README's figure
+    assert summary["terminal_attitude_error_rad"] == pytest.approx(1.2e-7, rel=0.05)  # docs/results.md, README
     assert summary["terminal_rate_error_rad_s"] == pytest.approx(3.7e-8, rel=0.05)
     assert summary["frames_received_by_autopilot"] == rig_frames(1000)
     assert summary["frames_received_by_rig"] == autopilot_frames(1000)
@@ -222,7 +222,7 @@ def test_wheels_end_holding_all_the_momentum(paper_runs):
     summary, out = paper_runs[VIRTUAL]
     final = topic(out / "run.mcap", "/plant/state")[-1]
     assert np.allclose(final["Omega"], np.array(summary["h_inertial"]) / 0.05, rtol=1e-5)
-    assert np.allclose(final["Omega"], [4.41, 18.18, 5.61], atol=0.005)  # the README's figures
+    assert np.allclose(final["Omega"], [4.41, 18.18, 5.61], atol=0.005)  # docs/results.md
     assert np.min(np.abs(final["Omega"])) > 400 * np.max(np.abs([0.01, 0.005, 0.001]))
 
 

@@ -18,7 +18,7 @@ from firmware_model.estimator import AttitudeEstimator, Estimate, Measurement
 from firmware_model.linearization import to_physical, to_transformed, u_to_torque
 from firmware_model.planner import TORQUE_MARGIN, Flight, Leg, Plan, Planner
 from firmware_model.regulator import correction, regulator_gain
-from firmware_model.terminal import GuidanceRefusedError, discrete_terminal_input
+from firmware_model.terminal import GuidanceRefusedError, SampledTerminalPlan, discrete_terminal_input
 
 __all__ = ["Autopilot", "AutopilotConfig", "Command", "Guidance", "Measurement", "Mode"]
 
@@ -79,6 +79,7 @@ class Autopilot:
         self._margin = TORQUE_MARGIN  # of the wheels' torque the plans use; lowered when they gave less
         self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
         self._hold = regulator_gain(config.period, config.hold_bandwidth)
+        self._kept: tuple[Plan, SampledTerminalPlan] | None = None  # the plan being re-solved, and as it was kept
 
     @property
     def _momentum(self) -> np.ndarray:
@@ -210,18 +211,33 @@ class Autopilot:
         if self.mode == Mode.HOLD:
             return ZERO, ZERO, ZERO, correction(self._hold, x1, x2, ZERO, ZERO)
         steps = max(1, round((plan.end - time) / cfg.period))
-        if cfg.guidance == Guidance.DISCRETE and plan.resolvable:  # Eq. 27 re-solved from the measured state
+        last = cfg.guidance == Guidance.DISCRETE and steps * cfg.period <= cfg.terminal_horizon + 1e-9
+        if last:
+            plan = self._as_it_stands(time, plan, x1, x2, steps)
+        elif cfg.guidance == Guidance.DISCRETE and plan.resolvable:  # Eq. 27 re-solved from the measured state
             return discrete_terminal_input(x1, x2, cfg.period, steps), x1, x2, ZERO
         lead = cfg.period / 2 if cfg.zoh_midpoint else 0.0
         x1_nom, x2_nom, _ = plan.state(time)
         _, _, u_nom = plan.state(time + lead)
-        if cfg.guidance == Guidance.DISCRETE:  # dead-beat on the deviation from the planned path
+        if last:  # the hold's gains, not a dead-beat one that grows as 1 / (time to go)^2 on sensor noise
+            du = correction(self._hold, x1, x2, x1_nom, x2_nom)
+        elif cfg.guidance == Guidance.DISCRETE:  # dead-beat on the deviation from the planned path
             du = discrete_terminal_input(x1 - x1_nom, x2 - x2_nom, cfg.period, steps)
         elif cfg.regulator and not self.saturated.any():  # frozen while saturated: no wind-up
             du = correction(self._regulator, x1, x2, x1_nom, x2_nom)
         else:
             du = ZERO
         return u_nom, x1_nom, x2_nom, du
+
+    def _as_it_stands(self, time: float, plan: Plan, x1: np.ndarray, x2: np.ndarray,
+                      steps: int) -> Plan | SampledTerminalPlan:
+        """The plan for the last terminal_horizon of a leg: a path as planned; a plan the guidance re-solves
+        each sample, re-solved once more where the horizon begins and then kept."""
+        if not plan.resolvable:
+            return plan
+        if self._kept is None or self._kept[0] is not plan:
+            self._kept = (plan, SampledTerminalPlan(x1, x2, time, self.config.period, steps))
+        return self._kept[1]
 
     def _torque(self, x1: np.ndarray, x2: np.ndarray, omega: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Eq. 24, at the state predicted half-way through the sample when zoh_midpoint is set."""

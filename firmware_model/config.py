@@ -30,6 +30,7 @@ class AutopilotConfig:
     regulator: bool = False
     regulator_bandwidth: float = 0.3  # rad/s
     hold_bandwidth: float = 1.0  # rad/s
+    terminal_horizon: float = 3.0  # s: the last stretch of a plan flown as it stands, with the hold's gains
     saturation_reset: bool = True
     reset_interval: float = 1.0  # s: while a wheel stays saturated, a re-plan at most this often
     fallback: bool = True  # a detumble first, or a path through an intermediate attitude, when the direct slew fails

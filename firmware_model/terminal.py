@@ -3,6 +3,7 @@ discrete minimum-energy input), and the singularity test of Appendix C."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,17 +39,44 @@ class CommandGenerator:
 def discrete_terminal_input(x1: np.ndarray, x2: np.ndarray, period: float, steps: int) -> np.ndarray:
     """First input of the minimum-energy sequence that brings the sampled double integrator exactly to
     rest at the origin in `steps` samples (dead-beat at two); with one sample left, the least-squares
-    input, which continues a dead-beat plan exactly. Input j acts through A^(N-1-j) B = T ((N-j-1/2) T, 1)."""
+    input, which continues a dead-beat plan exactly."""
+    return _input_ramp(x1, x2, period, steps)[0]
+
+
+def _input_ramp(x1: np.ndarray, x2: np.ndarray, period: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The minimum-energy sequence is a ramp, u_j = first + slope j (j < steps): (first, slope). Input j
+    acts through A^(N-1-j) B = T ((N-j-1/2) T, 1)."""
     T, N = period, steps
     free1, free2 = x1 + N * T * x2, x2  # A^N x
     if N <= 1:
         b1, b2 = T * T / 2, T
-        return -(b1 * free1 + b2 * free2) / (b1 * b1 + b2 * b2)
+        return -(b1 * free1 + b2 * free2) / (b1 * b1 + b2 * b2), np.zeros(3)
     # Gram matrix G G^T / T^2 in closed form: sums of (j + 1/2)^2, (j + 1/2) and 1 over j < N
     w11, w12, w22 = T * T * N * (4 * N * N - 1) / 12, T * N * N / 2, N
     det = w11 * w22 - w12 * w12
     y1, y2 = (w22 * free1 - w12 * free2) / det, (w11 * free2 - w12 * free1) / det
-    return -((N - 0.5) * T * y1 + y2) / T
+    return -((N - 0.5) * T * y1 + y2) / T, y1
+
+
+class SampledTerminalPlan:
+    """The discrete minimum-energy sequence made once from a state and then kept: its inputs and the
+    sampled states they give, in closed form, with the same state(t) as the other plans (the input of
+    the sample that holds t)."""
+
+    def __init__(self, x1: np.ndarray, x2: np.ndarray, start: float, period: float, steps: int) -> None:
+        self.first, self.slope = _input_ramp(x1, x2, period, steps)
+        self.x1_0, self.x2_0 = np.array(x1, dtype=float), np.array(x2, dtype=float)
+        self.start, self.period, self.steps = start, period, steps
+        self.end = start + steps * period
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        T = self.period
+        k = min(self.steps, max(0, math.floor((t - self.start) / T + 1e-6)))
+        u = self.first + self.slope * k if k < self.steps else np.zeros(3)
+        x2 = self.x2_0 + T * (k * self.first + self.slope * (k * (k - 1) / 2))  # sums of the inputs so far
+        x1 = self.x1_0 + k * T * self.x2_0 \
+            + T * T * (self.first * (k * k / 2) + self.slope * (k * (k - 1) * (2 * k - 1) / 12))
+        return x1, x2, u
 
 
 @dataclass(frozen=True)

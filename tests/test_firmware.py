@@ -20,7 +20,7 @@ from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measu
 from firmware_model.estimator import Estimate
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
 from firmware_model.planner import TORQUE_MARGIN, Planner, halfway
-from firmware_model.terminal import CommandGenerator, singularity_test
+from firmware_model.terminal import CommandGenerator, SampledTerminalPlan, discrete_terminal_input, singularity_test
 from firmware_model.wheels import WheelModel
 from tests.support.reference_plant import (
     I_MAX,
@@ -128,6 +128,24 @@ def test_command_generator_is_the_closed_form_and_its_integrators():
     assert generator.state(150.0)[0] == pytest.approx(x1[-1])  # at rest at the target after the end
 
 
+@given(x1=st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3), x2=st.lists(st.floats(-0.01, 0.01), min_size=3,
+       max_size=3), steps=st.integers(2, 60))
+def test_the_kept_terminal_plan_is_the_sampled_double_integrator_under_its_inputs(x1, x2, steps):
+    """SampledTerminalPlan's states are those the exact zero-order-hold propagation of its own inputs gives
+    (Eq. 21 sampled), it is at rest at the origin after `steps` samples, and its first input is the one
+    discrete_terminal_input re-solves from the same state."""
+    T, start = 0.1, 97.0
+    plan = SampledTerminalPlan(np.array(x1), np.array(x2), start, T, steps)
+    p, v = np.array(x1), np.array(x2)
+    for k in range(steps + 1):
+        planned1, planned2, u = plan.state(start + k * T + T / 2 * (k % 2))  # any time inside the sample
+        assert np.allclose(planned1, p, atol=1e-9) and np.allclose(planned2, v, atol=1e-9)
+        p, v = p + T * v + T * T / 2 * u, v + T * u
+    assert np.allclose(plan.state(start + steps * T)[0], 0, atol=1e-9)
+    assert np.allclose(plan.state(start + steps * T)[1], 0, atol=1e-9)
+    assert np.array_equal(plan.state(start)[2], discrete_terminal_input(np.array(x1), np.array(x2), T, steps))
+
+
 def test_continuous_closed_loop_reaches_target_exactly():
     """Eq. 24 fed with Eq. 29 continuously, on the independent plant: the target at rest at t_f."""
     gamma0 = reduced_attitude(PAPER_BETA)
@@ -149,13 +167,18 @@ def test_continuous_closed_loop_reaches_target_exactly():
 
 
 def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None, state=None,
-        torque=lambda v: lambda W: wheel_torque(v, W), events: list[str] | None = None):
+        torque=lambda v: lambda W: wheel_torque(v, W), events: list[str] | None = None,
+        noise: np.random.Generator | None = None):
     """The firmware on the reference plant: (angle to the target, body rate, the autopilot); its events
-    appended to `events`."""
+    appended to `events`. With `noise`, a 10 arcsec star tracker and a gyro of 1e-4 rad/s per sample."""
     autopilot = Autopilot(config)
     y, T = paper_state() if state is None else state, config.period
     for k in range(round(seconds / T)):
-        command = autopilot.step(Measurement(k * T, y[4:7].copy(), y[7:10].copy(), y[:4].copy()))
+        gyro, attitude = y[4:7].copy(), y[:4].copy()
+        if noise is not None:
+            gyro += noise.normal(0.0, 1e-4, 3)
+            attitude = compose(attitude, np.r_[1.0, noise.normal(0.0, 2.4e-5, 3)])  # 10 arcsec = 2 x 2.4e-5
+        command = autopilot.step(Measurement(k * T, gyro, y[7:10].copy(), attitude / np.linalg.norm(attitude)))
         if events is not None:
             events.extend(command.events)
         y = hold_step(y, k * T, T, torque(command.voltages), I0=I0, external=external)
@@ -164,10 +187,12 @@ def fly(config: AutopilotConfig, seconds: float, I0=PAPER_I0, external=None, sta
 
 @pytest.mark.slow
 def test_sampled_10hz_discrete_guidance_is_exact_and_naive_zoh_is_not():
+    exact, exact_rate, _ = fly(config(guidance=Guidance.DISCRETE, terminal_horizon=0.0), 100.0)
     angle, rate, _ = fly(config(guidance=Guidance.DISCRETE), 100.0)
     naive_angle, naive_rate, _ = fly(config(guidance=Guidance.OPEN_LOOP, zoh_midpoint=False),
                                      100.0)
-    assert angle <= 5e-9 and rate <= 5e-10  # docs/results.md
+    assert exact <= 5e-9 and exact_rate <= 5e-10  # docs/results.md: re-solved to the last sample
+    assert angle <= 3e-8 and rate <= 2e-8  # docs/results.md: the last 3 s flown as planned, the hold's gains
     assert naive_angle == pytest.approx(6.3e-3, rel=0.05)  # docs/results.md: the paper's law only at the samples
 
 
@@ -179,10 +204,16 @@ def test_regulator_rejects_inertia_error_and_disturbance():
     with_regulator, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.OPEN_LOOP, regulator=True),
                                100.0, external=disturbance)
     discrete, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE), 100.0, external=disturbance)
-    # docs/results.md: 0.080 rad open loop, 5.3e-4 rad with the regulator, 1.0e-6 rad re-planning
+    to_the_end, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE, terminal_horizon=0.0), 100.0,
+                           external=disturbance)
+    held, _, _ = fly(config(I0=PAPER_I0 * 1.05, guidance=Guidance.DISCRETE), 120.0, external=disturbance)
+    # docs/results.md: 0.080 rad open loop, 5.3e-4 rad with the regulator, 5.5e-5 rad re-planning (1.0e-6 rad
+    # re-planning to the last sample), 1.9e-6 rad after 20 s of HOLD
     assert without == pytest.approx(0.080, rel=0.05)
     assert with_regulator == pytest.approx(5.3e-4, rel=0.05)
-    assert discrete == pytest.approx(1.0e-6, rel=0.1)
+    assert discrete == pytest.approx(5.5e-5, rel=0.1)
+    assert to_the_end == pytest.approx(1.0e-6, rel=0.1)
+    assert held == pytest.approx(1.9e-6, rel=0.1)
 
 
 def test_appendix_c_accepts_the_paper_case_and_rejects_a_high_tumble():
@@ -219,6 +250,20 @@ def test_saturation_reset_re_plans_while_saturated_and_arrives_at_the_target():
     assert len(replans) == autopilot.replans >= 1 and np.all(np.diff(replans) >= 1.0)
     assert arrival_error(autopilot, events) <= 1e-6 and angle <= 1e-6 and autopilot.mode.name == "HOLD"
     assert without.replans == 0 and arrival_error(without, plain) > 1e-5
+
+
+def test_noisy_sensors_do_not_drive_the_last_samples_of_a_slew_into_saturation():
+    """Re-solved from each measurement, the terminal input's gain on sensor noise grows as 1 / (time to
+    go)^2: over the last half second a 10 arcsec star tracker and a tactical gyro asked for more torque
+    than the wheels give. Over its last seconds the firmware flies the plan as it stands with the hold's
+    gains on its deviation: no saturation, HOLD at the planned 100 s, and a body rate there no larger
+    than the gyro's noise lets one know it."""
+    events: list[str] = []
+    angle, rate, autopilot = fly(config(guidance=Guidance.DISCRETE), 100.5, events=events,
+                                 noise=np.random.default_rng(7))
+    assert not [e for e in events if "saturated" in e] and autopilot.replans == 0
+    assert any(e.startswith("t=100.000 s SLEW -> HOLD") for e in events), events
+    assert angle < 2e-4 and rate < 2e-4
 
 
 @pytest.mark.slow

@@ -193,8 +193,8 @@ def paper_runs(tmp_path_factory, fmu_path):
 @pytest.mark.parametrize("mode", [VIRTUAL, PROCESSES])
 def test_paper_scenario_through_the_loop(paper_runs, mode):
     summary, _ = paper_runs[mode]
-    assert summary["terminal_attitude_error_rad"] == pytest.approx(1.2e-7, rel=0.05)  # docs/results.md, README
-    assert summary["terminal_rate_error_rad_s"] == pytest.approx(3.7e-8, rel=0.05)
+    assert summary["terminal_attitude_error_rad"] == pytest.approx(3.2e-8, rel=0.05)  # docs/results.md, README
+    assert summary["terminal_rate_error_rad_s"] == pytest.approx(9.6e-9, rel=0.05)
     assert summary["frames_received_by_autopilot"] == rig_frames(1000)
     assert summary["frames_received_by_rig"] == autopilot_frames(1000)
     assert summary["frames_logged"] == summary["frames_sent"] == rig_frames(1000) + autopilot_frames(1000)

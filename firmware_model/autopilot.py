@@ -212,13 +212,12 @@ class Autopilot:
             return ZERO, ZERO, ZERO, correction(self._hold, x1, x2, ZERO, ZERO)
         steps = max(1, round((plan.end - time) / cfg.period))
         last = cfg.guidance == Guidance.DISCRETE and steps * cfg.period <= cfg.terminal_horizon + 1e-9
-        if last:
-            plan = self._as_it_stands(time, plan, x1, x2, steps)
-        elif cfg.guidance == Guidance.DISCRETE and plan.resolvable:  # Eq. 27 re-solved from the measured state
+        if cfg.guidance == Guidance.DISCRETE and plan.resolvable and not last:  # Eq. 27 re-solved from the state
             return discrete_terminal_input(x1, x2, cfg.period, steps), x1, x2, ZERO
+        flown = self._as_it_stands(time, plan, x1, x2, steps) if last else plan
         lead = cfg.period / 2 if cfg.zoh_midpoint else 0.0
-        x1_nom, x2_nom, _ = plan.state(time)
-        _, _, u_nom = plan.state(time + lead)
+        x1_nom, x2_nom, _ = flown.state(time)
+        _, _, u_nom = flown.state(time + lead)
         if last:  # the hold's gains, not a dead-beat one that grows as 1 / (time to go)^2 on sensor noise
             du = correction(self._hold, x1, x2, x1_nom, x2_nom)
         elif cfg.guidance == Guidance.DISCRETE:  # dead-beat on the deviation from the planned path

@@ -171,6 +171,7 @@ def test_an_intact_log_reads_clean_everywhere(base, tmp_path):
     assert {verb: code for verb, (code, _) in results.items()} == dict.fromkeys(results, 0)
 
 
+@pytest.mark.slow
 @settings(deadline=60_000, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["flip", "cut", "splice", "zero"]),
        count=st.integers(1, 16))

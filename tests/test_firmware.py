@@ -252,6 +252,7 @@ def test_saturation_reset_re_plans_while_saturated_and_arrives_at_the_target():
     assert without.replans == 0 and arrival_error(without, plain) > 1e-5
 
 
+@pytest.mark.slow
 def test_noisy_sensors_do_not_drive_the_last_samples_of_a_slew_into_saturation():
     """Re-solved from each measurement, the terminal input's gain on sensor noise grows as 1 / (time to
     go)^2: over the last half second a 10 arcsec star tracker and a tactical gyro asked for more torque

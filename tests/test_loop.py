@@ -234,6 +234,7 @@ def test_socketcan_vcan0(paper, tmp_path, fmu_path):
     assert summary["terminal_attitude_error_rad"] <= 1e-6
 
 
+@pytest.mark.slow
 def test_a_flight_computer_that_dies_is_never_a_pass(paper, fmu_path, tmp_path, monkeypatch):
     """The firmware raising mid-run (a crash the scenario did not ask for): the rig's watchdog takes over,
     the run goes to its end, and the verdict says the flight computer died."""
@@ -260,6 +261,7 @@ def test_a_rig_facing_no_flight_computer_is_never_a_pass(paper, fmu_path, tmp_pa
     assert summary["status"] == "fail" and "the flight computer sent no frame" in summary["failures"]
 
 
+@pytest.mark.slow
 def test_a_killed_run_leaves_nothing_in_the_temp_dir(tmp_path, fmu_path):
     import os
     import signal

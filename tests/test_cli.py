@@ -18,6 +18,7 @@ from hil import __version__
 from hil.cli import main
 from hil.log.reader import read_run
 from tests.conftest import PAPER_FILE, hil, rig_frames
+from tests.support.processes import interruptible
 
 SHORT_SLEW = ("duration = {duration}\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\n"
               "t_final = 30.0\n")
@@ -210,7 +211,7 @@ def _frames_so_far(path) -> int:
 def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
                             "--duration", "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.PIPE, text=True, start_new_session=True)
+                           stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=interruptible)
     log_file, end = tmp_path / "run.mcap", time.monotonic() + 30
     while not (log_file.exists() and _frames_so_far(log_file) > 200) and time.monotonic() < end:
         time.sleep(0.2)  # interrupt a run that is going, however slowly this machine started it

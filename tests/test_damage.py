@@ -13,7 +13,7 @@ from pathlib import Path
 
 import can
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
@@ -191,7 +191,10 @@ def test_fuzz_mutated_logs_through_every_reader(base, tmp_path, seed, kind, coun
         data[at:at + count * 64] = bytes(len(data[at:at + count * 64]))
     path = tmp_path / "fuzzed.mcap"
     path.write_bytes(bytes(data))
-    assert_one_line_and_documented(every_reader(path, tmp_path))
+    results = every_reader(path, tmp_path)
+    for verb, (code, _) in results.items():
+        event(f"{verb} exit {code}")  # --hypothesis-show-statistics counts what the probes met
+    assert_one_line_and_documented(results)
     assert isinstance(python_can_reads(path), int | str)
 
 
@@ -209,7 +212,9 @@ KEYS = {  # a sample of each table's fields, and some that do not exist
 }
 scalars = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-2**63, 2**63 - 1), st.booleans(),
                     st.text(max_size=12), st.sampled_from([0.0, 1.0, 10.0, 0.1, -1.0, 3, "virtual", "lockstep"]))
-values = st.one_of(scalars, st.lists(scalars, max_size=4), st.lists(st.lists(st.floats(-2, 2), max_size=4), max_size=4))
+plausible = st.one_of(st.floats(0.01, 2.0), st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))  # runs, often
+values = st.one_of(plausible, plausible, scalars, st.lists(scalars, max_size=4),  # half of them plausible
+                   st.lists(st.lists(st.floats(-2, 2), max_size=4), max_size=4))
 
 
 def toml_value(value) -> str:
@@ -226,7 +231,7 @@ def toml_value(value) -> str:
 
 @st.composite
 def scenario_files(draw) -> str:
-    lines = [f"duration = {toml_value(draw(st.sampled_from([0.5, 2.0, 1e-9, 1e308, -1.0])))}"]
+    lines = [f"duration = {toml_value(draw(st.sampled_from([0.5, 2.0, 2.0, 2.0, 2.0, 1e-9, 1e308, -1.0])))}"]
     tables: dict[str, list[str]] = {"manoeuvre": ["t_final = 2.0"]}
     for _ in range(draw(st.integers(0, 6))):
         table = draw(st.sampled_from(sorted(KEYS)))
@@ -248,5 +253,6 @@ def test_fuzz_generated_scenarios_through_run_and_suite(fmu_path, tmp_path, monk
     (folder / "probe.toml").write_text(text)
     for args in (["run", folder / "probe.toml", "--out", tmp_path / "run"], ["suite", folder, "--out", tmp_path / "s"]):
         code, _, err = hil(*args)
+        event(f"{args[0]} exit {code}")
         assert code in DOCUMENTED, (args[0], code, err, text)
         assert "Traceback" not in err, (text, err)

@@ -4,6 +4,7 @@ checked here by tests of our own, one per flag; then every field of a can.Messag
 rotation, python-can's logger, player and logconvert."""
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -18,6 +19,7 @@ from hil.icd.bus_server import confined_bus
 from hil.log.reader import McapReader, read_run
 from hil.log.writer import McapWriter
 from tests.conftest import PAPER_FILE
+from tests.support.processes import interruptible
 
 
 def frames() -> list[can.Message]:
@@ -219,14 +221,18 @@ def test_can_logger_writes_mcap(tmp_path):
     """`python -m can.logger -f x.mcap`: every frame once, with the channel the bus gave it."""
     with confined_bus() as config:
         logger = python_can("logger", "-i", "remote", "-c", str(config["channel"]), "-f", str(tmp_path / "x.mcap"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        time.sleep(3)  # the logger's bus opens
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=interruptible,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        assert logger.stdout is not None
+        for line in logger.stdout:  # it prints this once its bus is open and its writer made
+            if line.startswith("Can Logger (Started"):
+                break
         sender = can.Bus(**config)
         for k in range(2000):
             sender.send(can.Message(arbitration_id=0x123, data=k.to_bytes(2, "little") + os.urandom(6),
                                     is_extended_id=False))
-        time.sleep(2)
-        logger.send_signal(2)
+        time.sleep(2)  # frames still on their way through the server's websocket reach the logger
+        logger.send_signal(signal.SIGINT)
         logger.wait(timeout=30)
         sender.shutdown()
     logged = list(can.LogReader(str(tmp_path / "x.mcap")))

@@ -18,7 +18,15 @@ from hil.icd.bus_server import confined_bus
 from hil.log.reader import read_run
 from hil.log.record import LogError
 from tests.conftest import PAPER_FILE, rig_frames
-from tests.support.processes import alive, command_line, descendants, environment, listening, wait_until
+from tests.support.processes import (
+    alive,
+    command_line,
+    descendants,
+    environment,
+    interruptible,
+    listening,
+    wait_until,
+)
 
 
 def http_get(port: int, path: str, headers: str = "") -> bytes:
@@ -63,7 +71,7 @@ def test_the_bus_server_serves_the_bus_and_nothing_else(tmp_path):
 def start_run(out, duration: float = 30.0) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "hil", "run", str(PAPER_FILE), "--bus", "processes", "--pacing",
                              "realtime", "--duration", str(duration), "--out", str(out)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=interruptible)
 
 
 def frames_so_far(path) -> int:

@@ -4,8 +4,16 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import time
 from pathlib import Path
+
+
+def interruptible() -> None:
+    """preexec_fn of a process a test interrupts: SIGINT at its default, as a terminal gives it, even when
+    the tests run with it ignored (a shell without job control starts background commands so, and a
+    Python started with SIGINT ignored keeps it ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _stat(pid: int) -> list[str]:

@@ -19,6 +19,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from hil.cli import main
+from hil.log.reader import read_run
 from hil.log.record import LogError
 from hil.runner import run_scenario
 from tests.conftest import PAPER_FILE, short
@@ -256,3 +257,52 @@ def test_fuzz_generated_scenarios_through_run_and_suite(fmu_path, tmp_path, monk
         event(f"{args[0]} exit {code}")
         assert code in DOCUMENTED, (args[0], code, err, text)
         assert "Traceback" not in err, (text, err)
+
+
+AXIS = st.tuples(st.floats(0.2, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)).map(list)  # never zero
+FLYABLE = {  # fields whose value a user may well set, with values inside their documented bounds
+    "manoeuvre": {"target_angle_deg": st.floats(0.0, 180.0), "target_axis": AXIS},
+    "initial": {"omega": st.lists(st.floats(-0.05, 0.05), min_size=3, max_size=3), "angle_deg": st.floats(0.0, 180.0)},
+    "autopilot": {"rate_hz": st.sampled_from([5.0, 10.0, 20.0, 50.0]),
+                  "guidance": st.sampled_from(["discrete", "open_loop"]), "regulator": st.booleans(),
+                  "min_gamma0": st.floats(0.01, 0.5)},
+    "sensors": {"seed": st.integers(0, 2**31), "st_noise": st.floats(0.0, 30.0), "st_rate": st.floats(1.0, 10.0),
+                "gyro_bias": st.lists(st.floats(-1e-4, 1e-4), min_size=3, max_size=3)},
+    "faults": {"frame_loss": st.floats(0.0, 0.2), "command_delay_cycles": st.integers(0, 5),
+               "driver_current": st.floats(0.1, 1.0)},
+    "motor": {"friction_coulomb": st.floats(0.0, 1e-3), "V_bus": st.floats(5.0, 28.0)},
+}
+TOGETHER = {("initial", "angle_deg"): ("axis", AXIS), ("manoeuvre", "target_angle_deg"): ("target_axis", AXIS)}
+
+
+@st.composite
+def flyable_scenarios(draw) -> str:
+    lines = [f"duration = {draw(st.sampled_from([0.5, 1.0, 2.0, 3.0]))!r}"]
+    tables = {"manoeuvre": {"t_final": draw(st.floats(1.0, 300.0))}}  # the one field a scenario must have
+    for table, fields in FLYABLE.items():
+        for key in draw(st.lists(st.sampled_from(sorted(fields)), unique=True, max_size=3)):
+            entries = tables.setdefault(table, {})
+            entries[key] = draw(fields[key])
+            if (table, key) in TOGETHER:  # an angle needs its axis
+                partner, strategy = TOGETHER[table, key]
+                entries.setdefault(partner, draw(strategy))
+    for table, entries in tables.items():
+        lines += [f"[{table}]", *(f"{key} = {toml_value(value)}" for key, value in entries.items())]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.slow
+@settings(deadline=60_000, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=flyable_scenarios())
+def test_fuzz_flyable_scenarios_fly_to_a_verdict(fmu_path, tmp_path, monkeypatch, text):
+    """Scenarios inside every documented bound: each flies to a verdict (0 pass, 1 a criterion failed),
+    with its summary and log; a refusal (2) must name a field, and the bench never fails (3)."""
+    (tmp_path / "probe.toml").write_text(text)
+    code, _, err = hil("run", tmp_path / "probe.toml", "--out", tmp_path / "run")
+    event(f"run exit {code}")
+    assert code in DOCUMENTED and "Traceback" not in err, (code, err, text)
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1, (err, text)
+    else:
+        assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] in ("pass", "fail")
+        assert read_run(tmp_path / "run" / "run.mcap").complete

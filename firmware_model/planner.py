@@ -160,7 +160,9 @@ class Planner:
             legs = self._from_rest(stop, h_target, requested, margin * reserve) if stop is not None else ()
             if legs:
                 why = "the tumble is braked first" if tumbling else "the wheels cannot give the torques an earlier " \
-                    "arrival asks" + ("; through the attitude half-way to the target" if len(legs) == 2 else "")
+                    "arrival asks"
+                if len(legs) == 2:
+                    why += "; through the attitude half-way to the target"
                 flights.append(Flight(legs, detumble=tumbling, why=why))
         if not flights:
             raise GuidanceRefusedError(f"no manoeuvre within the wheels' torque and speed limits reaches the target "
@@ -177,19 +179,19 @@ class Planner:
         """Eq. 27 from the estimated state (Appendix C holds where every sample keeps gamma0 above its
         limit), or for a restart the minimum-jerk profile from zero torque, as the paper advises."""
         cfg = self.config
+        if not smooth:
+            return self._slew_to(e.time, e.attitude, e.omega, cfg.target, h, requested, margin)
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         x1, x2 = to_transformed(gamma, e.omega)
-        if smooth:
-            start_u = torque_to_u(gamma, e.omega, np.zeros(3), cfg.J, h)
-            zero = np.zeros(3)
-            plan = self.earliest(lambda end: Trajectory((quintic(e.time, end, (x1, x2, start_u), (zero, zero, zero)),)),
-                                 e.time, requested, h, margin)
-        else:
-            plan = self.earliest(lambda end: CommandGenerator(x1, x2, e.time, end), e.time, requested, h, margin)
+        start_u = torque_to_u(gamma, e.omega, np.zeros(3), cfg.J, h)
+        zero = np.zeros(3)
+        plan = self.earliest(lambda end: Trajectory((quintic(e.time, end, (x1, x2, start_u), (zero, zero, zero)),)),
+                             e.time, requested, h, margin)
         return None if plan is None else Leg(cfg.target, h, plan)
 
-    def _rest_to_rest(self, time: float, attitude: np.ndarray, omega: np.ndarray, frame: np.ndarray,
-                      h_target: np.ndarray, wanted: float, margin: float) -> Leg | None:
+    def _slew_to(self, time: float, attitude: np.ndarray, omega: np.ndarray, frame: np.ndarray,
+                 h_target: np.ndarray, wanted: float, margin: float) -> Leg | None:
+        """Eq. 27 from the state to rest at `frame`, at the wanted time or the earliest the wheels allow."""
         h = self.momentum_in(frame, h_target)
         x1, x2 = to_transformed(reduced_attitude(relative_to_target(attitude, frame)), omega)
         plan = self.earliest(lambda end: CommandGenerator(x1, x2, time, end), time, wanted, h, margin)
@@ -200,14 +202,14 @@ class Planner:
         rotation to it (each leg then turns at most 90 deg, gamma0 >= 0.7), whichever arrives first."""
         cfg = self.config
         options: list[tuple[Leg, ...]] = []
-        direct = self._rest_to_rest(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested, margin)
+        direct = self._slew_to(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested, margin)
         if direct is not None:
             options.append((direct,))
         middle = halfway(stop.attitude, cfg.target)
-        first = self._rest_to_rest(stop.time, stop.attitude, stop.omega, middle, h_target,
+        first = self._slew_to(stop.time, stop.attitude, stop.omega, middle, h_target,
                                    stop.time + (requested - stop.time) / 2, margin)
         if first is not None:
-            second = self._rest_to_rest(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
+            second = self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
             if second is not None:
                 options.append((first, second))
         return min(options, key=lambda legs: legs[-1].end) if options else ()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
 
 
 def double_integrator(period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -14,6 +13,8 @@ def double_integrator(period: float) -> tuple[np.ndarray, np.ndarray]:
 def regulator_gain(period: float, bandwidth: float) -> np.ndarray:
     """Discrete LQR gain (1 x 2) for one axis; q1 = bandwidth^4, q2 = 0, r = 1 puts the
     continuous-time closed-loop poles near `bandwidth` rad/s, damping 0.71."""
+    from scipy.linalg import solve_discrete_are  # on first use, not with the module: 0.12 s of start-up
+
     A, B = double_integrator(period)
     Q = np.diag([bandwidth**4, 0.0])
     R = np.array([[1.0]])

@@ -2,6 +2,6 @@
 
 import sys
 
-from hil.cli import main
+from hil.cli import command
 
-sys.exit(main())
+sys.exit(command())

@@ -9,6 +9,7 @@ CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG and ~/.canrc for commands th
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import signal
 import sys
@@ -134,16 +135,17 @@ def _run(args: argparse.Namespace) -> int:
         return _list()
     if not args.scenario:
         raise errors.BadInputError("hil run: give a scenario file or library name (or --list)")
-    from hil.outdir import claimed
-    from hil.plots import write_report
     from hil.report import Plotter
-    from hil.runner import run_scenario
 
-    scenario, path = _scenario(args)
-    out = Path(args.out or Path("runs") / scenario.name)
-    args.error_dir = out
-    plotter = Plotter()  # imports matplotlib while the run goes on
+    plotter = Plotter()  # first: it imports matplotlib on the other core while this process imports the bench
     try:
+        from hil.outdir import claimed
+        from hil.plots import write_report
+        from hil.runner import run_scenario
+
+        scenario, path = _scenario(args)
+        out = Path(args.out or Path("runs") / scenario.name)
+        args.error_dir = out
         with claimed(out):
             with _progress() as bar:
                 task = bar.add_task(scenario.name, total=scenario.cycles)
@@ -475,6 +477,14 @@ def _internal_error(args: argparse.Namespace | None, error: BaseException) -> in
     print(f"hil: internal error: {type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''} "
           f"(the traceback is in {path})", file=sys.stderr)
     return errors.INTERNAL_ERROR
+
+
+def command() -> int:
+    """The `hil` command as a process: main(), then the process ends with its objects frozen, so that the
+    interpreter's shutdown collections do not walk all of them (0.09 s after a run)."""
+    code = main()
+    gc.freeze()
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:

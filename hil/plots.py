@@ -5,6 +5,7 @@ pays for importing matplotlib while the run goes on, then draws what it is sent 
 
 from __future__ import annotations
 
+import gc
 import io
 import os
 import pickle
@@ -48,11 +49,11 @@ def figure(width: float, height: float) -> Figure:
 
 def write_plots(history: History, target: np.ndarray, out_dir: Path, title: str) -> list[Path]:
     t = np.array(history.time)
-    panels = [
-        ("Fig. D1: reduced attitude parameters", r"$\gamma_i$ (-)", gammas(history, target)),
-        ("Fig. D2: body angular velocity", r"$\omega_i$ (rad/s)", np.array(history.omega)),
-        ("Fig. D3: wheel torques", r"$\tau_i$ (N m)", np.array(history.tau)),
-        ("Wheel speeds relative to the body (Eq. D1)", r"$\Omega_i$ (rad/s)", np.array(history.Omega)),
+    panels = [  # subscripts in Unicode, not mathtext: its parser costs a tenth of a second on first use
+        ("Fig. D1: reduced attitude parameters", "γᵢ (-)", gammas(history, target)),
+        ("Fig. D2: body angular velocity", "ωᵢ (rad/s)", np.array(history.omega)),
+        ("Fig. D3: wheel torques", "τᵢ (N m)", np.array(history.tau)),
+        ("Wheel speeds relative to the body (Eq. D1)", "Ωᵢ (rad/s)", np.array(history.Omega)),
         ("Wheel voltage commands", "V (V)", np.array(history.voltage)),
     ]
     paths = []
@@ -70,7 +71,7 @@ def write_plots(history: History, target: np.ndarray, out_dir: Path, title: str)
         ax.relim()
         ax.autoscale_view()
         ax.set_ylabel(ylabel)
-        ax.set_title(f"{heading}\n{title}", fontsize=10)
+        ax.set_title(f"{heading}\n{title}", fontsize=10, y=1.0)  # placed, not fitted around the ticks: no top ticks
         paths.append(save(fig, out_dir / filename))
     return paths
 
@@ -127,6 +128,7 @@ def main() -> None:
     figure(1, 1)  # matplotlib imported now, while the run goes on
     request = pickle.load(sys.stdin.buffer)
     draw(request)
+    gc.freeze()  # matplotlib's objects die with the process: shutdown does not walk them (0.05-0.1 s)
 
 
 if __name__ == "__main__":

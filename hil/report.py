@@ -10,12 +10,15 @@ import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from hil import child_process
 from hil.errors import BenchError
-from hil.score import History
+
+if TYPE_CHECKING:  # the CLI imports this module first thing, to start the plotter: it stays light
+    import numpy as np
+
+    from hil.score import History
 
 PLOTS = ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png")
 TIMING_PLOT = "timing.png"

@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hil import quaternion
-from hil.scenario import Scenario
+
+if TYPE_CHECKING:  # the plotter process unpickles a History: it does not load the scenario models
+    from hil.scenario import Scenario
 
 ARRIVAL_DEFAULT = 1e-6  # rad: the arrival threshold when the scenario sets no terminal attitude criterion
 

@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from hil.flight.config import check_flyable, firmware_record
 from hil.flight.node import NodeSummary
 from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
-from hil.log.memory import MemoryRecorder
 from hil.log.writer_process import RecorderProcess
 from hil.plant.build import build_fmu, unpacked
 from hil.plant.faults import FaultInjector
@@ -31,6 +30,9 @@ from hil.scenario import Scenario, check_run_length
 from hil.scheduler import Pacing, Schedule
 from hil.score import ARRIVAL_DEFAULT, History, arrival_lower_bound, arrival_time, failed_criteria, honest, peak
 from hil.topology import LOCKSTEP, bus_config, flight_host
+
+if TYPE_CHECKING:
+    from hil.log.memory import MemoryRecorder
 
 VERSIONS = ("fmpy", "python-can", "python-can-remote", "cantools", "mcap", "numpy", "scipy", "spacecraft-hil")
 
@@ -79,7 +81,7 @@ def _attachments(s: Scenario, source: Path | None, fmu: bytes) -> dict[str, byte
 
 
 STREAM, ALL, FAILURES, NONE = "stream", "all", "failures", "none"  # what becomes of a run's log
-Recorder = RecorderProcess | MemoryRecorder
+Recorder: TypeAlias = "RecorderProcess | MemoryRecorder"
 
 
 def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Recorder:
@@ -88,7 +90,11 @@ def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Record
     not pass (`failures`), or never (`none`)."""
     if log not in (STREAM, ALL, FAILURES, NONE):
         raise ValueError(f"log must be one of stream, all, failures, none, not {log!r}")
-    return RecorderProcess(path, metadata, attachments) if log == STREAM else MemoryRecorder(metadata, attachments)
+    if log == STREAM:
+        return RecorderProcess(path, metadata, attachments)
+    from hil.log.memory import MemoryRecorder  # the MCAP and foxglove libraries, only where this process writes
+
+    return MemoryRecorder(metadata, attachments)
 
 
 def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None, external: bool = False,
@@ -141,7 +147,7 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         wall = time.perf_counter() - started
     summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
     kept = None
-    if isinstance(recorder, MemoryRecorder) and (log == ALL or (log == FAILURES and not summary["passed"])):
+    if not isinstance(recorder, RecorderProcess) and (log == ALL or (log == FAILURES and not summary["passed"])):
         kept = recorder.log()
         if out_dir is not None:
             write_atomically(out_dir / "run.mcap", kept)

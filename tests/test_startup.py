@@ -1,7 +1,7 @@
 """What `hil run` does before and after its loop, as import graphs rather than times (times live in
 docs/benchmarks.md): the plotter starts first, on the other core, so what starts it must import little;
-the plotter loads matplotlib and the history, not the bench; the regulator's scipy.linalg waits for the
-first gain; the command's process ends with its objects frozen."""
+the plotter loads matplotlib and the history, not the bench; the bench leaves the MCAP libraries to its
+writer process; the regulator's scipy.linalg waits for the first gain; the command's process ends with its objects frozen."""
 
 import subprocess
 import sys
@@ -25,6 +25,11 @@ def test_the_plotter_process_loads_matplotlib_and_the_history_but_not_the_bench(
     loaded = modules_after("import hil.plots, hil.score; hil.plots.figure(1, 1)")
     assert {"matplotlib", "numpy"} <= loaded
     assert not loaded & {"pydantic", "cantools", "can", "fmpy", "mcap", "scipy", "firmware_model"}
+
+
+def test_the_bench_leaves_the_mcap_libraries_to_the_writer_process():
+    loaded = modules_after("import hil.runner, hil.cli")
+    assert "scipy" not in loaded and not loaded & {"mcap", "foxglove", "matplotlib"}
 
 
 def test_the_regulator_imports_scipy_linalg_with_its_first_gain():

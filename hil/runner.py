@@ -113,20 +113,20 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     choice = bus or s.bus.choice
-    plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
     lockstep = s.bus.pacing == LOCKSTEP
     epoch, spacing = time.time(), frame_seconds(s.bus.bitrate)
     with contextlib.ExitStack() as stack:
         config = stack.enter_context(bus_config(choice))
+        rig_bus, recorder_bus = open_bus(config), open_bus(config)  # first: a bus that cannot open starts nothing
+        stack.callback(close_bus, rig_bus)
+        stack.callback(close_bus, recorder_bus)
+        plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
         plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
         recorder = _recorder(log, (out_dir or Path()) / "run.mcap", _metadata(s, plant_fmu, choice, epoch, plant),
                              _attachments(s, source, plant_fmu))
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
-        rig_bus, recorder_bus = open_bus(config), open_bus(config)
-        stack.callback(close_bus, rig_bus)
-        stack.callback(close_bus, recorder_bus)
         rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), FaultInjector(s.sensors.seed, s.faults.frame_loss,
                                                                                 s.faults.corrupt_every))
         history = History()

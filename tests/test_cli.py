@@ -128,7 +128,8 @@ def test_suite_runs_each_scenario_writes_junit_and_goes_on_past_errors(tmp_path,
     (["export", "{log}", "--format", "pdf"], "--format: one of asc, blf, csv"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, short_log, monkeypatch, capsys, args, said):
-    """In this process, through the CLI's own main(): the exit code and the one line it prints."""
+    """In this process, through the CLI's own main(): the exit code and the one line it prints, and no
+    log of a run that never flew (a bus that cannot open is tried before anything starts)."""
     garbage = tmp_path / "garbage.mcap"
     garbage.write_bytes(b"not an mcap file at all")
     args = [a.format(garbage=garbage, log=short_log, tmp=tmp_path) for a in args]
@@ -140,6 +141,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, short_log, monkeypatch, capsy
     err = capsys.readouterr().err
     assert code == 2, (code, err)
     assert said in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not list(tmp_path.rglob("run.mcap"))
 
 
 def test_bad_input_from_a_real_process_exits_2(tmp_path):

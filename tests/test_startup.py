@@ -1,7 +1,8 @@
 """What `hil run` does before and after its loop, as import graphs rather than times (times live in
 docs/benchmarks.md): the plotter starts first, on the other core, so what starts it must import little;
 the plotter loads matplotlib and the history, not the bench; the bench leaves the MCAP libraries to its
-writer process; the regulator's scipy.linalg waits for the first gain; the command's process ends with its objects frozen."""
+writer process; the regulator's scipy.linalg waits for the first gain; the command's process ends with
+its objects frozen."""
 
 import subprocess
 import sys

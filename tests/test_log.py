@@ -4,6 +4,8 @@ check; and a writer that says when it cannot do its job."""
 
 import base64
 import json
+import os
+import signal
 import time
 
 import can
@@ -21,6 +23,7 @@ from hil.log.replay import play
 from hil.log.writer_process import RecorderError, RecorderProcess
 from hil.runner import run_scenario
 from tests.conftest import PAPER_FILE, autopilot_frames, hil, rig_frames, short
+from tests.support.processes import alive, children, command_line, wait_until
 
 
 @pytest.fixture(scope="module")
@@ -187,39 +190,15 @@ def test_writer_process_says_why_it_cannot_write(tmp_path):
 
 
 def test_a_writer_that_dies_is_an_error_not_a_short_file(tmp_path):
-    import os
-    import signal
-
     recorder = RecorderProcess(tmp_path / "run.mcap")
     recorder.wait_ready()
     for k in range(100):
         recorder.on_message_received(can.Message(arbitration_id=0x010, data=bytes([k] * 8), is_extended_id=False))
-    writer = next(p for p in _children(os.getpid()) if "hil.log.writer_process" in _cmdline(p))
+    writer = next(p for p in children(os.getpid()) if "hil.log.writer_process" in command_line(p))
     os.kill(writer, signal.SIGKILL)  # the writer dies with frames still to come
-    time.sleep(0.5)
+    assert wait_until(lambda: not alive(writer), 10)
     with pytest.raises(RecorderError, match="wrote None of 100 frames"):
         recorder.stop()
-
-
-def _children(pid):
-    from pathlib import Path
-
-    return [int(p.parent.name) for p in Path("/proc").glob("[0-9]*/stat")
-            if _stat_field(p, 1) == pid]
-
-
-def _stat_field(path, index):
-    try:
-        return int(path.read_text().rpartition(")")[2].split()[index])
-    except (OSError, ValueError, IndexError):
-        return None
-
-
-def _cmdline(pid):
-    try:
-        return open(f"/proc/{pid}/cmdline", "rb").read().replace(b"\0", b" ").decode()
-    except OSError:
-        return ""
 
 
 def test_np_arrays_in_truth_records_are_plain_numbers(paper_log):

@@ -19,7 +19,7 @@ from hil.icd.bus_server import confined_bus
 from hil.log.reader import McapReader, read_run
 from hil.log.writer import McapWriter
 from tests.conftest import PAPER_FILE
-from tests.support.processes import interruptible
+from tests.support.processes import cpu_ticks, interruptible, wait_settled
 
 
 def frames() -> list[can.Message]:
@@ -227,14 +227,16 @@ def test_can_logger_writes_mcap(tmp_path):
         for line in logger.stdout:  # it prints this once its bus is open and its writer made
             if line.startswith("Can Logger (Started"):
                 break
-        sender = can.Bus(**config)
+        sender, observer = can.Bus(**config), can.Bus(**config)
         for k in range(2000):
             sender.send(can.Message(arbitration_id=0x123, data=k.to_bytes(2, "little") + os.urandom(6),
                                     is_extended_id=False))
-        time.sleep(2)  # frames still on their way through the server's websocket reach the logger
+        assert all(observer.recv(timeout=10) is not None for _ in range(2000))  # the server passed each one on
+        assert wait_settled(lambda: cpu_ticks(logger.pid), quiet=0.3, timeout=30)  # the logger is idle again
         logger.send_signal(signal.SIGINT)
         logger.wait(timeout=30)
         sender.shutdown()
+        observer.shutdown()
     logged = list(can.LogReader(str(tmp_path / "x.mcap")))
     assert [int.from_bytes(m.data[:2], "little") for m in logged] == list(range(2000))
     assert all(m.channel != "None" for m in logged)  # the channel as the bus gave it (a remote bus gives None)

@@ -25,6 +25,7 @@ from tests.support.processes import (
     environment,
     interruptible,
     listening,
+    wait_settled,
     wait_until,
 )
 
@@ -159,7 +160,7 @@ def test_sigkill_half_way_loses_under_one_percent(tmp_path, fmu_path, with_write
         if with_writer:
             os.kill(writer[0], signal.SIGKILL)
         rig.wait()
-        time.sleep(0.5)
+        assert wait_settled(lambda: count[0], quiet=0.3, timeout=10)  # frames in flight through the server
         sent_before_kill = count[0]
         notifier.stop()
         counter_bus.shutdown()

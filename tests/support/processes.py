@@ -27,6 +27,12 @@ def alive(pid: int) -> bool:
     return bool(state) and state[0] != "Z"  # a zombie has ended; only its parent's wait is missing
 
 
+def cpu_ticks(pid: int) -> int:
+    """User plus system time the process has used, in clock ticks (0 once it is gone)."""
+    state = _stat(pid)
+    return int(state[11]) + int(state[12]) if state else 0
+
+
 def children(pid: int) -> list[int]:
     return [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()
             and (s := _stat(int(p.name))) and int(s[1]) == pid]
@@ -84,3 +90,16 @@ def wait_until(condition, timeout: float, period: float = 0.05) -> bool:
             return True
         time.sleep(period)
     return condition()
+
+
+def wait_settled(value, quiet: float, timeout: float) -> bool:
+    """Wait until value() has stayed the same for `quiet` seconds: what was in flight has arrived."""
+    end, last, since = time.monotonic() + timeout, value(), time.monotonic()
+    while time.monotonic() < end:
+        time.sleep(quiet / 10)
+        now = value()
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return True
+    return False

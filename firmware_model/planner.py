@@ -207,7 +207,7 @@ class Planner:
             options.append((direct,))
         middle = halfway(stop.attitude, cfg.target)
         first = self._slew_to(stop.time, stop.attitude, stop.omega, middle, h_target,
-                                   stop.time + (requested - stop.time) / 2, margin)
+                              stop.time + (requested - stop.time) / 2, margin)
         if first is not None:
             second = self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
             if second is not None:

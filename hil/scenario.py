@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 from hil import quaternion
 from hil.errors import BadInputError
 from hil.icd.bus import BusChoice, parse_bus
-from hil.icd.database import message
+from hil.icd.database import message, mode_numbers
 
 MAX_CYCLES = "HIL_MAX_CYCLES"  # environment variable: the run-length limit
 DEFAULT_MAX_CYCLES = 200_000
@@ -235,7 +235,7 @@ class Bus(Section):
         return parse_bus(self.mode)
 
 
-MODES = tuple(str(name) for name in (message("AP_STATUS").get_signal_by_name("mode").choices or {}).values())
+MODES = tuple(mode_numbers())
 
 
 class PassCriteria(Section):

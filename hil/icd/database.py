@@ -33,10 +33,15 @@ def message(name: str) -> Message:
 
 
 @functools.cache
+def mode_numbers() -> dict[str, int]:
+    """The flight modes by name, as AP_STATUS.mode numbers them in the ICD's value table."""
+    choices = message(AP_STATUS).get_signal_by_name("mode").choices
+    return {str(text): int(value) for value, text in (choices or {}).items()}
+
+
 def mode_number(name: str) -> int:
-    """The AP_STATUS.mode value of a flight mode, by its name in the ICD's value table."""
-    choices = database().get_message_by_name(AP_STATUS).get_signal_by_name("mode").choices
-    return next(int(value) for value, text in (choices or {}).items() if str(text) == name)
+    """The AP_STATUS.mode value of a flight mode."""
+    return mode_numbers()[name]
 
 
 def sent_by(node: str) -> tuple[Message, ...]:

@@ -1,5 +1,9 @@
-"""A run's output directory: one run at a time (a lock a second run is refused by), and no artefact of an
-earlier run left to mix with this one's."""
+"""A command's output directory: one command at a time (a lock on the directory itself: no lock file to
+outlive it), and an earlier result kept until this one replaces it. A run writes beside the earlier
+run: its log streams to `run.partial.mcap`, its summary and plots go to a hidden staging directory, and
+only when it has its verdict are they swapped in, file by file, each by a rename. A run refused,
+crashed, interrupted or killed before then leaves the earlier result as it was (its own log, as far as
+it was recorded, stays as `run.partial.mcap`) and removes the directories it made."""
 
 from __future__ import annotations
 
@@ -7,44 +11,102 @@ import contextlib
 import errno
 import fcntl
 import os
+import shutil
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from hil.errors import BadInputError
 from hil.report import PLOTS, TIMING_PLOT
 
-LOCK = ".hil.lock"
-ARTEFACTS = ("run.mcap", "summary.json", *PLOTS, TIMING_PLOT)
+RUN_LOG = "run.mcap"
+PARTIAL_LOG = "run.partial.mcap"  # the log as it streams, and what an unfinished run leaves
+STAGING = ".hil-staging"
+ARTEFACTS = (RUN_LOG, PARTIAL_LOG, "summary.json", *PLOTS, TIMING_PLOT)
+CAMPAIGN_MARKS = ("spec.json", "cases.jsonl")  # a directory holding these is a campaign's
+RUN_MARKS = (RUN_LOG, "summary.json")
 
 
 class OutputError(BadInputError):
-    """The output directory cannot take this run."""
+    """The output directory cannot take this command's results."""
+
+
+@dataclass(frozen=True)
+class RunDirectory:
+    """Where a run writes while it flies (`staging`, `partial_log`), and where its results land."""
+
+    path: Path
+    staging: Path
+    partial_log: Path
+    artefacts: tuple[str, ...]
+
+    def commit(self) -> None:
+        """Swap this run's results in: each artefact it made replaces the earlier one (a rename: a reader
+        sees the old file or the new, and a symbolic link is replaced, never followed); an earlier run's
+        artefact this run did not make is removed, so two runs never mix."""
+        for name in self.artefacts:
+            staged, final = self.staging / name, self.path / name
+            if name == RUN_LOG and not staged.exists() and self.partial_log.exists():
+                staged = self.partial_log
+            if staged.exists():
+                os.replace(staged, final)
+            else:
+                final.unlink(missing_ok=True)
+
+
+def _missing_parents(path: Path) -> list[Path]:
+    """`path` and those of its ancestors that do not exist, innermost first."""
+    missing = []
+    while not path.exists() and not path.is_symlink() and path != path.parent:
+        missing.append(path)
+        path = path.parent
+    return missing
 
 
 @contextlib.contextmanager
-def claimed(out_dir: Path, artefacts: tuple[str, ...] = ARTEFACTS) -> Iterator[Path]:
-    """Create `out_dir` if need be, lock it for this run, and clear what an earlier run left there (the
-    bench's own `artefacts` only; a symbolic link among them is removed, never followed)."""
+def locked(out_dir: Path, marks: tuple[str, ...] = CAMPAIGN_MARKS, what: str = "a run") -> Iterator[Path]:
+    """`out_dir`, created if need be and locked for this command; refused if it is busy, not a directory,
+    or holds `marks` (another kind of result). The directories made for it are removed again if the
+    command leaves nothing in them."""
+    made = _missing_parents(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
-        raise OutputError(f"cannot write the run to {out_dir}: it is not a directory") from None
+        raise OutputError(f"cannot write {what} to {out_dir}: it is not a directory") from None
     except OSError as error:
-        raise OutputError(f"cannot write the run to {out_dir}: {error.strerror}") from None
+        raise OutputError(f"cannot write {what} to {out_dir}: {error.strerror}") from None
     try:
-        handle = os.open(out_dir / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
-    except OSError as error:
-        raise OutputError(f"cannot write the run to {out_dir}: {error.strerror}") from None
-    try:
+        handle = os.open(out_dir, os.O_RDONLY | os.O_DIRECTORY)
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as error:
+            os.close(handle)
             if error.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
-                raise OutputError(f"{out_dir}: another run is writing there now (it holds {LOCK}); "
-                                  "choose another --out") from None
+                raise OutputError(f"{out_dir}: another command is writing there now; choose another --out") from None
             raise
-        for name in artefacts:
-            (out_dir / name).unlink(missing_ok=True)
-        yield out_dir
+        try:
+            held = [name for name in marks if (out_dir / name).exists()]
+            if held:
+                raise OutputError(f"{out_dir} holds another kind of result ({', '.join(held)}): choose another "
+                                  "--out for " + what)
+            yield out_dir
+        finally:
+            os.close(handle)
     finally:
-        os.close(handle)
+        for folder in made:
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty: the command made it and left nothing there
+
+
+@contextlib.contextmanager
+def claimed(out_dir: Path, artefacts: tuple[str, ...] = ARTEFACTS) -> Iterator[RunDirectory]:
+    """A run's directory, locked, with a fresh staging directory; `commit()` swaps the run's results in.
+    Without a commit, the directory holds what it held before, and the run's log as far as it got."""
+    with locked(out_dir) as path:
+        staging = path / STAGING
+        shutil.rmtree(staging, ignore_errors=True)  # a killed run's, from before: it never had a verdict
+        staging.mkdir()
+        try:
+            yield RunDirectory(path, staging, path / PARTIAL_LOG, artefacts)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)

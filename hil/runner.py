@@ -99,12 +99,13 @@ def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Record
 
 def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None, external: bool = False,
                  progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None,
-                 source: Path | None = None, log: str = STREAM) -> RunResult:
+                 source: Path | None = None, log: str = STREAM, log_path: Path | None = None) -> RunResult:
     """Run `s` through the bench, recording it to out_dir/run.mcap. `bus`: where the frames go (default the
     scenario's bus.mode); `external`: the flight computer is whatever answers on that bus (`hil rig`);
     `fmu`: the plant (default: built from the sources); `source`: the scenario file, attached to the log;
     `log`: stream (default), all, failures or none (see _recorder); only `stream` needs an out_dir, the
-    others write run.mcap there if they have one, and hand the log back in the result."""
+    others write run.mcap there if they have one, and hand the log back in the result; `log_path`: where
+    a streamed log goes (default out_dir/run.mcap)."""
     where = str(source or s.name)
     check_run_length(s, where)
     check_flyable(s, where)
@@ -122,8 +123,8 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         stack.callback(close_bus, recorder_bus)
         plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
         plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
-        recorder = _recorder(log, (out_dir or Path()) / "run.mcap", _metadata(s, plant_fmu, choice, epoch, plant),
-                             _attachments(s, source, plant_fmu))
+        recorder = _recorder(log, log_path or (out_dir or Path()) / "run.mcap",
+                             _metadata(s, plant_fmu, choice, epoch, plant), _attachments(s, source, plant_fmu))
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
@@ -289,9 +290,9 @@ def _percentiles(seconds: list[float]) -> list[float]:
 def run(scenario: Scenario | str | Path, out: str | Path, *, bus: BusChoice | str | None = None, plots: bool = True,
         progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None) -> RunResult:
     """The bench as a library: run a scenario (an object, a file, or a library name) into `out` (locked for
-    the run, cleared of an earlier run's artefacts) and write its report. Raises BadInputError for input the
-    bench cannot use and BenchError when it cannot finish; a run that finishes returns its result, whose
-    summary says whether it passed."""
+    the run; its results replace an earlier run's only once it has its verdict) and write its report.
+    Raises BadInputError for input the bench cannot use and BenchError when it cannot finish; a run that
+    finishes returns its result, whose summary says whether it passed."""
     from hil.icd.bus import parse_bus
     from hil.outdir import claimed
     from hil.plots import write_report
@@ -302,7 +303,9 @@ def run(scenario: Scenario | str | Path, out: str | Path, *, bus: BusChoice | st
         source = find_scenario(str(scenario))
         scenario = load_scenario(source)
     choice = parse_bus(bus) if isinstance(bus, str) else bus
-    with claimed(Path(out)) as out_dir:
-        result = run_scenario(scenario, out_dir, bus=choice, progress=progress, fmu=fmu, source=source)
-        write_report(result, scenario, out_dir, plots=plots)
+    with claimed(Path(out)) as run_dir:
+        result = run_scenario(scenario, run_dir.staging, bus=choice, progress=progress, fmu=fmu, source=source,
+                              log_path=run_dir.partial_log)
+        write_report(result, scenario, run_dir.staging, plots=plots)
+        run_dir.commit()
     return result

@@ -400,7 +400,7 @@ def validated(model: type[M], data: Mapping[str, Any], source: str) -> M:
         return model.model_validate(dict(data))
     except ValidationError as error:
         errors = typing.cast(list[dict], error.errors(include_url=False))
-        first = errors[0]
+        first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])  # a typo before what it hid
         # a short vector gives one "missing" error per absent component: say how many it must have
         components = 1 + max(e["loc"][-1] for e in errors if e["type"] == first["type"]
                              and e["loc"][:-1] == first["loc"][:-1] and isinstance(e["loc"][-1], int)) \

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil.errors import BadInputError, BenchError
+from hil.errors import BAD_INPUT, FAILED, INTERNAL_ERROR, PASSED, BadInputError, BenchError
 from hil.icd.bus import BusChoice
 from hil.outdir import claimed
 from hil.plots import write_report
@@ -30,6 +30,7 @@ class Verdict:
     wall_time_s: float
     summary: dict | None  # None when the scenario did not run
     message: str  # the failed criteria, or the error
+    bad_input: bool = False  # an error verdict for a file or field the bench cannot use
 
 
 def scenario_files(paths: list[Path]) -> list[Path]:
@@ -61,10 +62,13 @@ def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
             if started:
                 started(index, name, scenario.cycles)
             with claimed(out_dir / name) as run_dir:
-                result = run_scenario(scenario, run_dir, bus=bus, progress=progress, source=path)
-                write_report(result, scenario, run_dir)
+                result = run_scenario(scenario, run_dir.staging, bus=bus, progress=progress, source=path,
+                                      log_path=run_dir.partial_log)
+                write_report(result, scenario, run_dir.staging)
+                run_dir.commit()
         except (BadInputError, BenchError) as error:
-            verdicts.append(Verdict(name, path, ERROR, time.perf_counter() - begin, None, str(error)))
+            verdicts.append(Verdict(name, path, ERROR, time.perf_counter() - begin, None, str(error),
+                                    isinstance(error, BadInputError)))
             continue
         except Exception as error:  # a bug of the bench: its verdict is an error, and the suite goes on
             trace = out_dir / f"{name}.traceback.txt"
@@ -76,6 +80,16 @@ def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
         verdicts.append(Verdict(name, path, PASS if summary["passed"] else FAIL, time.perf_counter() - begin,
                                 summary, "; ".join(summary["failures"])))
     return verdicts
+
+
+def exit_code(verdicts: list[Verdict]) -> int:
+    """0 when every scenario passed; 1 when one failed or could not run while others flew (its error is
+    a verdict of the suite); 2 when none flew, each for bad input; 3 when none flew and the bench failed."""
+    if all(v.status == PASS for v in verdicts):
+        return PASSED
+    if any(v.summary is not None for v in verdicts):
+        return FAILED
+    return BAD_INPUT if all(v.bad_input for v in verdicts) else INTERNAL_ERROR
 
 
 def junit_xml(verdicts: list[Verdict], suite: str = "spacecraft-hil") -> str:

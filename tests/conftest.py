@@ -15,9 +15,10 @@ from hil.plant.build import build_fmu
 from hil.scenario import Scenario, library, load_scenario
 from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
 
-# property-based tests: 60 examples each in CI; `--hypothesis-profile=campaign` for the runs made by hand
-settings.register_profile("ci", max_examples=60)
-settings.register_profile("campaign", max_examples=2000)
+# property-based tests: 60 examples each in CI; `--hypothesis-profile=campaign` for the runs made by hand. No
+# deadline: an example's wall-clock time is the machine's load, not a property (a loaded machine failed one)
+settings.register_profile("ci", max_examples=60, deadline=None)
+settings.register_profile("campaign", max_examples=2000, deadline=None)
 settings.load_profile("ci")
 
 ROOT = Path(__file__).parents[1]

@@ -3,6 +3,7 @@
 checked here by tests of our own, one per flag; then every field of a can.Message, append, size
 rotation, python-can's logger, player and logconvert."""
 
+import json
 import os
 import signal
 import subprocess
@@ -16,6 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hil.icd.bus_server import confined_bus
+from hil.log import record
 from hil.log.reader import McapReader, read_run
 from hil.log.writer import McapWriter
 from tests.conftest import PAPER_FILE
@@ -277,3 +279,35 @@ def test_can_player_replays_our_file_onto_a_bus(tmp_path, fmu_path):
         player.wait(timeout=30)
         listener.shutdown()
     assert got == expected == 50 * 16
+
+
+KILLED_WRITER = """
+import sys, can
+from hil.log.writer import McapWriter
+writer = McapWriter(sys.argv[1])
+for k in range(int(sys.argv[2])):
+    writer(can.Message(timestamp=k * 1e-3, arbitration_id=0x7F0, is_extended_id=False, data=k.to_bytes(4, "little")))
+print("written", flush=True)
+sys.stdin.read()
+"""
+
+
+@pytest.mark.parametrize("frames", [1, 700, 5000])
+def test_a_writer_killed_loses_at_most_the_chunk_it_was_filling(tmp_path, frames):
+    """The writer's guarantee, by construction: killed with SIGKILL after handing it `frames` frames, its
+    file holds the first of them in order, whole, and what is lost fits in the one chunk being filled."""
+    from hil.log.writer import CHUNK_BYTES
+
+    path = tmp_path / "killed.mcap"
+    child = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(path), str(frames)], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "written"
+    child.kill()
+    child.wait()
+    kept = [int.from_bytes(m.data, "little") for m in McapReader(path)]
+    assert kept == list(range(len(kept)))  # a prefix, in order, nothing made up
+    one = can.Message(timestamp=(frames - 1) * 1e-3, arbitration_id=0x7F0, is_extended_id=False,
+                      data=(frames - 1).to_bytes(4, "little"))
+    record_bytes = len(json.dumps(record.record(record.Values(*record.values(one))))) + 31  # MCAP message header
+    assert (frames - len(kept)) * record_bytes <= CHUNK_BYTES
+    assert frames < 5000 or kept  # past a few chunks, some of them are on the disk

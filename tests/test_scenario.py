@@ -36,6 +36,8 @@ def with_(**tables) -> dict:
     (with_(duration=1e308), "duration must be <= 1e+07"),
     (with_(colour=3), "unknown key colour (expected one of: autopilot, bus, criteria"),
     (with_(spacecraft={"bogus": 1}), "unknown key spacecraft.bogus (expected one of: I0, IA)"),
+    ({"name": "probe", "duration": 10.0, "manoeuvre": {"t_finale": 100.0}},
+     "unknown key manoeuvre.t_finale"),  # the typo named, not only the key it left missing
     ({"name": "probe", "duration": 10.0}, "missing field manoeuvre"),
     (with_(spacecraft={"I0": [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]}),
      "spacecraft.I0 must be positive definite"),

@@ -1,13 +1,19 @@
 """Where a campaign's cases run: a Dask LocalCluster of worker processes (one thread each: a case is one
 lock-step loop, and the GIL would serialise threads) sized to this machine, or any running Dask cluster
 by its scheduler's address (`dask scheduler` and `dask worker`, dask-jobqueue, Kubernetes). A worker
-needs the installed package; the FMU and the campaign are shipped to it."""
+needs the installed package; the FMU and the campaign are shipped to it. Local workers start with SIGINT
+ignored, so a terminal's Ctrl-C reaches the campaign alone, which stops them."""
 
 from __future__ import annotations
 
+import ast
 import contextlib
+import inspect
 import logging
 import os
+import signal
+import sys
+import threading
 from collections.abc import Iterator
 
 from hil.errors import BadInputError, BenchError
@@ -24,7 +30,7 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
     from distributed import Client, LocalCluster
 
     if not logging.getLogger("hil").isEnabledFor(logging.INFO):  # Dask's own news, unless `hil -v`
-        logging.getLogger("distributed").setLevel(logging.WARNING)
+        logging.getLogger("distributed").setLevel(logging.ERROR)
     if scheduler is not None:
         if workers is not None:
             raise BadInputError("--workers sizes a local cluster; with --scheduler the cluster has its own workers")
@@ -38,12 +44,60 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
                     connected.wait_for_workers(1, timeout=30)
             yield connected
         return
+    check_main_guard()
     count = workers or len(os.sched_getaffinity(0))
     dask.config.set(LOCAL_WORKER_CONFIG)  # read by the LocalCluster's workers as they start
-    try:
-        cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
-    except OSError as error:
-        raise BenchError(f"cannot start a local Dask cluster: {error}") from None
+    with _sigint_ignored_by_children():
+        try:
+            cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR)
+        except OSError as error:
+            raise BenchError(f"cannot start a local Dask cluster: {error}") from None
     with cluster, Client(cluster) as connected:
         yield connected
+
+
+@contextlib.contextmanager
+def _sigint_ignored_by_children() -> Iterator[None]:
+    """SIGINT ignored while the workers start: a process started with it ignored keeps it ignored (Python
+    installs its KeyboardInterrupt handler only over the default), and the parent's own handler returns."""
+    if threading.current_thread() is not threading.main_thread():  # only the main thread sets handlers
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
+
+
+def _guarded(tree: ast.Module, line: int) -> bool:
+    """Whether `line` of a module lies in a top-level `if __name__ == "__main__":` block."""
+    for node in tree.body:
+        if node.lineno <= line <= (node.end_lineno or node.lineno):
+            test = node.test if isinstance(node, ast.If) else None
+            return isinstance(test, ast.Compare) and {ast.unparse(test.left), ast.unparse(test.comparators[0])} \
+                == {"__name__", "'__main__'"}
+    return False
+
+
+def check_main_guard() -> None:
+    """Local workers are spawned processes that import the script being run, as `__mp_main__`: a campaign
+    started from a script's top level, outside `if __name__ == "__main__":`, would start again in each of
+    them. Refuse that at once, naming the line, before any process starts."""
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    frame = inspect.currentframe()
+    while frame is not None and not (frame.f_globals is getattr(main, "__dict__", None)
+                                     and frame.f_code.co_name == "<module>"):
+        frame = frame.f_back
+    if frame is None or not path:
+        return  # not called from a script's top level (an interactive session, a notebook, a function)
+    line = frame.f_lineno
+    try:
+        tree = ast.parse(open(path, encoding="utf-8").read())
+    except (OSError, SyntaxError, UnicodeDecodeError):
+        return
+    if not _guarded(tree, line):
+        raise BadInputError(f"{path}:{line}: a campaign on a local cluster starts worker processes that import "
+                            "this script again; call it under `if __name__ == \"__main__\":`")

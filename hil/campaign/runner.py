@@ -5,6 +5,7 @@ on. `rerun_case` flies one case alone with its full log and plots, and says whet
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
@@ -16,13 +17,14 @@ from typing import Any
 
 from hil.campaign.cases import case
 from hil.campaign.cluster import client
-from hil.campaign.plots import DISPERSIONS, HISTOGRAMS, write_campaign_plots
-from hil.campaign.results import JOURNAL, TABLE, Results, read_journal
+from hil.campaign.plots import write_campaign_plots
+from hil.campaign.results import JOURNAL, Results, read_journal
 from hil.campaign.spec import Campaign, load_campaign
 from hil.campaign.verdict import campaign_summary
 from hil.campaign.worker import ERROR, TIMING, Outcome, Plan, case_row, flown_row, run_case
 from hil.errors import BadInputError
-from hil.outdir import OutputError, claimed
+from hil.icd.bus import parse_bus
+from hil.outdir import RUN_MARKS, OutputError, locked
 from hil.plant.build import build_fmu
 from hil.report import write_atomically
 from hil.runner import RunResult, run
@@ -31,7 +33,6 @@ from hil.scenario import parse_scenario, validated
 SPEC = "spec.json"  # the campaign and its base scenario as validated: what --resume and rerun work from
 SUMMARY = "campaign.json"
 CASES = "cases"  # the retained logs: cases/<case>/run.mcap
-ARTEFACTS = (TABLE, SUMMARY, HISTOGRAMS, DISPERSIONS)  # rebuilt from the journal every time
 Progress = Callable[[int, int, int], None]  # cases finished, cases in all, finished without a pass
 
 
@@ -48,27 +49,34 @@ def run_campaign(path: str | Path, out: str | Path, *, workers: int | None = Non
     """Run the campaign file at `path` into `out`. `workers`: the size of the local cluster (default: a
     worker per core); `scheduler`: a running cluster's address instead; `resume`: run only the cases `out`
     does not hold yet; `bus`: a bus mode for every case (default the base scenario's); `announce` is told
-    where the Dask dashboard is."""
+    where the Dask dashboard is. Everything is checked (the file, the bus, the directory, the cluster)
+    before anything is written: a refused campaign leaves `out` as it was."""
     campaign, base, _ = load_campaign(path)
+    if bus is not None:
+        parse_bus(bus)
     plan = Plan(campaign, base, bus)
-    with claimed(Path(out), ARTEFACTS) as out_dir:
-        _take(out_dir, _spec(plan), resume)
-        results = Results(out_dir, resume)
-        todo = [k for k in range(campaign.runs) if k not in results.done]
-        started = time.perf_counter()
-        try:
-            if todo:
-                plant = Path(fmu or build_fmu()).read_bytes()
-                with client(workers, scheduler) as dask:
+    with locked(Path(out), RUN_MARKS, "a campaign") as out_dir:
+        spec = _spec(plan)
+        _check_resume(out_dir, spec, resume)
+        held = {k for k, _ in read_journal(out_dir / JOURNAL)} if resume else set()
+        todo = [k for k in range(campaign.runs) if k not in held]
+        with contextlib.ExitStack() as stack:
+            dask = stack.enter_context(client(workers, scheduler)) if todo else None
+            plant = Path(fmu or build_fmu()).read_bytes() if todo else b""
+            write_atomically(out_dir / SPEC, (json.dumps(spec, indent=2) + "\n").encode())
+            results = Results(out_dir, resume)
+            started = time.perf_counter()
+            try:
+                if dask is not None:
                     if announce:
                         announce(dask.dashboard_link)
                     _fly(dask, plan, todo, plant, results, out_dir, progress)
-        finally:
-            results.close()
-            wall = time.perf_counter() - started
-            summary = campaign_summary(campaign, results.rows, wall)
-            summary["cases_per_hour"] = len(todo) / wall * 3600 if todo and wall > 0 else None
-            write_atomically(out_dir / SUMMARY, (json.dumps(summary, indent=2) + "\n").encode())
+            finally:
+                results.close()
+                wall = time.perf_counter() - started
+                summary = campaign_summary(campaign, results.rows, wall)
+                summary["cases_per_hour"] = len(todo) / wall * 3600 if todo and wall > 0 else None
+                write_atomically(out_dir / SUMMARY, (json.dumps(summary, indent=2) + "\n").encode())
         write_campaign_plots(campaign, base, results.rows, out_dir)
     return CampaignResult(summary, results.rows, out_dir)
 
@@ -78,19 +86,21 @@ def _spec(plan: Plan) -> dict[str, Any]:
             "bus": plan.bus}
 
 
-def _take(out_dir: Path, spec: dict[str, Any], resume: bool) -> None:
-    """Refuse to mix two campaigns, or to start afresh over finished cases; write the campaign's spec."""
+def _check_resume(out_dir: Path, spec: dict[str, Any], resume: bool) -> None:
+    """Refuse to mix two campaigns, or to start afresh over finished cases."""
     held = read_journal(out_dir / JOURNAL)
     if held and not resume:
         raise OutputError(f"{out_dir} holds {len(held)} finished cases of a campaign: --resume completes it, "
                           "another --out starts afresh")
     if held and (out_dir / SPEC).is_file():
-        earlier = json.loads((out_dir / SPEC).read_text())
-        changed = [key for key in spec if earlier.get(key) != spec[key]]
+        try:
+            earlier = json.loads((out_dir / SPEC).read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+            raise OutputError(f"{out_dir / SPEC}: cannot be read ({error}); another --out starts afresh") from None
+        changed = [key for key in spec if not isinstance(earlier, dict) or earlier.get(key) != spec[key]]
         if changed:
             raise OutputError(f"{out_dir} holds another campaign (its {', '.join(changed)} differ): --resume "
                               "completes a campaign with the same file, another --out starts this one")
-    write_atomically(out_dir / SPEC, (json.dumps(spec, indent=2) + "\n").encode())
 
 
 def _fly(dask: Any, plan: Plan, todo: list[int], fmu: bytes, results: Results, out_dir: Path,

@@ -29,6 +29,11 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+def runs_needed(rate: float) -> int:
+    """The fewest runs whose Wilson lower bound, every case passing, reaches `rate` < 1 (n / (n + z^2))."""
+    return math.ceil(rate * Z95 * Z95 / (1.0 - rate) - 1e-9)
+
+
 def finite(rows: list[dict[str, Any]], key: str) -> np.ndarray:
     values = [row.get(key) for row in rows if row.get("status") != ERROR]
     numbers = np.array([v for v in values if isinstance(v, int | float) and not isinstance(v, bool)], dtype=float)

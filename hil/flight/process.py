@@ -15,19 +15,25 @@ import time
 from hil import child_process
 from hil.flight.config import autopilot_config
 from hil.flight.hosts import READY
-from hil.flight.node import AutopilotNode, NodeSummary
+from hil.flight.node import AutopilotNode
 from hil.icd.bus import close_bus, open_bus
 from hil.scenario import Scenario, parse_scenario
 
 
 def serve_autopilot(scenario: Scenario, bus_config: dict, sync_time: bool = False, frame_seconds: float = 0.0,
-                    control: bool = False) -> NodeSummary:
+                    control: bool = False) -> int | None:
     """Serve on the bus until SIGTERM or SIGINT (or, with `control`, until stdin says how many frames to
-    wait for); print READY first and the node's summary as JSON last."""
+    wait for); print READY first and the node's summary as JSON last. Returns the signal that stopped it."""
     bus = open_bus(bus_config)
     node = AutopilotNode(bus, autopilot_config(scenario), sync_time, frame_seconds)
+    stopped_by: list[int] = []
+
+    def stop(signum: int, frame: object) -> None:
+        stopped_by.append(signum)
+        node.stop()
+
     for signum in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(signum, lambda *_: node.stop())
+        signal.signal(signum, stop)
     if control:
         threading.Thread(target=_await_finish, args=(node,), daemon=True).start()
     print(READY, flush=True)
@@ -45,7 +51,7 @@ def serve_autopilot(scenario: Scenario, bus_config: dict, sync_time: bool = Fals
         print(json.dumps(dataclasses.asdict(summary)), flush=True)
     except BrokenPipeError:  # nobody is left to read it
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    return summary
+    return stopped_by[0] if stopped_by else None
 
 
 def _await_finish(node: AutopilotNode, timeout: float = 10.0) -> None:

@@ -21,6 +21,7 @@ from pathlib import Path
 import can.cli
 
 from hil import errors
+from hil.cli.progress import progress_display
 from hil.icd.bus import BusChoice, choice_from_options, parse_bus, python_can_default
 
 log = logging.getLogger("hil")
@@ -77,19 +78,11 @@ def _bus(args: argparse.Namespace, fallback: bool) -> BusChoice | None:
     return choice
 
 
-def _progress():
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                    console=Console(stderr=True), transient=True)
-
-
-def _shown(value: object) -> str:
+def _shown(value: object, digits: int = 6) -> str:
     if isinstance(value, float):
-        return f"{value:.6g}"
+        return f"{value:.{digits}g}"
     if isinstance(value, list):
-        return "[" + ", ".join(_shown(v) for v in value) + "]"
+        return "[" + ", ".join(_shown(v, digits) for v in value) + "]"
     return str(value)
 
 
@@ -146,14 +139,17 @@ def _run(args: argparse.Namespace) -> int:
         scenario, path = _scenario(args)
         out = Path(args.out or Path("runs") / scenario.name)
         args.error_dir = out
-        with claimed(out):
-            with _progress() as bar:
+        with claimed(out) as run_dir:
+            args.left = lambda: _run_left(run_dir)
+            with progress_display() as bar:
                 task = bar.add_task(scenario.name, total=scenario.cycles)
-                result = run_scenario(scenario, out, bus=_bus(args, fallback=args.external), external=args.external,
-                                      source=path, progress=lambda k, n: bar.update(task, completed=k))
-            write_report(result, scenario, out, plotter=plotter)
+                result = run_scenario(scenario, run_dir.staging, bus=_bus(args, fallback=args.external),
+                                      external=args.external, source=path, log_path=run_dir.partial_log,
+                                      progress=lambda k, n: bar.update(task, completed=k))
+            write_report(result, scenario, run_dir.staging, plotter=plotter)
             _print_run(result, scenario.name)  # while the plots are drawn
             plotter.finish()
+            run_dir.commit()
     finally:
         plotter.close()
     print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
@@ -183,12 +179,12 @@ def _suite(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from hil.report import write_atomically
-    from hil.suite import ERROR, FAIL, PASS, junit_xml, run_suite, scenario_files
+    from hil.suite import PASS, exit_code, junit_xml, run_suite, scenario_files
 
     files = scenario_files([Path(p) for p in args.paths])
     out = Path(args.out)
     args.error_dir = out
-    with _progress() as bar:
+    with progress_display() as bar:
         suite = bar.add_task("suite", total=len(files))
         run = bar.add_task("", total=1)
 
@@ -216,8 +212,7 @@ def _suite(args: argparse.Namespace) -> int:
         write_atomically(Path(args.junit), junit_xml(verdicts).encode())
         print(f"wrote {args.junit}")
     print(f"runs in {out}")
-    statuses = {v.status for v in verdicts}
-    return errors.BAD_INPUT if ERROR in statuses else errors.FAILED if FAIL in statuses else errors.PASSED
+    return exit_code(verdicts)
 
 
 def _campaign(args: argparse.Namespace) -> int:
@@ -233,7 +228,8 @@ def _campaign(args: argparse.Namespace) -> int:
     campaign, _, _ = load_campaign(args.target[0])
     out = Path(args.out or Path("runs") / campaign.name)
     args.error_dir = out
-    with _progress() as bar:
+    args.left = lambda: _campaign_left(out, args.target[0])
+    with progress_display() as bar:
         task = bar.add_task(campaign.name, total=campaign.runs)
 
         def progress(done: int, total: int, bad: int) -> None:
@@ -247,6 +243,16 @@ def _campaign(args: argparse.Namespace) -> int:
     return errors.PASSED if result.summary["passed"] else errors.FAILED
 
 
+def _campaign_left(out: Path, target: str) -> str:
+    from hil.campaign.results import JOURNAL, read_journal
+
+    finished = len(read_journal(out / JOURNAL))
+    if not finished:
+        return "no case had finished"
+    return (f"the {finished} finished cases are in {out / JOURNAL}; `hil campaign {target} --out {out} --resume` "
+            "flies the rest")
+
+
 def _print_campaign(summary: dict) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -257,15 +263,15 @@ def _print_campaign(summary: dict) -> None:
                         f"{summary['passed_cases']} passed, {summary['failed_cases']} failed, "
                         f"{summary['error_cases']} errors of {summary['finished']}; success rate "
                         f"{_shown(rate)} (95 % {low:.4f} to {high:.4f})")
-    table.add_column("quantity")
+    table.add_column("quantity", overflow="fold")  # the label wraps, so that no number is ever cut short
     for column in ("p50", "p90", "p99", "max", "missing"):
-        table.add_column(column, justify="right")
+        table.add_column(column, justify="right", no_wrap=True)
     labels = {"terminal_attitude_error_rad": "attitude error (rad)", "terminal_rate_error_rad_s": "rate error (rad/s)",
               "max_wheel_torque_nm": "peak torque (N m)", "max_wheel_speed_rad_s": "peak wheel speed (rad/s)",
               "arrival_time_s": "arrival time (s)"}
     for key, spread in summary["percentiles"].items():
-        table.add_row(labels.get(key, key), *(_shown(spread[c]) if spread[c] is not None else "-"
-                             for c in ("p50", "p90", "p99", "max", "missing")))
+        table.add_row(labels.get(key, key), *(_shown(spread[c], 4) if spread[c] is not None else "-"
+                                              for c in ("p50", "p90", "p99", "max", "missing")))
     Console().print(table)
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
@@ -282,7 +288,7 @@ def _rerun(args: argparse.Namespace) -> int:
     directory, k = Path(args.target[1]), int(args.target[2])
     out = Path(args.out or directory / "rerun" / f"{k:05d}")
     args.error_dir = out
-    with _progress() as bar:
+    with progress_display() as bar:
         task = bar.add_task(f"case {k}", total=None)
         result, differences = rerun_case(directory, k, out,
                                          progress=lambda done, n: bar.update(task, completed=done, total=n))
@@ -301,7 +307,11 @@ def _autopilot(args: argparse.Namespace) -> int:
     choice = _bus(args, fallback=True)
     assert choice is not None
     with bus_config(choice) as config:
-        serve_autopilot(load_scenario(find_scenario(args.scenario)), config)
+        stopped_by = serve_autopilot(load_scenario(find_scenario(args.scenario)), config)
+    if stopped_by == signal.SIGINT:
+        return _stopped(args, "interrupted", errors.INTERRUPTED)
+    if stopped_by == signal.SIGTERM:
+        return _stopped(args, "terminated", errors.TERMINATED)
     return errors.PASSED
 
 
@@ -344,7 +354,7 @@ def _replay(args: argparse.Namespace) -> int:
     with bus_config(choice) as config:
         bus = open_bus(config)
         try:
-            with _progress() as bar:
+            with progress_display() as bar:
                 task = bar.add_task("replaying", total=len(frames))
                 sent = play(frames, bus, speed, progress=lambda n: bar.update(task, completed=n))
         finally:
@@ -479,6 +489,19 @@ def _internal_error(args: argparse.Namespace | None, error: BaseException) -> in
     return errors.INTERNAL_ERROR
 
 
+def _stopped(args: argparse.Namespace | None, how: str, code: int) -> int:
+    """One line for a command stopped by a signal: what it leaves, where the command says (`args.left`)."""
+    left = getattr(args, "left", None)
+    print(f"hil: {how}" + (f"; {left()}" if left else ""), file=sys.stderr)
+    return code
+
+
+def _run_left(run_dir) -> str:
+    log = run_dir.partial_log
+    recorded = f"what was recorded is in {log}" if log.exists() else "nothing was recorded"
+    return f"{recorded}; an earlier run's results in {run_dir.path} are as they were"
+
+
 def command() -> int:
     """The `hil` command as a process: main(), then the process ends with its objects frozen, so that the
     interpreter's shutdown collections do not walk all of them (0.09 s after a run)."""
@@ -508,11 +531,9 @@ def _main(argv: list[str] | None) -> int:
         print(f"hil: {error}", file=sys.stderr)
         return errors.BAD_INPUT
     except KeyboardInterrupt:
-        print("hil: interrupted; what was recorded is in the log", file=sys.stderr)
-        return errors.INTERRUPTED
+        return _stopped(args, "interrupted", errors.INTERRUPTED)
     except Terminated:
-        print("hil: terminated; what was recorded is in the log", file=sys.stderr)
-        return errors.TERMINATED
+        return _stopped(args, "terminated", errors.TERMINATED)
     except OSError as error:
         if error.filename is None:
             return _internal_error(args, error)

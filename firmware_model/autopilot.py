@@ -16,7 +16,7 @@ from firmware_model.config import AutopilotConfig, Guidance
 from firmware_model.detumble import braking_torque
 from firmware_model.estimator import AttitudeEstimator, Estimate, Measurement
 from firmware_model.linearization import to_physical, to_transformed, u_to_torque
-from firmware_model.planner import TORQUE_MARGIN, Flight, Leg, Plan, Planner
+from firmware_model.planner import TORQUE_MARGIN, Flight, Leg, Plan, Planner, StorageExceededError
 from firmware_model.regulator import correction, regulator_gain
 from firmware_model.terminal import GuidanceRefusedError, SampledTerminalPlan, discrete_terminal_input
 
@@ -59,6 +59,7 @@ ZERO = np.zeros(3)
 ZERO.flags.writeable = False  # shared: nothing may write into it
 LEARNED_MARGIN = 0.8  # each re-plan after a saturation asks this much less of the wheels than the last
 LOWEST_MARGIN = 0.3
+STORAGE_CHANGE = 1e-3  # a storage refusal is tried again once an external torque changed |h| by this fraction
 
 
 class Autopilot:
@@ -80,6 +81,7 @@ class Autopilot:
         self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
         self._hold = regulator_gain(config.period, config.hold_bandwidth)
         self._kept: tuple[Plan, SampledTerminalPlan] | None = None  # the plan being re-solved, and as it was kept
+        self._unstorable: np.ndarray | None = None  # the momentum a storage refusal was for: no retry while it holds
 
     @property
     def _momentum(self) -> np.ndarray:
@@ -123,17 +125,21 @@ class Autopilot:
             return False
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         self.h_inertial = inertial_momentum(gamma, e.omega, e.Omega, cfg.I0, cfg.wheels.IA * np.ones(3))  # Eq. 13
-        requested = self.t_final
+        if self._unstorable is not None and np.linalg.norm(self.h_inertial - self._unstorable) <= \
+                STORAGE_CHANGE * np.linalg.norm(self._unstorable):
+            return False  # the momentum is what the wheels could not store: planning again would be refused again
+        requested, extended = self.t_final, ""
         if requested - e.time < 2 * cfg.period:
             requested = e.time + max(10.0, 2 * cfg.period)
-            self._note(e.time, f"target time extended to {requested:.2f} s: no time left after re-acquisition")
+            extended = f" (target time extended to {requested:.2f} s: no time left after re-acquisition)"
         flight = self._planned(e, requested)
         if flight is None:
             return False
         h = np.round(self.h_inertial, 5)
         first = "braking the tumble, then " if flight.detumble else ""
         self._transition(Mode.DETUMBLE if flight.detumble else Mode.SLEW, e.time,
-                         f"h^I = {h.tolist()} N m s measured; {first}slewing to arrive at {self.t_final:.2f} s")
+                         f"h^I = {h.tolist()} N m s measured; {first}slewing to arrive at {self.t_final:.2f} s"
+                         + extended)
         return True
 
     def _planned(self, e: Estimate, requested: float, smooth: bool = False, detumble: bool = True) -> Flight | None:
@@ -145,7 +151,10 @@ class Autopilot:
         except GuidanceRefusedError as refusal:
             self._enter_safe(e.time, f"guidance refused: {refusal}")
             self._next_attempt = e.time + self.config.retry_period  # planning is costly: not every sample
+            if isinstance(refusal, StorageExceededError):
+                self._unstorable = refusal.momentum
             return None
+        self._unstorable = None
         self.legs = flight.legs
         if flight.arrival > requested + 1e-6:
             self._note(e.time, f"arrival moved from {requested:.2f} s to {flight.arrival:.2f} s: {flight.why}")

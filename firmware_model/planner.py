@@ -68,6 +68,14 @@ class Flight:
         return self.legs[-1].end
 
 
+class StorageExceededError(GuidanceRefusedError):
+    """The momentum is beyond the wheels' storage: no plan will fit until an external torque changes it."""
+
+    def __init__(self, message: str, momentum: np.ndarray) -> None:
+        super().__init__(message)
+        self.momentum = momentum.copy()
+
+
 class Planner:
     def __init__(self, config: AutopilotConfig) -> None:
         self.config = config
@@ -82,11 +90,11 @@ class Planner:
         Omega = h_target / w.IA
         i = int(np.argmax(np.abs(Omega)))
         if abs(Omega[i]) > SPEED_MARGIN * w.Omega_max:
-            raise GuidanceRefusedError(
-                f"the momentum |h| = {np.linalg.norm(h_target):.4g} N m s exceeds what the wheels can store: at rest "
-                f"at the target wheel {i + 1} would turn at {abs(Omega[i]):.0f} rad/s, beyond "
-                f"{SPEED_MARGIN:g} x Omega_max = {SPEED_MARGIN * w.Omega_max:.0f} rad/s "
-                f"({SPEED_MARGIN * w.Omega_max * w.IA:.4g} N m s per wheel)")
+            raise StorageExceededError(
+                f"the momentum |h| = {np.linalg.norm(h_target):.6g} N m s exceeds what the wheels can store: at rest "
+                f"at the target wheel {i + 1} would turn at {abs(Omega[i]):.6g} rad/s, beyond "
+                f"{SPEED_MARGIN:g} x Omega_max = {SPEED_MARGIN * w.Omega_max:.6g} rad/s "
+                f"({SPEED_MARGIN * w.Omega_max * w.IA:.6g} N m s per wheel)", h_target)
 
     def excess(self, plan: Plan, h: np.ndarray, margin: float = TORQUE_MARGIN) -> float:
         """How much more the plan asks than the wheels give, at its worst point: the largest of each wheel's

@@ -20,8 +20,13 @@ def _last(log: RunLog, name: str, signal: str) -> int | None:
     return int(signals(definition, bytes(frame.data))[signal])
 
 
+FRAME_TIMES = "frame timestamps"  # a log another writer made (can.Logger, logconvert): its frames' own times
+
+
 def describe(log: RunLog) -> dict[str, Any]:
-    time_base = log.metadata.get("time_base", "wall")  # logs before simulated time were all on the wall clock
+    # a bench log says its time base (those from before simulated time were all on the wall clock); in a log
+    # of another writer, publish times are when it wrote (a conversion takes a second for hours of frames)
+    time_base = log.metadata.get("time_base") or ("wall" if "scenario" in log.metadata else FRAME_TIMES)
     bitrate = int(log.metadata.get("bitrate", DEFAULT_BITRATE))
     simulated = log.span(log.log_times) if time_base == "simulated" else None
     period = float(log.metadata.get("period_s", "0") or 0)
@@ -32,7 +37,7 @@ def describe(log: RunLog) -> dict[str, Any]:
         "problem": log.problem or None,
         "time_base": time_base,
         "simulated_duration_s": simulated,
-        "wall_duration_s": log.span(log.publish_times),
+        "wall_duration_s": log.span(log.log_times if time_base == FRAME_TIMES else log.publish_times),
         "frames": log.frame_count,
         "frames_by_sender": dict(sorted(log.senders.items())),
         "frames_rejected_by_the_autopilot": _last(log, AP_STATUS, "ap_rejected"),
@@ -54,7 +59,8 @@ def render(facts: dict[str, Any]) -> None:
 
     console = Console()
     durations = (f"{facts['simulated_duration_s']:.3f} s simulated in " if facts["simulated_duration_s"] is not None
-                 else "") + f"{facts['wall_duration_s']:.3f} s of wall clock"
+                 else "") + f"{facts['wall_duration_s']:.3f} s of " + \
+        ("frame timestamps" if facts["time_base"] == FRAME_TIMES else "wall clock")
     topics = Table(title=f"{facts['file']}: {durations}, {'complete' if facts['complete'] else 'cut short'}")
     topics.add_column("topic")
     topics.add_column("messages", justify="right")

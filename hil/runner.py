@@ -215,8 +215,8 @@ def _events(rig: RigReport, node: NodeSummary, schedule: Schedule, s: Scenario) 
             events.append((float(stamp.removeprefix("t=")), "autopilot", rest))
         except ValueError:
             events.append((0.0, "autopilot", text))
-    if schedule.crashed:
-        events.append((s.faults.autopilot_crash_at or 0.0, "bench", "the scenario crashed the flight computer"))
+    if schedule.crashed_at is not None:
+        events.append((schedule.crashed_at, "bench", "the scenario crashed the flight computer"))
     if schedule.died_at is not None:
         events.append((schedule.died_at, "bench", f"the flight computer died: {node.died or 'it stopped answering'}"))
     return sorted(events, key=lambda e: e[0])
@@ -263,7 +263,8 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
         "rejected_by_reason": dict(node.rejected_by_reason),
         "watchdog_trips": report.watchdog_trips,
         "sensor_saturated_cycles": report.sensor_saturated_cycles,
-        "autopilot_died": died,
+        "autopilot_died": died,  # unplanned: a scenario's injected crash is autopilot_crashed_at_s
+        "autopilot_crashed_at_s": schedule.crashed_at,
         "bus_load_percent": bus_load_percent(sent, max(sim_time, s.period), s.bus.bitrate),
         "sim_time_s": sim_time,
         "wall_time_s": wall,

@@ -252,6 +252,32 @@ class PassCriteria(Section):
 
 
 NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
+FIELD_UNITS = {  # the unit of every number a scenario holds, by dotted field (a vector's: each component's)
+    "duration": "s", "stop_after_hold_s": "s",
+    "manoeuvre.t_final": "s", "manoeuvre.target_axis": "1", "manoeuvre.target_angle_deg": "deg",
+    "spacecraft.I0": "kg m2", "spacecraft.IA": "kg m2",
+    "motor.k_m": "N m/A", "motor.R": "ohm", "motor.i_max": "A", "motor.V_bus": "V", "motor.Omega_max": "rad/s",
+    "motor.friction_coulomb": "N m", "motor.friction_viscous": "N m s/rad", "motor.friction_speed": "rad/s",
+    "initial.quaternion": "1", "initial.axis": "1", "initial.angle_deg": "deg", "initial.omega": "rad/s",
+    "initial.Omega": "rad/s",
+    "autopilot.rate_hz": "Hz", "autopilot.min_gamma0": "1", "autopilot.I0": "kg m2", "autopilot.inertia_scale": "1",
+    "sensors.seed": "1", "sensors.gyro_noise_density": "rad/s/sqrt(Hz)", "sensors.gyro_bias": "rad/s",
+    "sensors.gyro_bias_random_walk": "rad/s/sqrt(s)", "sensors.gyro_quantum": "rad/s",
+    "sensors.tach_resolution": "rad/s", "sensors.st_noise": "arcsec", "sensors.st_rate": "Hz",
+    "disturbance.torque": "N m",
+    "faults.frame_loss": "1", "faults.corrupt_every": "cycles", "faults.autopilot_crash_at": "s",
+    "faults.command_delay_cycles": "cycles", "faults.driver_current": "1",
+    "bus.bitrate": "bit/s", "bus.command_timeout": "s", "bus.watchdog_cycles": "cycles",
+    "criteria.terminal_attitude_error_rad": "rad", "criteria.terminal_rate_error_rad_s": "rad/s",
+    "criteria.max_wheel_torque_nm": "N m", "criteria.max_wheel_speed_rad_s": "rad/s",
+    "criteria.max_bus_load_percent": "%", "criteria.max_replans": "count", "criteria.min_replans": "count",
+    "criteria.frames_rejected_min": "count", "criteria.watchdog_trips_min": "count",
+}
+
+
+def field_unit(column: str) -> str | None:
+    """The unit of a scenario field or of a table column made from one (`initial.omega[2]`)."""
+    return FIELD_UNITS.get(column.split("[", 1)[0])
 
 
 class Scenario(Section):

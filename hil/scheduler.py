@@ -52,7 +52,7 @@ class Schedule:
     observe: Observer  # the plant's state at each communication point and the voltages applied from it
     feed_recorder: Callable[[], object]  # hands the recorder node what the bus carried (nothing if it has a thread)
     crash_at: float | None = None  # s: the scenario's fault, the flight computer stops dead
-    crashed: bool = False
+    crashed_at: float | None = None  # s: when the scenario's crash happened
     died_at: float | None = None  # s: when the flight computer stopped otherwise
     stop_after_hold: float | None = None  # s: the run ends once the flight computer has held the target this long
 
@@ -76,11 +76,11 @@ class Schedule:
             rig.step()
             self.feed_recorder()
             if not host.alive:
-                if not self.crashed and self.died_at is None:
+                if self.crashed_at is None and self.died_at is None:
                     self.died_at = rig.sample.time
             elif self.crash_at is not None and rig.sample.time >= self.crash_at:
                 host.crash()
-                self.crashed = True
+                self.crashed_at = rig.sample.time
             if progress:
                 progress(k + 1)
             held = rig.report.holding_since

@@ -29,7 +29,8 @@ SUMMARY_UNITS = {  # every key of summary.json and the unit of its numbers (a ve
     "frames_sent": COUNT, "frames_logged": COUNT, "frames_foreign": COUNT, "frames_from_autopilot": COUNT,
     "frames_received_by_autopilot": COUNT, "frames_received_by_rig": COUNT, "frames_rejected": COUNT,
     "rejected_by_reason": COUNT, "watchdog_trips": COUNT, "sensor_saturated_cycles": COUNT,
-    "autopilot_died": TEXT, "bus_load_percent": "%", "sim_time_s": "s", "wall_time_s": "s",
+    "autopilot_died": TEXT, "autopilot_crashed_at_s": "s", "bus_load_percent": "%", "sim_time_s": "s",
+    "wall_time_s": "s",
     "real_time_factor": "1", "command_latency_ms_p50_p99_max": "ms", "cycle_jitter_ms_p50_p99_max": "ms",
     "deadline_misses": COUNT, "arrival_ratio": "1", "failures": TEXT,
 }

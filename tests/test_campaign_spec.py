@@ -3,6 +3,9 @@ the library's campaigns all load."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 
 from hil.campaign.spec import load_campaign
@@ -105,3 +108,36 @@ def test_the_library_campaigns_load_and_list(capsys):
         assert campaign.runs >= 1 and campaign.description
     assert main(["campaign", "--list"]) == 0
     assert "smoke" in capsys.readouterr().out
+
+
+UNGUARDED = """from hil.campaign.runner import run_campaign
+run_campaign("smoke", {out!r}, workers=1)
+"""
+
+
+def test_a_script_without_a_main_guard_gets_one_clear_error_before_any_worker_starts(tmp_path):
+    script = tmp_path / "campaign_script.py"
+    script.write_text(UNGUARDED.format(out=str(tmp_path / "out")))
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0
+    last = run.stderr.strip().splitlines()[-1]
+    assert f"{script}:2: a campaign on a local cluster starts worker processes" in last
+    assert 'if __name__ == "__main__":' in last and "Nanny" not in run.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("source", "guarded"), [
+    ('run()\n', False),
+    ('if __name__ == "__main__":\n    run()\n', True),
+    ("if '__main__' == __name__:\n    run()\n", True),
+    ('if __name__ == "__main__" or True:\n    run()\n', False),
+    ('def main():\n    run()\n\nmain()\n', False),
+])
+def test_the_main_guard_is_found_where_it_is(source, guarded):
+    import ast
+
+    from hil.campaign.cluster import _guarded
+
+    tree = ast.parse(source)
+    line = max(n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call) and ast.unparse(n.func) in ("run", "main"))
+    assert _guarded(tree, line) == guarded

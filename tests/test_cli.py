@@ -203,3 +203,55 @@ def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     log = read_run(log_file)  # an unfinished run's log, beside whatever an earlier run left
     assert log.complete and log.frame_count > 100
     assert log.topic_counts["/plant/state"] >= log.frame_count // 16
+
+
+@pytest.mark.parametrize(("signum", "code", "said"), [(signal.SIGINT, 130, "hil: interrupted"),
+                                                      (signal.SIGTERM, 143, "hil: terminated")])
+def test_the_autopilot_stopped_by_a_signal_exits_as_documented(signum, code, said):
+    node = subprocess.Popen([sys.executable, "-m", "hil", "autopilot", "rest_to_rest", "--bus", "virtual"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=interruptible)
+    assert node.stdout.readline().strip() == "autopilot node ready"
+    node.send_signal(signum)
+    _, err = node.communicate(timeout=30)
+    assert node.returncode == code and err.strip() == said, err
+
+
+def test_a_suite_of_only_bad_files_ran_nothing_and_exits_2(tmp_path, capsys):
+    (tmp_path / "a.toml").write_text('duration = "x"\n')
+    (tmp_path / "b.toml").write_bytes(bytes(range(256)))
+    assert main(["suite", str(tmp_path), "--out", str(tmp_path / "runs")]) == 2
+    assert "ERROR a:" in capsys.readouterr().out
+
+
+def test_the_campaign_table_keeps_every_number_whole_at_80_columns(capsys, monkeypatch):
+    from hil.cli import _print_campaign
+
+    monkeypatch.setenv("COLUMNS", "80")
+    spread = {"p50": 4.99761234e-07, "p90": 5.12345678e-07, "p99": 6.35e-07, "max": 1.23456789e-05, "missing": 0}
+    summary = {"campaign": "c", "status": "pass", "passed_cases": 20, "failed_cases": 0, "error_cases": 0,
+               "finished": 20, "success_rate": 1.0, "success_rate_95": [0.8389, 1.0], "failures": [],
+               "percentiles": {"terminal_attitude_error_rad": spread, "terminal_rate_error_rad_s": spread,
+                               "max_wheel_speed_rad_s": spread}}
+    _print_campaign(summary)
+    out = capsys.readouterr().out
+    assert max(len(line) for line in out.splitlines()) <= 80
+    for shown in ("4.998e-07", "5.123e-07", "6.35e-07", "1.235e-05"):
+        assert shown in out, out
+    assert "…" not in out
+
+
+def test_progress_off_a_terminal_is_plain_lines_for_long_work_and_quiet_for_short(monkeypatch, capsys):
+    from hil.cli import progress
+
+    clock = [0.0]
+    monkeypatch.setattr(progress.time, "monotonic", lambda: clock[0])
+    with progress.PlainProgress(sys.stderr, every_s=10.0) as bar:
+        quick = bar.add_task("quick", total=5)
+        bar.update(quick, completed=5)  # done within the interval: nothing to say
+        long = bar.add_task("campaign", total=100)
+        for done in range(1, 101):
+            clock[0] += 0.5
+            bar.update(long, completed=done)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "campaign: 20 of 100 (20 %), 10 s" and lines[-1] == "campaign: 100 of 100 (100 %), 50 s"
+    assert len(lines) == 5 and not any(line.startswith("quick") for line in lines)

@@ -306,3 +306,65 @@ def test_fuzz_flyable_scenarios_fly_to_a_verdict(fmu_path, tmp_path, monkeypatch
     else:
         assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] in ("pass", "fail")
         assert read_run(tmp_path / "run" / "run.mcap").complete
+
+
+CAMPAIGN_KEYS = ["name", "description", "base", "runs", "seed", "retain", "duration_margin_s", "colour"]
+DISPERSED = ["motor.k_m", "initial.omega", "initial.quaternion", "spacecraft.I0", "autopilot.I0",
+             "sensors.gyro_noise_density", "faults.command_delay_cycles", "motor", "nosuch.field"]
+KIND_VALUES = {
+    "uniform": values, "choice": values,
+    "normal": st.fixed_dictionaries({"sigma": values}, optional={"mean": values, "truncate": values}),
+    "direction": st.fixed_dictionaries({"magnitude": st.fixed_dictionaries(
+        {"uniform": values}, optional={"of": st.sampled_from(["rad/s", "wheel_storage", "x"])})}),
+    "rotation": st.fixed_dictionaries({}, optional={"cone_deg": values}),
+    "inertia": st.fixed_dictionaries({"moments_percent": values}, optional={"axes_deg": values}),
+}
+
+
+def toml_inline(value) -> str:
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {toml_inline(v)}" for k, v in value.items()) + " }"
+    return toml_value(value)
+
+
+@st.composite
+def campaign_files(draw) -> str:
+    lines = ['base = "rest_to_rest"', f"runs = {toml_value(draw(st.sampled_from([4, 20, 0, 2.5, '4', 10**7])))}",
+             f"seed = {toml_value(draw(st.sampled_from([1, -1, 2**70, 'x'])))}"]
+    for _ in range(draw(st.integers(0, 3))):
+        lines.append(f"{draw(st.sampled_from(CAMPAIGN_KEYS))} = {toml_value(draw(values))}")
+    lines = list(dict.fromkeys(lines))
+    if draw(st.booleans()):
+        key = draw(st.sampled_from(["min_success_rate", "bogus"]))
+        lines += ["[criteria]", f"{key} = {toml_value(draw(st.one_of(st.floats(0, 1), values)))}"]
+    for _ in range(draw(st.integers(0, 3))):
+        lines += ["[[criteria.percentiles]]", f'key = "{draw(st.sampled_from(["terminal_attitude_error_rad", "x"]))}"',
+                  f"percentile = {toml_value(draw(st.one_of(st.floats(0, 100), values)))}",
+                  f"max = {toml_value(draw(values))}"]
+    for _ in range(draw(st.integers(0, 3))):
+        kind = draw(st.sampled_from(sorted(KIND_VALUES)))
+        lines += ["[[dispersion]]", f'field = "{draw(st.sampled_from(DISPERSED))}"',
+                  f"{kind} = {toml_inline(draw(KIND_VALUES[kind]))}"]
+    return "\n".join(lines) + "\n"
+
+
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=campaign_files())
+def test_fuzz_generated_campaign_files_are_loaded_or_refused_in_one_line(tmp_path, text):
+    """Campaign files as strict as scenario files: any file loads or is refused with one line naming it;
+    never an internal error. `hil campaign` validates the file first of all: a refused one leaves no
+    directory behind, so nothing flew."""
+    from hil.campaign.spec import load_campaign
+    from hil.scenario import ScenarioError
+
+    path = tmp_path / "fuzz.toml"
+    path.write_text(text)
+    try:
+        load_campaign(path)
+        event("loaded")
+    except ScenarioError as error:
+        event("refused")
+        assert str(path) in str(error) and "\n" not in str(error), (text, error)
+        code, _, err = hil("campaign", path, "--out", tmp_path / "out")
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, (text, err)
+        assert not (tmp_path / "out").exists()

@@ -48,3 +48,38 @@ def test_the_readme_test_command_is_the_one_ci_runs():
     readme, ci = (ROOT / "README.md").read_text(), (ROOT / ".ci" / "run").read_text()
     assert ".venv/bin/pip install -e '.[test]' && .venv/bin/python -m pytest" in readme
     assert ".venv/bin/pip install -q -e '.[test]'" in ci and ".venv/bin/python -m pytest\n" in ci
+
+
+def test_every_summary_key_and_scenario_number_has_its_unit_documented(tmp_path):
+    """A real summary, lock-step and real time, has no key without a unit; the units table in the docs
+    is the one the code has; every number a scenario holds has a unit."""
+    from hil.runner import run_scenario
+    from hil.scenario import FIELD_UNITS, load_scenario
+    from hil.score import SUMMARY_UNITS
+    from tests.conftest import LIBRARY, short
+
+    paper = load_scenario(LIBRARY["vadali_junkins_100deg"])
+    keys = set()
+    for pacing in ("lockstep", "realtime"):
+        keys |= set(run_scenario(short(paper, 0.3, bus__pacing=pacing), None, log="none").summary)
+    assert keys == set(SUMMARY_UNITS)
+    reference = (ROOT / "docs" / "scenarios.md").read_text()
+    for key, unit in SUMMARY_UNITS.items():
+        assert f"| `{key}` | {unit} |" in reference, key
+    numbers = [n for n in fields(Scenario) if n.split(".")[0] not in ("name", "description")
+               and n not in ("manoeuvre.waypoints", "autopilot.guidance", "autopilot.regulator",
+                             "autopilot.saturation_reset", "autopilot.fallback", "bus.mode", "bus.pacing",
+                             "criteria.final_mode")]
+    assert sorted(set(numbers) - set(FIELD_UNITS)) == []
+
+
+def test_results_parquet_carries_each_columns_unit():
+    from hil.campaign.results import table
+
+    rows = [{"case": 0, "seed": 3, "status": "pass", "reason": "", "terminal_attitude_error_rad": 1e-7,
+             "h_inertial[2]": 0.9, "initial.omega[1]": 0.01, "rejected_by_reason.crc": 2}]
+    schema = table(rows).schema
+    units = {name: schema.field(name).metadata[b"unit"].decode() for name in schema.names}
+    assert units == {"case": "1", "seed": "1", "status": "text", "reason": "text",
+                     "terminal_attitude_error_rad": "rad", "h_inertial[2]": "N m s", "initial.omega[1]": "rad/s",
+                     "rejected_by_reason.crc": "count"}

@@ -297,7 +297,23 @@ def test_momentum_beyond_the_wheels_storage_is_refused_at_once_with_the_numbers(
     assert command.mode.name == "SAFE" and np.all(command.voltages == 0)
     refusal = next(e for e in command.events if "guidance refused" in e)
     assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 6" in refusal
-    assert "0.95 x Omega_max = 597 rad/s" in refusal
+    assert f"0.95 x Omega_max = {0.95 * OMEGA_MAX:.6g} rad/s" in refusal  # the digits that show the difference
+
+
+def test_a_refusal_the_wheels_cannot_mend_is_said_once_and_not_planned_again():
+    """In SAFE for momentum beyond the wheels' storage, with the momentum unchanged: one refusal, one
+    transition, no note repeated once a second (past t_final too), and no planning after the first."""
+    omega = np.array([0.0, 0.0, 1.0]) * 0.97 * IA * OMEGA_MAX / PAPER_I0[2, 2]
+    autopilot = Autopilot(config(t_final=100.0))
+    plans = []
+    planned = autopilot.planner.plan
+    autopilot.planner.plan = lambda *a, **k: plans.append(a) or planned(*a, **k)
+    events = []
+    for k in range(1500):  # 150 s
+        events += autopilot.step(Measurement(k * 0.1, omega, np.zeros(3), np.array([1.0, 0, 0, 0]))).events
+    assert autopilot.mode.name == "SAFE"
+    assert len(events) == 1 and "guidance refused" in events[0], events
+    assert len(plans) == 1
 
 
 def estimate(attitude=PAPER_BETA, omega=PAPER_OMEGA, time=0.0):

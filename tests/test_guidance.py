@@ -76,7 +76,7 @@ def test_beyond_the_wheels_storage_the_refusal_is_immediate_and_says_why(paper):
     result = run_scenario(s, None, log="none")
     assert result.summary["final_mode"] == "SAFE" and result.summary["max_wheel_voltage_v"] == 0.0
     refusal = next(text for t, _, text in result.events if t == 0.0 and "guidance refused" in text)
-    assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 691 rad/s" in refusal
+    assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 691." in refusal
 
 
 def hardest_envelope_cases(draws: int = 300) -> list[int]:

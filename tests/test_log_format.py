@@ -311,3 +311,37 @@ def test_a_writer_killed_loses_at_most_the_chunk_it_was_filling(tmp_path, frames
     record_bytes = len(json.dumps(record.record(record.Values(*record.values(one))))) + 31  # MCAP message header
     assert (frames - len(kept)) * record_bytes <= CHUNK_BYTES
     assert frames < 5000 or kept  # past a few chunks, some of them are on the disk
+
+
+def test_inspect_times_a_log_of_another_writer_by_its_frames(tmp_path, capsys):
+    """A log can.Logger wrote (as logconvert does) in a second: its duration is its frames' span."""
+    from hil.cli import main
+
+    path = tmp_path / "converted.mcap"
+    with can.Logger(str(path)) as writer:
+        for k in range(1000):
+            writer(can.Message(timestamp=1_700_000_000.0 + k * 0.1, arbitration_id=0x123, data=b"\x01"))
+    assert main(["inspect", str(path), "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
+    assert facts["time_base"] == "frame timestamps" and facts["simulated_duration_s"] is None
+    assert facts["wall_duration_s"] == pytest.approx(99.9)
+    assert main(["inspect", str(path)]) == 0
+    assert "99.900 s of frame timestamps" in " ".join(capsys.readouterr().out.split())  # as the table wrapped it
+
+
+def test_python_cans_reader_warns_of_a_cut_log_through_python_cans_logger(tmp_path, caplog):
+    path = tmp_path / "whole.mcap"
+    with can.Logger(str(path)) as writer:
+        for k in range(5000):
+            writer(can.Message(timestamp=k * 1e-3, arbitration_id=0x123, data=os.urandom(8)))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with caplog.at_level("WARNING", logger="can"):
+        read = list(can.LogReader(str(cut)))
+    assert 0 < len(read) < 5000
+    warned = [r for r in caplog.records if r.name.startswith("can") and r.levelname == "WARNING"]
+    assert len(warned) == 1 and "cut.mcap is damaged or cut short" in warned[0].getMessage()
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="can"):
+        assert len(list(can.LogReader(str(path)))) == 5000
+    assert not caplog.records  # a whole log reads without a word

@@ -13,7 +13,7 @@ from hil import quaternion
 from hil.campaign.spec import Campaign
 from hil.campaign.worker import ERROR
 from hil.plots import figure, save
-from hil.scenario import Scenario
+from hil.scenario import Scenario, field_unit
 
 HISTOGRAMS = "histograms.png"
 DISPERSIONS = "dispersions.png"
@@ -39,6 +39,8 @@ def _bins(values: np.ndarray) -> tuple[np.ndarray | int, bool]:
 
 
 def _histograms(campaign: Campaign, rows: list[dict[str, Any]], out_dir: Path) -> Path:
+    from matplotlib.ticker import MaxNLocator
+
     fig = figure(10, 7)
     for ax, (key, label) in zip(fig.subplots(2, 2).flat, JUDGED):
         values = np.array([_number(row.get(key)) for row in rows])
@@ -54,6 +56,7 @@ def _histograms(campaign: Campaign, rows: list[dict[str, Any]], out_dir: Path) -
         missing = int((~shown).sum())
         ax.set_xlabel(label + (f"; {missing} without a value" if missing else ""))
         ax.set_ylabel("cases")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of cases are whole
         ax.grid(alpha=0.3)
     fig.suptitle(f"Campaign {campaign.name}: {len(rows)} cases flown", fontsize=10)
     fig.tight_layout()
@@ -67,15 +70,17 @@ def _number(value: Any) -> float:
 def dispersed_scalar(field: str, row: dict[str, Any], base: Scenario) -> tuple[str, Any]:
     """One number per case for a dispersed field, and its label: the value itself; for the attitude its
     angle to the target; for the inertia its mean principal moment; for other vectors their magnitude."""
+    unit = field_unit(field)
+    shown = f" ({unit})" if unit and unit != "1" else ""
     if field in row:
-        return field, row[field]
+        return field + shown, row[field]
     components = np.array([_number(v) for k, v in row.items() if k.startswith(field + "[")])
     if field == "initial.quaternion":
         angle = float(quaternion.angle_to(quaternion.normalized(components), base.target))
         return "initial angle to the target (deg)", math.degrees(angle)
-    if field == "spacecraft.I0":
-        return "tr(I0) / 3 (kg m^2)", float(components.reshape(3, 3).trace() / 3)
-    return f"|{field}|", float(np.linalg.norm(components))
+    if field in ("spacecraft.I0", "autopilot.I0"):
+        return f"tr({field}) / 3 (kg m²)", float(components.reshape(3, 3).trace() / 3)
+    return f"|{field}|{shown}", float(np.linalg.norm(components))
 
 
 def _dispersions(campaign: Campaign, base: Scenario, rows: list[dict[str, Any]], out_dir: Path) -> Path:

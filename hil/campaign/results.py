@@ -15,6 +15,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hil.report import write_atomically
+from hil.scenario import field_unit
+from hil.score import TEXT, unit_of
 
 JOURNAL = "cases.jsonl"
 TABLE = "results.parquet"
@@ -82,10 +84,19 @@ def _cut_torn_line(path: Path) -> None:
             path.write_bytes(whole)
 
 
+def unit(column: str) -> str | None:
+    """A column's unit: a summary key's, a dispersed scenario field's, or the case's own columns'."""
+    return {"case": "1", "seed": "1", "status": TEXT, "reason": TEXT}.get(column) or unit_of(column) or \
+        field_unit(column)
+
+
 def table(rows: list[dict[str, Any]]) -> pa.Table:
-    """One row per case and a column for every key any row has (null where a row has none)."""
+    """One row per case and a column for every key any row has (null where a row has none); each field
+    carries its unit in its metadata (`unit`)."""
     names = list(LEAD) + [k for k in dict.fromkeys(k for row in rows for k in row) if k not in LEAD]
-    return pa.table({name: _column([row.get(name) for row in rows]) for name in names})
+    columns = {name: _column([row.get(name) for row in rows]) for name in names}
+    fields = [pa.field(name, array.type, metadata={"unit": unit(name) or ""}) for name, array in columns.items()]
+    return pa.Table.from_arrays(list(columns.values()), schema=pa.schema(fields))
 
 
 def _column(values: list[Any]) -> pa.Array:

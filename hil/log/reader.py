@@ -6,6 +6,7 @@ where and why; the frames as python-can messages (the `.mcap` reader plug-in, so
 from __future__ import annotations
 
 import json
+import logging
 import os
 import typing
 import zlib
@@ -22,6 +23,8 @@ from mcap.records import Attachment, Channel, Chunk, Footer, McapRecord, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from hil.log.record import FRAMES, TRUTH, LogError, message
+
+logger = logging.getLogger("can.io.mcap")  # python-can's logger: a damaged log is said where can.LogReader is used
 
 RECORD_LIMIT = 256 * 2**20  # bytes: no record of a run log is anywhere near this; a larger length is damage
 CHUNK_LIMIT = 128 * 2**20  # bytes a chunk may claim to hold uncompressed (the bench writes 16 KB chunks)
@@ -134,7 +137,10 @@ class McapReader(BinaryIOMessageReader):
         self.records = Records(typing.cast(BinaryIO, self.file))
 
     def __iter__(self) -> Iterator[can.Message]:
-        return frames(typing.cast(BinaryIO, self.file), self.records)
+        yield from frames(typing.cast(BinaryIO, self.file), self.records)
+        if not self.records.complete:  # the frames before the damage were read: say so, as the hil commands do
+            logger.warning("%s is damaged or cut short (%s); the frames before that were read", self.records.name,
+                           self.records.problem)
 
 
 @dataclass

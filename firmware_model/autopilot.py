@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +20,7 @@ from firmware_model.linearization import to_physical, to_transformed, u_to_torqu
 from firmware_model.planner import TORQUE_MARGIN, Flight, Leg, Plan, Planner, StorageExceededError
 from firmware_model.regulator import correction, regulator_gain
 from firmware_model.terminal import GuidanceRefusedError, SampledTerminalPlan, discrete_terminal_input
+from firmware_model.work import Task, Work
 
 __all__ = ["Autopilot", "AutopilotConfig", "Command", "Guidance", "Measurement", "Mode"]
 
@@ -43,6 +45,8 @@ class Command:
     replans: int
     t_final: float  # the planned arrival
     arrival_moved: bool = False  # the planned arrival is later than the one requested
+    planning: bool = False  # a plan is being made in the background; the step flew the wait's command
+    late_plans: int = 0  # plans not made by plan_deadline after they were asked for, so far
     voltages: np.ndarray = field(default_factory=_zero)
     torque: np.ndarray = field(default_factory=_zero)
     saturated: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=bool))
@@ -60,6 +64,20 @@ ZERO.flags.writeable = False  # shared: nothing may write into it
 LEARNED_MARGIN = 0.8  # each re-plan after a saturation asks this much less of the wheels than the last
 LOWEST_MARGIN = 0.3
 STORAGE_CHANGE = 1e-3  # a storage refusal is tried again once an external torque changed |h| by this fraction
+COAST, BRAKE = "zero wheel torque", "braking on"  # what the mode machine flies while a plan is made
+
+
+@dataclass
+class Planning:
+    """A plan being made in the background, a bounded slice of it each control step."""
+
+    task: Task[Flight]
+    asked: float  # s
+    why: str
+    taken_up: Callable[[Estimate, Flight], None]  # what the mode machine does with it once made
+    waiting: str  # COAST or BRAKE
+    requested: float  # the arrival asked for
+    late: bool = False
 
 
 class Autopilot:
@@ -82,6 +100,9 @@ class Autopilot:
         self._hold = regulator_gain(config.period, config.hold_bandwidth)
         self._kept: tuple[Plan, SampledTerminalPlan] | None = None  # the plan being re-solved, and as it was kept
         self._unstorable: np.ndarray | None = None  # the momentum a storage refusal was for: no retry while it holds
+        self.planning: Planning | None = None
+        self.planning_units = 0  # units of planning work done in the last step (at most config.planning_slice)
+        self.late_plans = 0
 
     @property
     def _momentum(self) -> np.ndarray:
@@ -99,7 +120,8 @@ class Autopilot:
         events, self.events = self.events, []
         return Command(mode=self.mode, replans=self.replans, t_final=self.t_final,
                        arrival_moved=self.t_final > self.config.t_final + 1e-6, saturated=self.saturated.copy(),
-                       events=events, **values)  # type: ignore[arg-type]
+                       planning=self.planning is not None, late_plans=self.late_plans, events=events,
+                       **values)  # type: ignore[arg-type]
 
     def _enter_safe(self, time: float, reason: str) -> None:
         if self.mode != Mode.SAFE:
@@ -110,11 +132,18 @@ class Autopilot:
         return self._command()
 
     def step(self, m: Measurement) -> Command:
+        self.planning_units = 0
         estimate = self.estimator.update(m)
         if self.estimator.silent:
             return self._safe(m.time, f"no valid gyro or tachometer data for {self.estimator.missing} cycles")
-        if estimate is None or (self.mode in (Mode.ACQUIRE, Mode.SAFE) and not self._acquire(estimate)):
+        if estimate is None:
             return self._command()
+        if self.planning is not None:
+            self._work_on_plan(estimate)
+            if self.planning is not None:
+                return self._wait(estimate)
+        if self.mode in (Mode.ACQUIRE, Mode.SAFE) and not self._acquire(estimate):
+            return self._wait(estimate) if self.planning is not None else self._command()
         if self.mode == Mode.DETUMBLE:
             return self._detumble(estimate)
         return self._slew(estimate)
@@ -132,42 +161,91 @@ class Autopilot:
         if requested - e.time < 2 * cfg.period:
             requested = e.time + max(10.0, 2 * cfg.period)
             extended = f" (target time extended to {requested:.2f} s: no time left after re-acquisition)"
-        flight = self._planned(e, requested)
-        if flight is None:
-            return False
-        h = np.round(self.h_inertial, 5)
-        first = "braking the tumble, then " if flight.detumble else ""
-        self._transition(Mode.DETUMBLE if flight.detumble else Mode.SLEW, e.time,
-                         f"h^I = {h.tolist()} N m s measured; {first}slewing to arrive at {self.t_final:.2f} s"
-                         + extended)
-        return True
 
-    def _planned(self, e: Estimate, requested: float, smooth: bool = False, detumble: bool = True) -> Flight | None:
-        """The planner's manoeuvre, taken up (its arrival announced when it moved); None and SAFE if it
-        refused, to be tried again after retry_period."""
-        try:
-            flight = self.planner.plan(e, self._momentum, requested, smooth=smooth, margin=self._margin,
-                                       detumble=detumble)
-        except GuidanceRefusedError as refusal:
-            self._enter_safe(e.time, f"guidance refused: {refusal}")
-            self._next_attempt = e.time + self.config.retry_period  # planning is costly: not every sample
-            if isinstance(refusal, StorageExceededError):
-                self._unstorable = refusal.momentum
-            return None
+        def acquired(e: Estimate, flight: Flight) -> None:
+            h = np.round(self._momentum, 5)
+            first = "braking the tumble, then " if flight.detumble else ""
+            self._transition(Mode.DETUMBLE if flight.detumble else Mode.SLEW, e.time,
+                             f"h^I = {h.tolist()} N m s measured; {first}slewing to arrive at {self.t_final:.2f} s"
+                             + extended)
+
+        tumbling = bool(np.linalg.norm(e.omega) > cfg.detumbled_rate)  # braking is what a plan for it starts with
+        self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self._margin), requested,
+                   "the manoeuvre", acquired, BRAKE if tumbling else COAST)
+        return self.planning is None and self.mode in (Mode.SLEW, Mode.DETUMBLE)
+
+    def _plan(self, e: Estimate, work: Work[Flight], requested: float, why: str,
+              taken_up: Callable[[Estimate, Flight], None], waiting: str) -> None:
+        """Start making a plan in the background, and do this step's slice of it."""
+        self.planning = Planning(Task(work), e.time, why, taken_up, waiting, requested)
+        self._work_on_plan(e)
+        if self.planning is not None:
+            self._note(e.time, f"planning {why} in the background; {waiting} meanwhile")
+
+    def _work_on_plan(self, e: Estimate) -> None:
+        """This step's slice of the plan under way (config.planning_slice units: a count, not a clock); once
+        made, taken up (its arrival announced when it moved); refused: SAFE, to be tried again after
+        retry_period. Not made by plan_deadline: late, said once and counted."""
+        planning, cfg = self.planning, self.config
+        assert planning is not None
+        self.planning_units += planning.task.advance(cfg.planning_slice - self.planning_units)
+        task = planning.task
+        if not task.done:
+            if not planning.late and e.time - planning.asked > cfg.plan_deadline + 1e-9:
+                planning.late = True
+                self.late_plans += 1
+                self._note(e.time, f"plan of {planning.why} late: not made {e.time - planning.asked:.2f} s after it "
+                                   f"was asked for ({task.units} units of work so far)")
+            return
+        self.planning = None
+        if e.time > planning.asked + 1e-9:
+            self._note(e.time, f"{planning.why} planned in {e.time - planning.asked:.2f} s ({task.units} units of "
+                               "work)")
+        if isinstance(task.error, GuidanceRefusedError):
+            self._enter_safe(e.time, f"guidance refused: {task.error}")
+            self._next_attempt = e.time + cfg.retry_period  # planning is costly: not every sample
+            if isinstance(task.error, StorageExceededError):
+                self._unstorable = task.error.momentum
+            return
+        if task.error is not None:
+            raise task.error
+        flight = task.result
+        assert flight is not None
         self._unstorable = None
         self.legs = flight.legs
-        if flight.arrival > requested + 1e-6:
-            self._note(e.time, f"arrival moved from {requested:.2f} s to {flight.arrival:.2f} s: {flight.why}")
+        if flight.arrival > planning.requested + 1e-6:
+            self._note(e.time, f"arrival moved from {planning.requested:.2f} s to {flight.arrival:.2f} s: {flight.why}")
         self.t_final = flight.arrival
-        return flight
+        planning.taken_up(e, flight)
+
+    def _wait(self, e: Estimate) -> Command:
+        """What is flown while a plan is being made: braking, for a tumbling start and after a detumble
+        (what the plan will begin with: its detumble is predicted from the state it was asked in, and
+        flown from then); zero wheel torque otherwise (the body keeps its momentum and the wheels theirs:
+        nothing changes that the plan did not count on, and the guidance takes up the little drift)."""
+        cfg = self.config
+        assert self.planning is not None
+        if self.planning.waiting == BRAKE:
+            tau = braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin)
+        else:
+            tau = ZERO
+        volts, _ = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
+        x1, x2 = to_transformed(reduced_attitude(relative_to_target(e.attitude, cfg.target)), e.omega)
+        return self._command(voltages=volts, torque=tau, x1=x1, x2=x2)
 
     def _detumble(self, e: Estimate) -> Command:
         cfg = self.config
         if np.linalg.norm(e.omega) <= cfg.detumbled_rate:
-            if self._planned(e, self.t_final, detumble=False) is None:
+            def detumbled(e: Estimate, flight: Flight) -> None:
+                self._transition(Mode.SLEW, e.time, f"detumbled (|omega| = {np.linalg.norm(e.omega):.3g} rad/s); "
+                                                    f"slewing to arrive at {self.t_final:.2f} s")
+
+            self._plan(e, self.planner.planning(e, self._momentum, self.t_final, margin=self._margin, detumble=False),
+                       self.t_final, "the slew from the stop", detumbled, BRAKE)
+            if self.planning is not None:
+                return self._wait(e)
+            if self.mode != Mode.SLEW:
                 return self._command()
-            self._transition(Mode.SLEW, e.time, f"detumbled (|omega| = {np.linalg.norm(e.omega):.3g} rad/s); "
-                                                f"slewing to arrive at {self.t_final:.2f} s")
             return self._slew(e)
         tau = braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin)
         volts, clamped = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
@@ -182,6 +260,8 @@ class Autopilot:
         cfg = self.config
         if self.mode == Mode.SLEW and e.time >= self.t_final - 1e-9:
             self._arrive(e)
+            if self.planning is not None:
+                return self._wait(e)
             if self.mode not in (Mode.SLEW, Mode.HOLD):
                 return self._command()
         leg = self._leg(e.time)
@@ -276,11 +356,14 @@ class Autopilot:
 
     def _replan(self, e: Estimate, reason: str, requested: float) -> None:
         self._next_reset = e.time + self.config.reset_interval
-        flight = self._planned(e, max(requested, e.time), smooth=True)
-        if flight is None:
-            return
-        self.replans += 1
-        self._note(e.time, f"{reason}: re-planned from the measured state (re-plan {self.replans}, arriving at "
-                           f"{self.t_final:.2f} s)")
-        if flight.detumble:
-            self._transition(Mode.DETUMBLE, e.time, "braking the tumble first")
+
+        def replanned(e: Estimate, flight: Flight) -> None:
+            self.replans += 1
+            self._note(e.time, f"{reason}: re-planned from the measured state (re-plan {self.replans}, arriving at "
+                               f"{self.t_final:.2f} s)")
+            if flight.detumble:
+                self._transition(Mode.DETUMBLE, e.time, "braking the tumble first")
+
+        requested = max(requested, e.time)
+        self._plan(e, self.planner.planning(e, self._momentum, requested, smooth=True, margin=self._margin),
+                   requested, "a re-plan", replanned, COAST)

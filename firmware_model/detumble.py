@@ -5,12 +5,13 @@ state the manoeuvre is planned and announced from."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_model.attitude import cross
 from firmware_model.wheels import WheelModel
+from firmware_model.work import Work
 
 ONES = np.ones(3)
 
@@ -35,30 +36,50 @@ class Stop:
     Omega: np.ndarray
 
 
-def _rates(y: np.ndarray, tau: np.ndarray, I0: np.ndarray, J_inv: np.ndarray, IA: float) -> np.ndarray:
-    """d/dt (beta, omega, Omega) of the body and its wheels under wheel torques tau (Eqs. 1-4, 9)."""
-    beta, w, W = y[:4], y[4:7], y[7:10]
-    w_dot = J_inv @ (cross(I0 @ w + IA * W, w) - tau)
-    beta_dot = np.concatenate([[-0.5 * w @ beta[1:]], 0.5 * (beta[0] * w + cross(beta[1:], w))])
-    return np.concatenate([beta_dot, w_dot, tau / IA - w_dot])
+def _rates(y: list[float], tau: list[float], I0: list[list[float]], J_inv: list[list[float]],
+           IA: float) -> list[float]:
+    """d/dt (beta, omega, Omega) of the body and its wheels under wheel torques tau (Eqs. 1-4, 9), in plain
+    floats: the prediction takes a few thousand of these, and numpy's per-call cost on 3-vectors would
+    be most of it."""
+    b0, b1, b2, b3, w0, w1, w2, W0, W1, W2 = y
+    h0 = I0[0][0] * w0 + I0[0][1] * w1 + I0[0][2] * w2 + IA * W0  # Eq. 1
+    h1 = I0[1][0] * w0 + I0[1][1] * w1 + I0[1][2] * w2 + IA * W1
+    h2 = I0[2][0] * w0 + I0[2][1] * w1 + I0[2][2] * w2 + IA * W2
+    r0, r1, r2 = h1 * w2 - h2 * w1 - tau[0], h2 * w0 - h0 * w2 - tau[1], h0 * w1 - h1 * w0 - tau[2]
+    d0 = J_inv[0][0] * r0 + J_inv[0][1] * r1 + J_inv[0][2] * r2  # Eq. 4
+    d1 = J_inv[1][0] * r0 + J_inv[1][1] * r1 + J_inv[1][2] * r2
+    d2 = J_inv[2][0] * r0 + J_inv[2][1] * r1 + J_inv[2][2] * r2
+    return [-0.5 * (w0 * b1 + w1 * b2 + w2 * b3),  # Eq. 9
+            0.5 * (b0 * w0 + b2 * w2 - b3 * w1), 0.5 * (b0 * w1 + b3 * w0 - b1 * w2),
+            0.5 * (b0 * w2 + b1 * w1 - b2 * w0),
+            d0, d1, d2, tau[0] / IA - d0, tau[1] / IA - d1, tau[2] / IA - d2]  # Eq. 3
+
+
+STEPS_PER_UNIT = 4  # RK4 steps of a predicted detumble per unit of background work (about a plan check's cost)
 
 
 def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np.ndarray, I0: np.ndarray,
                  J: np.ndarray, wheels: WheelModel, period: float, margin: float, done_rate: float,
-                 limit: float) -> Stop | None:
+                 limit: float) -> Work[Stop | None]:
     """The detumble flown in the firmware's model, one control period at a time (the torque held, one RK4
-    step), until |omega| <= done_rate; None if it would not be done by `limit`."""
-    J_inv, IA, h = np.linalg.inv(J), wheels.IA, period
-    y = np.concatenate([attitude, omega, Omega]).astype(float)
-    while np.linalg.norm(y[4:7]) > done_rate:
+    step), until |omega| <= done_rate; None if it would not be done by `limit`. Background work: a unit
+    every STEPS_PER_UNIT steps."""
+    J_inv, inertia, IA, h = np.linalg.inv(J).tolist(), np.asarray(I0).tolist(), wheels.IA, period
+    y = [float(v) for v in (*attitude, *omega, *Omega)]
+    steps = 0
+    while math.sqrt(y[4] * y[4] + y[5] * y[5] + y[6] * y[6]) > done_rate:
         if time > limit:
             return None
-        tau = braking_torque(y[4:7], y[7:10], J, wheels, period, margin)
-        k1 = _rates(y, tau, I0, J_inv, IA)
-        k2 = _rates(y + h / 2 * k1, tau, I0, J_inv, IA)
-        k3 = _rates(y + h / 2 * k2, tau, I0, J_inv, IA)
-        k4 = _rates(y + h * k3, tau, I0, J_inv, IA)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        y[:4] /= np.linalg.norm(y[:4])
+        steps += 1
+        if steps % STEPS_PER_UNIT == 0:
+            yield
+        tau = braking_torque(np.array(y[4:7]), np.array(y[7:10]), J, wheels, period, margin).tolist()
+        k1 = _rates(y, tau, inertia, J_inv, IA)
+        k2 = _rates([a + h / 2 * b for a, b in zip(y, k1)], tau, inertia, J_inv, IA)
+        k3 = _rates([a + h / 2 * b for a, b in zip(y, k2)], tau, inertia, J_inv, IA)
+        k4 = _rates([a + h * b for a, b in zip(y, k3)], tau, inertia, J_inv, IA)
+        y = [a + h / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
+        norm = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
+        y[:4] = [q / norm for q in y[:4]]
         time += period
-    return Stop(time, y[:4], y[4:7], y[7:10])
+    return Stop(time, np.array(y[:4]), np.array(y[4:7]), np.array(y[7:10]))

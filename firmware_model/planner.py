@@ -20,15 +20,15 @@ from firmware_model.attitude import (
     reduced_attitude,
     relative_to_target,
     rotation_angle,
-    scalar_part,
 )
 from firmware_model.config import AutopilotConfig
 from firmware_model.detumble import Stop, predict_stop
 from firmware_model.estimator import Estimate
-from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
+from firmware_model.linearization import to_transformed, torque_to_u
 from firmware_model.path import path_trajectory
 from firmware_model.terminal import CommandGenerator, GuidanceRefusedError
 from firmware_model.trajectory import Trajectory, quintic
+from firmware_model.work import Work, finished
 
 Plan = CommandGenerator | Trajectory
 TORQUE_MARGIN = 0.85  # of what each wheel can give at its speed
@@ -100,28 +100,33 @@ class Planner:
         """How much more the plan asks than the wheels give, at its worst point: the largest of each wheel's
         torque over `margin` times what it can give at its speed, and of (its speed over the speed margin)
         squared, both scaling about as 1/T^2 with the plan's duration T. At most 1: the wheels can fly it.
-        Infinite where gamma0 falls to min_gamma0, which no stretching mends."""
+        Infinite where gamma0 falls to min_gamma0, which no stretching mends. Every sample at once: Eqs.
+        22-23, 15, 24 and 2 on arrays of samples (tested against the per-sample functions)."""
         cfg, w = self.config, self.config.wheels
-        worst = 0.0
-        for t in np.linspace(plan.start, plan.end, SAMPLES):
-            x1, x2, u = plan.state(t)
-            if scalar_part(x1) <= cfg.min_gamma0:
-                return math.inf
-            gamma, omega = to_physical(x1, x2)
-            tau = u_to_torque(gamma, omega, u, cfg.J, h)  # Eq. 24
-            Omega = (body_momentum(gamma, h) - cfg.I0 @ omega) / w.IA  # Eq. 2
-            available = np.maximum(w.available_torque(Omega, tau), 1e-12)
-            speed = float(np.max(np.abs(Omega))) / (SPEED_MARGIN * w.Omega_max)
-            worst = max(worst, float(np.max(np.abs(tau) / available)) / margin, speed * speed)
-        return worst
+        x1, x2, u = plan.states(np.linspace(plan.start, plan.end, SAMPLES))
+        squared = np.einsum("ij,ij->i", x1, x1)
+        x0 = np.sqrt(np.maximum(0.0, 1.0 - squared))
+        if x0.min() <= cfg.min_gamma0:
+            return math.inf
+        x0c = x0[:, None]
+        omega = 2.0 * (x0c * x2 + x1 * (np.einsum("ij,ij->i", x1, x2) / x0)[:, None] - np.cross(x1, x2))  # Eq. 23
+        h_body = 2.0 * x1 * (x1 @ h)[:, None] + (x0 * x0 - squared)[:, None] * h - 2.0 * x0c * np.cross(x1, h)  # Eq. 15
+        tau = (-2.0 * (x0c * u + x1 * (np.einsum("ij,ij->i", x1, u) / x0)[:, None] - np.cross(x1, u)) @ cfg.J.T
+               - 0.5 / x0c * np.einsum("ij,ij->i", omega, omega)[:, None] * (x1 @ cfg.J.T)
+               + np.cross(h_body, omega))  # Eq. 24
+        Omega = (h_body - omega @ cfg.I0.T) / w.IA  # Eq. 2
+        available = np.maximum(w.available_torque(Omega, tau), 1e-12)
+        speed = np.max(np.abs(Omega), axis=1) / (SPEED_MARGIN * w.Omega_max)
+        return float(max(np.max(np.abs(tau) / available) / margin, np.max(speed * speed)))
 
     def earliest(self, make: Callable[[float], Plan], start: float, wanted: float, h: np.ndarray,
-                 margin: float) -> Plan | None:
+                 margin: float) -> Work[Plan | None]:
         """make(end) at the wanted end if the wheels can fly it, else at the earliest end found that they
         can: stretched by the square root of the excess (torque and speed scale about as 1/T^2), then
-        bisected to within 2 %."""
+        bisected to within 2 %. A unit of work per plan checked."""
         T, short = max(wanted - start, 2 * self.config.period), None
         while True:
+            yield
             plan = self._made(make, start + T)
             excess = math.inf if plan is None else self.excess(plan, h, margin)
             if excess <= 1.0:
@@ -131,6 +136,7 @@ class Planner:
             short, T = T, T * min(3.0, max(1.05, 1.02 * math.sqrt(excess)))
         while short is not None and T - short > 0.02 * T:
             middle = (short + T) / 2
+            yield
             candidate = self._made(make, start + middle)
             if candidate is not None and self.excess(candidate, h, margin) <= 1.0:
                 T, plan = middle, candidate
@@ -147,13 +153,20 @@ class Planner:
 
     def plan(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
              margin: float = TORQUE_MARGIN, detumble: bool = True) -> Flight:
+        """`planning`, done at once."""
+        return finished(self.planning(estimate, h_target, requested, smooth=smooth, margin=margin,
+                                      detumble=detumble))
+
+    def planning(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
+                 margin: float = TORQUE_MARGIN, detumble: bool = True) -> Work[Flight]:
         """The manoeuvre from the estimated state to rest at the target, arriving at `requested` or at
-        the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation)."""
+        the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation).
+        Background work (firmware_model.work): raises GuidanceRefusedError when no manoeuvre fits."""
         cfg = self.config
         self.check_storage(h_target)
         if cfg.waypoints:
-            return self._path(estimate, h_target, requested, margin)
-        direct = self._direct(estimate, h_target, requested, smooth, margin)
+            return (yield from self._path(estimate, h_target, requested, margin))
+        direct = yield from self._direct(estimate, h_target, requested, smooth, margin)
         if direct is not None and direct.end <= requested + 1e-9:
             return Flight((direct,))
         flights = [] if direct is None else [Flight((direct,), why="the wheels cannot give the torques an earlier "
@@ -163,9 +176,10 @@ class Planner:
             if not tumbling:
                 stop: Stop | None = Stop(estimate.time, estimate.attitude, estimate.omega, estimate.Omega)
             else:
-                stop = self._stop(estimate, margin) if detumble else None
+                stop = (yield from self._stop(estimate, margin)) if detumble else None
             reserve = DETUMBLE_RESERVE if tumbling else 1.0
-            legs = self._from_rest(stop, h_target, requested, margin * reserve) if stop is not None else ()
+            legs = (yield from self._from_rest(stop, h_target, requested, margin * reserve)) if stop is not None \
+                else ()
             if legs:
                 why = "the tumble is braked first" if tumbling else "the wheels cannot give the torques an earlier " \
                     "arrival asks"
@@ -178,51 +192,54 @@ class Planner:
                                                                           " (the direct slew alone: no fallback)"))
         return min(flights, key=lambda f: f.arrival)
 
-    def _stop(self, e: Estimate, margin: float) -> Stop | None:
+    def _stop(self, e: Estimate, margin: float) -> Work[Stop | None]:
         cfg = self.config
         return predict_stop(e.time, e.attitude, e.omega, e.Omega, cfg.I0, cfg.J, cfg.wheels, cfg.period, margin,
                             cfg.detumbled_rate, cfg.latest_arrival)
 
-    def _direct(self, e: Estimate, h: np.ndarray, requested: float, smooth: bool, margin: float) -> Leg | None:
+    def _direct(self, e: Estimate, h: np.ndarray, requested: float, smooth: bool, margin: float) -> Work[Leg | None]:
         """Eq. 27 from the estimated state (Appendix C holds where every sample keeps gamma0 above its
         limit), or for a restart the minimum-jerk profile from zero torque, as the paper advises."""
         cfg = self.config
         if not smooth:
-            return self._slew_to(e.time, e.attitude, e.omega, cfg.target, h, requested, margin)
+            return (yield from self._slew_to(e.time, e.attitude, e.omega, cfg.target, h, requested, margin))
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         x1, x2 = to_transformed(gamma, e.omega)
         start_u = torque_to_u(gamma, e.omega, np.zeros(3), cfg.J, h)
         zero = np.zeros(3)
-        plan = self.earliest(lambda end: Trajectory((quintic(e.time, end, (x1, x2, start_u), (zero, zero, zero)),)),
-                             e.time, requested, h, margin)
+        plan = yield from self.earliest(
+            lambda end: Trajectory((quintic(e.time, end, (x1, x2, start_u), (zero, zero, zero)),)), e.time, requested,
+            h, margin)
         return None if plan is None else Leg(cfg.target, h, plan)
 
     def _slew_to(self, time: float, attitude: np.ndarray, omega: np.ndarray, frame: np.ndarray,
-                 h_target: np.ndarray, wanted: float, margin: float) -> Leg | None:
+                 h_target: np.ndarray, wanted: float, margin: float) -> Work[Leg | None]:
         """Eq. 27 from the state to rest at `frame`, at the wanted time or the earliest the wheels allow."""
         h = self.momentum_in(frame, h_target)
         x1, x2 = to_transformed(reduced_attitude(relative_to_target(attitude, frame)), omega)
-        plan = self.earliest(lambda end: CommandGenerator(x1, x2, time, end), time, wanted, h, margin)
+        plan = yield from self.earliest(lambda end: CommandGenerator(x1, x2, time, end), time, wanted, h, margin)
         return None if plan is None else Leg(frame, h, plan)
 
-    def _from_rest(self, stop: Stop, h_target: np.ndarray, requested: float, margin: float) -> tuple[Leg, ...]:
+    def _from_rest(self, stop: Stop, h_target: np.ndarray, requested: float,
+                   margin: float) -> Work[tuple[Leg, ...]]:
         """From (nearly) at rest: straight to the target, or through the attitude half-way along the
         rotation to it (each leg then turns at most 90 deg, gamma0 >= 0.7), whichever arrives first."""
         cfg = self.config
         options: list[tuple[Leg, ...]] = []
-        direct = self._slew_to(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested, margin)
+        direct = yield from self._slew_to(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested,
+                                          margin)
         if direct is not None:
             options.append((direct,))
         middle = halfway(stop.attitude, cfg.target)
-        first = self._slew_to(stop.time, stop.attitude, stop.omega, middle, h_target,
-                              stop.time + (requested - stop.time) / 2, margin)
+        first = yield from self._slew_to(stop.time, stop.attitude, stop.omega, middle, h_target,
+                                         stop.time + (requested - stop.time) / 2, margin)
         if first is not None:
-            second = self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
+            second = yield from self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
             if second is not None:
                 options.append((first, second))
         return min(options, key=lambda legs: legs[-1].end) if options else ()
 
-    def _path(self, e: Estimate, h: np.ndarray, requested: float, margin: float) -> Flight:
+    def _path(self, e: Estimate, h: np.ndarray, requested: float, margin: float) -> Work[Flight]:
         """Eq. 25 through the waypoints still ahead, the whole schedule stretched if the wheels need it."""
         cfg = self.config
         x1, x2 = to_transformed(reduced_attitude(relative_to_target(e.attitude, cfg.target)), e.omega)
@@ -234,7 +251,7 @@ class Planner:
             return path_trajectory(x1, x2, e.time, [(e.time + (t - e.time) * k, g) for t, g in ahead], end,
                                    cfg.min_gamma0)
 
-        plan = self.earliest(make, e.time, requested, h, margin)
+        plan = yield from self.earliest(make, e.time, requested, h, margin)
         if plan is None:
             raise GuidanceRefusedError(f"no schedule through the waypoints within the wheels' limits by "
                                        f"{cfg.latest_arrival:.0f} s")

@@ -35,6 +35,14 @@ class CommandGenerator:
             return x1, np.zeros(3), np.zeros(3)
         return x1, self.x2_0 + s * (self.u0 + s * self._half_jerk), self.u0 + self.jerk * s
 
+    def states(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`state` at many times at once, arrays of shape (len(times), 3) (the planner's check)."""
+        s = np.clip(np.asarray(times, dtype=float) - self.start, 0.0, self.end - self.start)[:, None]
+        moving = (np.asarray(times) < self.end)[:, None]
+        x1 = self.x1_0 + s * (self.x2_0 + s * (self._half_u0 + s * self._sixth_jerk))
+        return x1, np.where(moving, self.x2_0 + s * (self.u0 + s * self._half_jerk), 0.0), \
+            np.where(moving, self.u0 + self.jerk * s, 0.0)
+
 
 def discrete_terminal_input(x1: np.ndarray, x2: np.ndarray, period: float, steps: int) -> np.ndarray:
     """First input of the minimum-energy sequence that brings the sampled double integrator exactly to

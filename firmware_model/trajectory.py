@@ -52,6 +52,11 @@ class Trajectory:
                 return segment.state(max(t, segment.start))
         raise AssertionError("unreachable")
 
+    def states(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`state` at many times at once, arrays of shape (len(times), 3) (the planner's check)."""
+        x1, x2, u = (np.array(v) for v in zip(*(self.state(t) for t in times)))
+        return x1, x2, u
+
     def sample(self, n: int = 200) -> np.ndarray:
         """x1 at n evenly spaced times over the whole trajectory, shape (n, 3)."""
         return np.array([self.state(t)[0] for t in np.linspace(self.start, self.end, n)])

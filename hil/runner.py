@@ -270,6 +270,11 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
         "wall_time_s": wall,
         "real_time_factor": sim_time / wall if wall > 0 else None,
     }
+    steps = np.array(report.firmware_steps).reshape(-1, 2)
+    summary["firmware_step_ms"] = _percentiles(steps[:, 0] * 1e-3) if steps.size else None  # thread CPU time
+    summary["firmware_step_wall_ms"] = _percentiles(steps[:, 1] * 1e-3) if steps.size else None
+    summary["firmware_step_budget_ms"] = report.firmware_budget
+    summary["firmware_overruns"] = report.firmware_overruns
     if report.latencies:
         summary["command_latency_ms_p50_p99_max"] = _percentiles(report.latencies)
     if pacing.jitter:
@@ -284,7 +289,8 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
     return json.loads(json.dumps(summary, default=float))  # plain JSON types: what summary.json will hold
 
 
-def _percentiles(seconds: list[float]) -> list[float]:
+def _percentiles(seconds: list[float] | np.ndarray) -> list[float]:
+    """p50, p99 and max, in ms."""
     return [float(v) for v in np.percentile(np.array(seconds) * 1e3, (50, 99, 100))]
 
 

@@ -187,6 +187,7 @@ class Autopilot(Section):
     min_gamma0: Annotated[Real, Field(gt=0, le=0.99)] = 0.1
     I0: tuple[Vector, Vector, Vector] | None = None  # the firmware's belief of I0; default the true one
     inertia_scale: Annotated[Real, Field(ge=0.5, le=2.0)] = 1.0  # the firmware's I0 is its belief times this
+    step_budget_ms: Annotated[Real, Field(gt=0, le=102.3)] | None = None  # a control step's; default 10 % of the period
 
 
 class Sensors(Section):
@@ -249,6 +250,7 @@ class PassCriteria(Section):
     final_mode: Literal[MODES] | None = None  # type: ignore[valid-type]
     frames_rejected_min: Count | None = None
     watchdog_trips_min: Count | None = None
+    max_firmware_step_ms: Annotated[Real, Field(gt=0)] | None = None  # thread CPU time; default: the step budget
 
 
 NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
@@ -272,6 +274,7 @@ FIELD_UNITS = {  # the unit of every number a scenario holds, by dotted field (a
     "criteria.max_wheel_torque_nm": "N m", "criteria.max_wheel_speed_rad_s": "rad/s",
     "criteria.max_bus_load_percent": "%", "criteria.max_replans": "count", "criteria.min_replans": "count",
     "criteria.frames_rejected_min": "count", "criteria.watchdog_trips_min": "count",
+    "criteria.max_firmware_step_ms": "ms", "autopilot.step_budget_ms": "ms",
 }
 
 

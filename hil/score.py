@@ -33,6 +33,8 @@ SUMMARY_UNITS = {  # every key of summary.json and the unit of its numbers (a ve
     "wall_time_s": "s",
     "real_time_factor": "1", "command_latency_ms_p50_p99_max": "ms", "cycle_jitter_ms_p50_p99_max": "ms",
     "deadline_misses": COUNT, "arrival_ratio": "1", "failures": TEXT,
+    "firmware_step_ms": "ms", "firmware_step_wall_ms": "ms", "firmware_step_budget_ms": "ms",
+    "firmware_overruns": COUNT,
 }
 
 
@@ -116,6 +118,10 @@ def failed_criteria(s: Scenario, summary: dict) -> list[str]:
             failures.append(f"{key} = {shown}, wanted {op} {limit:.6g}")
     if s.criteria.final_mode is not None and summary["final_mode"] != s.criteria.final_mode:
         failures.append(f"final_mode = {summary['final_mode']}, wanted {s.criteria.final_mode}")
+    limit = s.criteria.max_firmware_step_ms or summary["firmware_step_budget_ms"]  # default: the step's budget
+    step = summary["firmware_step_ms"]
+    if limit is not None and step is not None and not step[2] <= limit:
+        failures.append(f"firmware_step_ms max = {step[2]:.4g} (thread CPU time), wanted <= {limit:.4g}")
     return failures
 
 

@@ -97,6 +97,7 @@ def test_the_local_cluster_runs_every_case_once_with_a_verdict_and_pictures(loca
     passed = sum(row["status"] == "pass" for row in rows)
     assert (summary["finished"], summary["passed_cases"]) == (SMOKE_RUNS, passed)
     assert summary["success_rate_95"] == pytest.approx(list(wilson(passed, SMOKE_RUNS)))
+    assert summary["criteria"] == {"min_success_rate": 0.5, "percentiles": []}  # what the verdict was judged on
     errors = [row["terminal_attitude_error_rad"] for row in rows]
     assert summary["percentiles"]["terminal_attitude_error_rad"]["p90"] == pytest.approx(np.percentile(errors, 90))
     assert summary["percentiles"]["terminal_attitude_error_rad"]["max"] == max(errors)
@@ -243,3 +244,25 @@ def test_a_case_that_errors_is_a_row_with_its_reason_and_the_campaign_goes_on(tm
     assert all("motor.k_m must be > 0" in row["reason"] and row["motor.k_m"] == -1.0 for row in errors)
     assert result.summary["error_cases"] == len(errors) and not result.summary["passed"]
     assert all(math.isfinite(row["terminal_attitude_error_rad"]) for row in result.rows if row["status"] != "error")
+
+
+def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
+    """SIGINT to the whole process group, as a terminal sends it: the workers ignore it, the campaign
+    stops them and says in one line where its finished cases are and how to fly the rest."""
+    from tests.support.processes import alive, descendants, interruptible
+
+    out = tmp_path / "out"
+    run = subprocess.Popen([sys.executable, "-m", "hil", "campaign", "smoke", "--out", str(out), "--workers", "2"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                           preexec_fn=interruptible)
+    wait_for_rows(out, 1, run)
+    workers = descendants(run.pid)
+    os.killpg(run.pid, signal.SIGINT)
+    stdout, err = run.communicate(timeout=120)
+    assert run.returncode == 130, err
+    lines = [line for line in err.strip().splitlines() if not line.startswith("Dask dashboard: ")]
+    assert len(lines) == 1 and "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    finished = len(read_journal(out / JOURNAL))
+    assert lines[0] == (f"hil: interrupted; the {finished} finished cases are in {out / JOURNAL}; "
+                        f"`hil campaign smoke --out {out} --resume` flies the rest")
+    assert not any(alive(p) for p in workers)

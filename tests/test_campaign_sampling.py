@@ -140,3 +140,16 @@ def test_final_momentum_is_what_the_wheels_hold_at_rest_at_the_target():
     result = run_scenario(s, None, log="none")
     held = s.spacecraft.IA * np.asarray(result.history.Omega[-1])
     assert np.allclose(held, final_momentum(s, np.asarray(s.initial.omega)), atol=1e-5)
+
+
+def test_a_dispersion_axis_says_its_unit():
+    from hil.campaign.plots import dispersed_scalar
+    from hil.scenario import load_scenario
+    from tests.conftest import PAPER_FILE
+
+    base = load_scenario(PAPER_FILE)
+    assert dispersed_scalar("motor.k_m", {"motor.k_m": 0.04}, base)[0] == "motor.k_m (N m/A)"
+    assert dispersed_scalar("initial.omega", {f"initial.omega[{i}]": 0.01 for i in (1, 2, 3)},
+                            base)[0] == "|initial.omega| (rad/s)"
+    assert dispersed_scalar("faults.command_delay_cycles", {"faults.command_delay_cycles": 1},
+                            base)[0] == "faults.command_delay_cycles (cycles)"

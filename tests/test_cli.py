@@ -15,9 +15,10 @@ from mcap.reader import make_reader
 
 from hil import __version__
 from hil.cli import main
+from hil.icd.database import bus_load_percent
 from hil.log.reader import read_run
-from tests.conftest import PAPER_FILE, hil
-from tests.support.processes import interruptible
+from tests.conftest import PAPER_FILE, autopilot_frames, hil, rig_frames
+from tests.support.processes import frames_so_far, interruptible
 
 SHORT_SLEW = ("duration = {duration}\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\n"
               "t_final = 30.0\n")
@@ -162,8 +163,9 @@ def test_inspect_reports_both_durations_and_json_whole(short_log):
     facts = json.loads(run.stdout)
     assert facts["time_base"] == "simulated" and facts["simulated_duration_s"] == pytest.approx(2.9, abs=0.01)
     assert facts["wall_duration_s"] < facts["simulated_duration_s"]
-    assert len(facts["metadata"]["fmu_sha256"]) == 64 and facts["frames"] == 30 * 16
-    assert facts["bus_load_percent"] == pytest.approx(2.16, rel=0.01)
+    frames = rig_frames(30) + autopilot_frames(30)
+    assert len(facts["metadata"]["fmu_sha256"]) == 64 and facts["frames"] == frames
+    assert facts["bus_load_percent"] == pytest.approx(bus_load_percent(frames, 3.0, 1_000_000), rel=0.01)
     table = hil("inspect", short_log)
     assert "simulated in" in table.stdout and "/can/frames" in table.stdout
 
@@ -179,23 +181,13 @@ def test_export_through_python_can_writers(short_log, tmp_path, fmt):
         assert {f.channel for f in frames} == {0}  # channel 1 in the file, python-can counts from 0
 
 
-def _frames_so_far(path) -> int:
-    """Frames in a log still being written (read as far as it is whole)."""
-    from hil.log.record import LogError
-
-    try:
-        return read_run(path, keep_frames=False).frame_count
-    except LogError:
-        return 0
-
-
 @pytest.mark.slow
 def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
                             "--duration", "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=interruptible)
     log_file, end = tmp_path / "run.partial.mcap", time.monotonic() + 30
-    while not (log_file.exists() and _frames_so_far(log_file) > 200) and time.monotonic() < end:
+    while not (log_file.exists() and frames_so_far(log_file) > 200) and time.monotonic() < end:
         time.sleep(0.2)  # interrupt a run that is going, however slowly this machine started it
     os.killpg(run.pid, signal.SIGINT)  # as a terminal does: the whole process group
     _, err = run.communicate(timeout=30)

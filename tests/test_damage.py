@@ -22,7 +22,7 @@ from hil.cli import main
 from hil.log.reader import read_run
 from hil.log.record import LogError
 from hil.runner import run_scenario
-from tests.conftest import PAPER_FILE, short
+from tests.conftest import PAPER_FILE, autopilot_frames, rig_frames, short
 
 DOCUMENTED = {0, 1, 2}  # of 0/1/2/3/130/143, what a reading or a refusal may give; 3 would be a bug of the bench
 
@@ -161,8 +161,9 @@ def test_a_log_cut_short_reads_as_far_as_it_is_whole(base, tmp_path):
     code, out, err = hil("inspect", path, "--json")
     facts = json.loads(out)
     assert code == 2 and "is damaged or cut short" in err
-    assert facts["complete"] is False and facts["frames"] > 0.9 * 30 * 16
-    assert 0 < python_can_reads(path) <= 30 * 16
+    whole = rig_frames(30) + autopilot_frames(30)
+    assert facts["complete"] is False and facts["frames"] > 0.9 * whole
+    assert 0 < python_can_reads(path) <= whole
 
 
 def test_an_intact_log_reads_clean_everywhere(base, tmp_path):

@@ -1,5 +1,7 @@
 """The firmware model against the paper's printed numbers, closed forms and an independent scipy plant."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -16,7 +18,7 @@ from firmware_model.attitude import (
     reduced_attitude,
     rotation_angle,
 )
-from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
+from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Guidance, Measurement
 from firmware_model.estimator import Estimate
 from firmware_model.linearization import to_physical, to_transformed, torque_to_u, u_to_torque
 from firmware_model.planner import TORQUE_MARGIN, Planner, halfway
@@ -272,8 +274,10 @@ def test_any_target_attitude_is_reached():
     """The attitude is expressed relative to the target frame (the paper's freely chosen inertial frame)."""
     target = np.array([np.cos(np.radians(15)), 0.0, 0.0, np.sin(np.radians(15))])  # 30 deg about z
     cfg = config(guidance=Guidance.DISCRETE, target=target, t_final=60.0)
-    arrival = Autopilot(cfg).step(Measurement(0.0, np.zeros(3), np.zeros(3), PAPER_BETA)).t_final
-    angle, _, autopilot = fly(cfg, arrival + 1.0, state=np.concatenate([PAPER_BETA, np.zeros(6)]))
+    planner, k = Autopilot(cfg), 0
+    while (command := planner.step(Measurement(k * cfg.period, np.zeros(3), np.zeros(3), PAPER_BETA))).planning:
+        k += 1  # the arrival is announced once the plan, made in the background, is made
+    angle, _, autopilot = fly(cfg, command.t_final + 1.0, state=np.concatenate([PAPER_BETA, np.zeros(6)]))
     assert angle <= 1e-7 and autopilot.mode.name == "HOLD"
     assert rotation_angle(compose(PAPER_BETA, conjugate(target))) > 0.5  # and not the identity
 
@@ -306,8 +310,8 @@ def test_a_refusal_the_wheels_cannot_mend_is_said_once_and_not_planned_again():
     omega = np.array([0.0, 0.0, 1.0]) * 0.97 * IA * OMEGA_MAX / PAPER_I0[2, 2]
     autopilot = Autopilot(config(t_final=100.0))
     plans = []
-    planned = autopilot.planner.plan
-    autopilot.planner.plan = lambda *a, **k: plans.append(a) or planned(*a, **k)
+    planned = autopilot.planner.planning
+    autopilot.planner.planning = lambda *a, **k: plans.append(a) or planned(*a, **k)
     events = []
     for k in range(1500):  # 150 s
         events += autopilot.step(Measurement(k * 0.1, omega, np.zeros(3), np.array([1.0, 0, 0, 0]))).events
@@ -324,6 +328,18 @@ def h_target(e: Estimate) -> np.ndarray:
     return inertial_momentum(reduced_attitude(e.attitude), e.omega, e.Omega, PAPER_I0, IA * np.ones(3))
 
 
+def until_planned(autopilot: Autopilot, measurement: Measurement) -> tuple[Command, list[str], float]:
+    """Steps on the same measurement, time going on, until the plan made in the background is taken up:
+    the command then, every event until then, and when it was."""
+    events, k, period = [], 0, autopilot.config.period
+    while True:
+        command = autopilot.step(dataclasses.replace(measurement, time=measurement.time + k * period))
+        events += command.events
+        if not command.planning:
+            return command, events, measurement.time + k * period
+        k += 1
+
+
 def test_every_plan_is_within_the_wheels_and_an_arrival_they_cannot_meet_is_moved():
     planner = Planner(config(t_final=40.0))
     e = estimate()
@@ -333,9 +349,10 @@ def test_every_plan_is_within_the_wheels_and_an_arrival_they_cannot_meet_is_move
     assert planner.excess(leg.plan, leg.h) <= 1.0
     assert planner.excess(CommandGenerator(*to_transformed(reduced_attitude(PAPER_BETA), PAPER_OMEGA), 0.0,
                                            0.98 * flight.arrival), leg.h) > 1.0  # and not much earlier
-    command = Autopilot(config(t_final=40.0)).step(Measurement(0.0, PAPER_OMEGA, np.zeros(3), PAPER_BETA))
-    assert command.t_final == pytest.approx(flight.arrival) and command.arrival_moved
-    assert any(f"arrival moved from 40.00 s to {flight.arrival:.2f} s" in e for e in command.events)
+    command, events, when = until_planned(Autopilot(config(t_final=40.0)),
+                                          Measurement(0.0, PAPER_OMEGA, np.zeros(3), PAPER_BETA))
+    assert command.t_final == pytest.approx(flight.arrival) and command.arrival_moved and when < 1.0
+    assert any(f"arrival moved from 40.00 s to {flight.arrival:.2f} s" in e for e in events)
     paper = planner.plan(e, h_target(e), 100.0)
     assert paper.arrival == 100.0 and paper.why == ""  # the paper's case flies as asked
 
@@ -357,12 +374,14 @@ def test_braking_torque_is_bang_bang_within_the_envelope_and_takes_energy_out():
 
 @pytest.mark.slow
 def test_a_tumble_ten_times_the_papers_is_braked_then_slewed_to_the_target():
-    """The user's case: |omega(0)| = 0.12 rad/s, a third of a wheel's storage: DETUMBLE at once (not SAFE),
-    the arrival it can meet announced at t = 0, then the target at rest at that time."""
+    """The user's case: |omega(0)| = 0.12 rad/s, a third of a wheel's storage: braked at once (not SAFE),
+    the arrival it can meet announced once planned, braking meanwhile, then the target at rest at that time."""
     omega = PAPER_OMEGA / np.linalg.norm(PAPER_OMEGA) * 0.12
     state = np.concatenate([PAPER_BETA, omega, np.zeros(3)])
-    first = Autopilot(config(guidance=Guidance.DISCRETE)).step(Measurement(0.0, omega, np.zeros(3), PAPER_BETA))
+    first, _, when = until_planned(Autopilot(config(guidance=Guidance.DISCRETE)),
+                                   Measurement(0.0, omega, np.zeros(3), PAPER_BETA))
     assert first.mode.name == "DETUMBLE" and first.t_final > 100.0 and first.arrival_moved
+    assert when <= 5.0  # 150 units of planning at 5 a step: braking meanwhile, long before the body stops
     angle, rate, autopilot = fly(config(guidance=Guidance.DISCRETE), first.t_final + 10.0, state=state)
     assert angle <= 1e-6 and rate <= 1e-6 and autopilot.mode.name == "HOLD" and autopilot.replans == 0
     assert autopilot.t_final == pytest.approx(first.t_final, abs=1.0)  # the arrival announced at t = 0 held
@@ -384,10 +403,37 @@ def test_a_start_near_180_deg_flies_through_an_intermediate_attitude():
 def test_at_the_planned_arrival_off_the_target_it_re_plans_rather_than_hold():
     autopilot = Autopilot(config(t_final=60.0))
     rest = dict(gyro=np.zeros(3), tach=np.zeros(3))
-    first = autopilot.step(Measurement(0.0, attitude=np.array([np.cos(0.1), np.sin(0.1), 0.0, 0.0]), **rest))
+    first, _, _ = until_planned(autopilot, Measurement(0.0, attitude=np.array([np.cos(0.1), np.sin(0.1), 0.0, 0.0]),
+                                                       **rest))
     assert first.t_final == 60.0 and not first.arrival_moved
-    command = autopilot.step(Measurement(60.0, attitude=np.array([np.cos(0.05), np.sin(0.05), 0.0, 0.0]), **rest))
+    command, events, _ = until_planned(autopilot, Measurement(60.0, attitude=np.array([np.cos(0.05), np.sin(0.05),
+                                                                                        0.0, 0.0]), **rest))
     assert command.mode.name == "SLEW" and command.replans == 1 and command.t_final > 60.0
-    assert any("at the planned arrival 0.1 rad" in e and "re-planned" in e for e in command.events)
+    assert any("at the planned arrival 0.1 rad" in e and "re-planned" in e for e in events)
     command = autopilot.step(Measurement(command.t_final, attitude=np.array([1.0, 0, 0, 0]), **rest))
     assert command.mode.name == "HOLD"
+
+
+def test_the_planners_check_of_all_samples_at_once_is_the_per_sample_arithmetic():
+    """The planner checks a plan on all its samples at once; the same check written sample by sample with
+    the firmware's own functions (Eqs. 2, 15, 22-24) gives the same excess."""
+    from firmware_model.attitude import body_momentum
+    from firmware_model.planner import SAMPLES, SPEED_MARGIN
+
+    cfg = config(t_final=60.0)
+    planner, w = Planner(cfg), cfg.wheels
+    e = estimate()
+    h = h_target(e)
+    x1, x2 = to_transformed(reduced_attitude(e.attitude), e.omega)
+    for end in (30.0, 60.0, 100.0):
+        plan = CommandGenerator(x1, x2, 0.0, end)
+        worst = 0.0
+        for t in np.linspace(plan.start, plan.end, SAMPLES):
+            p1, p2, u = plan.state(t)
+            gamma, omega = to_physical(p1, p2)
+            tau = u_to_torque(gamma, omega, u, cfg.J, h)
+            Omega = (body_momentum(gamma, h) - cfg.I0 @ omega) / w.IA
+            available = np.maximum(w.available_torque(Omega, tau), 1e-12)
+            speed = float(np.max(np.abs(Omega))) / (SPEED_MARGIN * w.Omega_max)
+            worst = max(worst, float(np.max(np.abs(tau) / available)) / TORQUE_MARGIN, speed * speed)
+        assert planner.excess(plan, h) == pytest.approx(worst, rel=1e-12)

@@ -17,6 +17,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from hil.flight.regression import check_firmware
 from hil.icd.bus import virtual_config
+from hil.icd.database import machine_frame_ids
 from hil.log.reader import read_run
 from hil.log.record import LogError
 from hil.log.replay import play
@@ -124,7 +125,7 @@ def test_replay_keeps_the_recorded_spacing_divided_by_the_speed(paper_log):
 
 def test_check_firmware_passes_on_the_fresh_run(paper_log):
     compared, difference = check_firmware(read_run(paper_log[0]))
-    assert difference is None and compared == autopilot_frames(200)
+    assert difference is None and compared == autopilot_frames(200) - 200 * len(machine_frame_ids())  # timing apart
 
 
 def test_check_firmware_refuses_a_log_of_another_icd(paper_log):

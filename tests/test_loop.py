@@ -14,6 +14,7 @@ from hil.flight.config import autopilot_config
 from hil.flight.node import AutopilotNode
 from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
+from hil.icd.database import machine_frame_ids
 from hil.log.reader import read_run
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant
@@ -23,7 +24,10 @@ from tests.conftest import ROOT, autopilot_frames, rig_frames, short
 
 
 def frames(path):
-    return [(f.arbitration_id, bytes(f.data)) for f in read_run(path).frames]
+    """A run's frames, ids and bytes, but for those that measure the machine (the execution-time monitor's:
+    the same run's step times differ run to run; they are compared in test_execution_time)."""
+    machine = machine_frame_ids()
+    return [(f.arbitration_id, bytes(f.data)) for f in read_run(path).frames if f.arbitration_id not in machine]
 
 
 def topic(path, name):
@@ -45,8 +49,8 @@ def test_lock_step_is_deterministic_to_the_bit(paper, fmu_path, tmp_path):
     s = short(paper, 5.0)
     runs = [run_scenario(s, tmp_path / name) for name in "ab"]
     logs = [read_run(tmp_path / name / "run.mcap") for name in "ab"]
-    assert [(f.arbitration_id, bytes(f.data)) for f in logs[0].frames] == [
-        (f.arbitration_id, bytes(f.data)) for f in logs[1].frames]
+    assert frames(tmp_path / "a" / "run.mcap") == frames(tmp_path / "b" / "run.mcap")
+    assert [f.arbitration_id for f in logs[0].frames] == [f.arbitration_id for f in logs[1].frames]
     epochs = [int(log.metadata["epoch_ns"]) * 1e-9 for log in logs]
     offsets = [np.array([f.timestamp - e for f in log.frames]) for log, e in zip(logs, epochs)]
     assert np.allclose(offsets[0], offsets[1], rtol=0, atol=5e-7)  # simulated times too, to a float's grain at 2026

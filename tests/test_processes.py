@@ -17,13 +17,13 @@ import pytest
 from hil.icd.bus import BusSetupError, open_bus
 from hil.icd.bus_server import confined_bus
 from hil.log.reader import read_run
-from hil.log.record import LogError
 from tests.conftest import PAPER_FILE, rig_frames
 from tests.support.processes import (
     alive,
     command_line,
     descendants,
     environment,
+    frames_so_far,
     interruptible,
     listening,
     wait_settled,
@@ -74,13 +74,6 @@ def start_run(out, duration: float = 30.0) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "hil", "run", str(PAPER_FILE), "--bus", "processes", "--pacing",
                              "realtime", "--duration", str(duration), "--out", str(out)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=interruptible)
-
-
-def frames_so_far(path) -> int:
-    try:
-        return read_run(path, keep_frames=False).frame_count
-    except LogError:
-        return 0
 
 
 def role(pid: int) -> str:

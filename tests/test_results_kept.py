@@ -19,7 +19,7 @@ from hil.cli import main
 from hil.log.reader import read_run
 from hil.outdir import PARTIAL_LOG, STAGING
 from tests.conftest import LIBRARY, hil
-from tests.support.processes import interruptible, wait_until
+from tests.support.processes import frames_so_far, interruptible, wait_until
 
 TINY_CAMPAIGN = ('base = "{base}"\nruns = 2\nseed = 7\nduration_margin_s = 0.0\n[set]\n"manoeuvre.t_final" = 1.0\n'
                  '[[dispersion]]\nfield = "sensors.gyro_noise_density"\nuniform = [0.0, 1e-6]\n')
@@ -124,7 +124,7 @@ def test_an_interrupted_run_keeps_the_earlier_results_and_its_own_log_beside_the
                             "--duration", "30", "--out", str(out)], stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=interruptible)
     partial = out / PARTIAL_LOG
-    assert wait_until(lambda: partial.exists() and partial.stat().st_size > 50_000, 60)
+    assert wait_until(lambda: frames_so_far(partial) > 200, 60)  # a run that is going
     os.killpg(run.pid, signal.SIGINT)
     _, err = run.communicate(timeout=30)
     assert run.returncode == 130 and f"what was recorded is in {partial}" in err, err

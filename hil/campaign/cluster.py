@@ -87,6 +87,9 @@ def check_main_guard() -> None:
     them. Refuse that at once, naming the line, before any process starts."""
     main = sys.modules.get("__main__")
     path = getattr(main, "__file__", None)
+    name = getattr(getattr(main, "__spec__", None), "name", "") or ""
+    if name.endswith("__main__"):
+        return  # a package's __main__ (`python -m pkg`): multiprocessing does not import it again
     frame = inspect.currentframe()
     while frame is not None and not (frame.f_globals is getattr(main, "__dict__", None)
                                      and frame.f_code.co_name == "<module>"):

@@ -61,13 +61,14 @@ def run_campaign(path: str | Path, out: str | Path, *, workers: int | None = Non
         held = {k for k, _ in read_journal(out_dir / JOURNAL)} if resume else set()
         todo = [k for k in range(campaign.runs) if k not in held]
         with contextlib.ExitStack() as stack:
-            dask = stack.enter_context(client(workers, scheduler)) if todo else None
+            # a named cluster is checked even when no case is left to fly
+            dask = stack.enter_context(client(workers, scheduler)) if todo or scheduler else None
             plant = Path(fmu or build_fmu()).read_bytes() if todo else b""
             write_atomically(out_dir / SPEC, (json.dumps(spec, indent=2) + "\n").encode())
             results = Results(out_dir, resume)
             started = time.perf_counter()
             try:
-                if dask is not None:
+                if todo and dask is not None:
                     if announce:
                         announce(dask.dashboard_link)
                     _fly(dask, plan, todo, plant, results, out_dir, progress)

@@ -12,6 +12,8 @@ from firmware_model.terminal import singularity_test
 from firmware_model.wheels import WheelModel
 from hil.scenario import T_FINAL_LIMIT, Scenario, ScenarioError
 
+STEP_BUDGET_SHARE = 0.1  # of the control period, the control step's budget when the scenario sets none
+
 
 def autopilot_config(s: Scenario) -> AutopilotConfig:
     wheels = WheelModel(IA=s.spacecraft.IA, k_m=s.motor.k_m, R=s.motor.R, i_max=s.motor.i_max, V_bus=s.motor.V_bus,
@@ -22,7 +24,9 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
                            waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
                            guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
                            saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
-                           min_gamma0=s.autopilot.min_gamma0, latest_arrival=T_FINAL_LIMIT)
+                           min_gamma0=s.autopilot.min_gamma0, latest_arrival=T_FINAL_LIMIT,
+                           step_budget_share=STEP_BUDGET_SHARE if s.autopilot.step_budget_ms is None
+                           else s.autopilot.step_budget_ms * 1e-3 / s.period)
 
 
 def check_flyable(s: Scenario, source: str) -> None:
@@ -45,7 +49,8 @@ def firmware_record(s: Scenario) -> dict[str, str]:
     record = {f"I0[{i + 1},{j + 1}]": repr(float(c.I0[i, j])) for i in range(3) for j in range(3)}
     record.update({f"wheels.{name}": repr(float(value)) for name, value in vars(c.wheels).items()})
     record.update({f"target[{k}]": repr(float(v)) for k, v in enumerate(c.target)})
-    record.update(period=repr(c.period), t_final=repr(c.t_final), guidance=c.guidance.value,
+    record.update(period=repr(c.period), step_budget=repr(c.step_budget), t_final=repr(c.t_final),
+                  guidance=c.guidance.value,
                   regulator=str(c.regulator), saturation_reset=str(c.saturation_reset), fallback=str(c.fallback),
                   min_gamma0=repr(c.min_gamma0), waypoints=str(len(c.waypoints)))
     return record

@@ -11,7 +11,7 @@ import numpy as np
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Measurement
 from hil.icd.codec import Codec
-from hil.icd.database import AP_STATUS, AUTOPILOT, SYNC, WHEEL_CMD, sensor_frames
+from hil.icd.database import AP_STATUS, AP_TIMING, AUTOPILOT, SYNC, WHEEL_CMD, sensor_frames
 
 SENSOR_FRAMES = frozenset(sensor_frames())
 
@@ -50,6 +50,7 @@ class AutopilotNode:
         self._drain = True
         self._sync_time, self._frame_seconds = sync_time, frame_seconds
         self._stamp = 0.0
+        self.overruns = 0  # control steps whose CPU time exceeded the budget
 
     def handle(self, message: can.Message) -> None:
         if self.codec.is_own(message):
@@ -75,7 +76,16 @@ class AutopilotNode:
         return Measurement(time, gyro, tach, attitude)
 
     def _cycle(self, cycle: int, period: float) -> None:
-        command = self.firmware.step(self._measurement(cycle * period))
+        measurement = self._measurement(cycle * period)
+        cpu, wall = time.thread_time_ns(), time.perf_counter_ns()  # the execution-time monitor: the step itself
+        command = self.firmware.step(measurement)
+        cpu, wall = time.thread_time_ns() - cpu, time.perf_counter_ns() - wall
+        budget = self.firmware.config.step_budget
+        if cpu > budget * 1e9:
+            self.overruns += 1
+            if self.overruns == 1:  # the first; AP_TIMING counts them all
+                self.events.append(f"t={measurement.time:.3f} s control step overran its budget: {cpu * 1e-6:.3f} "
+                                   f"ms of CPU, budget {budget * 1e3:.3g} ms")
         self._frames = {}
         self.events.extend(command.events)
         self._send(AP_STATUS, self._status(command))
@@ -84,13 +94,15 @@ class AutopilotNode:
         for i in (1, 2, 3):
             self._send(f"AP_TLM_INPUT_{i}", {f"u_nom_{i}": command.u_nominal[i - 1],
                                              f"du_{i}": command.u_correction[i - 1]}, clamp=True)
+        self._send(AP_TIMING, {"step_cpu": cpu * 1e-6, "step_wall": wall * 1e-6, "step_budget": budget * 1e3,
+                               "overruns": min(self.overruns + command.late_plans, 255)}, clamp=True)
         # last, so that a lock-step rig has the whole cycle's answer when the command arrives
         self._send(WHEEL_CMD, {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
                                "voltage_3": command.voltages[2], "sync_echo": cycle % 16})
 
     def _status(self, command: Command) -> dict[str, float]:
         status = {"mode": int(command.mode), "replans": min(command.replans, 255),
-                  "arrival_moved": int(command.arrival_moved),
+                  "arrival_moved": int(command.arrival_moved), "planning": int(command.planning),
                   "t_final": min(command.t_final, 1048.575), "ap_rejected": min(self.codec.rejected.total, 65535)}
         status.update({f"saturated_{i + 1}": int(command.saturated[i]) for i in range(3)})
         return status

@@ -1,5 +1,6 @@
 """The firmware regression check: feed a fresh autopilot node the rig-side frames of a recorded run, in
-order, and compare every frame it sends with the recorded autopilot frames, bit for bit."""
+order, and compare every frame it sends with the recorded autopilot frames, bit for bit (all but the
+frames that measure the machine: the execution-time monitor's, which differ run to run)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import cantools
 from hil.flight.config import autopilot_config
 from hil.flight.node import AutopilotNode
 from hil.icd.bus import close_bus, drain, virtual_config
-from hil.icd.database import AUTOPILOT, database, frame_ids
+from hil.icd.database import AUTOPILOT, database, frame_ids, machine_frame_ids
 from hil.log.reader import RunLog
 from hil.log.record import LogError
 from hil.scenario import Scenario, ScenarioError, parse_scenario
@@ -91,8 +92,8 @@ def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
     A log with no autopilot frames is refused: there is nothing to compare."""
     scenario = recorded_scenario(log)
     _check_icd(log)
-    autopilot = frame_ids(AUTOPILOT)
-    recorded = [f for f in log.frames if f.arbitration_id in autopilot]
+    autopilot, machine = frame_ids(AUTOPILOT), machine_frame_ids()
+    recorded = [f for f in log.frames if f.arbitration_id in autopilot - machine]
     if not recorded:
         raise LogError(f"{log.path}: holds no autopilot frames, so there is nothing to check the firmware against")
     inputs = [f for f in log.frames if f.arbitration_id not in autopilot]
@@ -108,6 +109,8 @@ def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
             feeder.send(frame)
             drain(node_bus, node.handle)
             while compared < len(recorded) and (reply := feeder.recv(timeout=0)) is not None:
+                if reply.arbitration_id in machine:
+                    continue
                 want = recorded[compared]
                 if (reply.arbitration_id, bytes(reply.data)) != (want.arbitration_id, bytes(want.data)):
                     name = database().get_message_by_frame_id(want.arbitration_id).name

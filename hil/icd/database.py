@@ -13,7 +13,7 @@ from cantools.database.can import Database, Message
 
 DBC_PATH = Path(str(files("hil.icd") / "spacecraft.dbc"))
 RIG, AUTOPILOT = "RIG", "AUTOPILOT"
-SYNC, RIG_STATUS, WHEEL_CMD, AP_STATUS = "SYNC", "RIG_STATUS", "WHEEL_CMD", "AP_STATUS"
+SYNC, RIG_STATUS, WHEEL_CMD, AP_STATUS, AP_TIMING = "SYNC", "RIG_STATUS", "WHEEL_CMD", "AP_STATUS", "AP_TIMING"
 ONLY_WITH_A_FIX = "CyclicIfActive"  # GenMsgSendType of the frames sent only when the star tracker sampled
 E2E_SUFFIXES = ("_counter", "_crc")
 # An 8-byte classic frame with an 11-bit id: 44 bits of framing + 64 of data, worst-case bit stuffing of the
@@ -51,6 +51,15 @@ def sent_by(node: str) -> tuple[Message, ...]:
 
 def frame_ids(node: str) -> frozenset[int]:
     return frozenset(m.frame_id for m in sent_by(node))
+
+
+@functools.cache
+def machine_frame_ids() -> frozenset[int]:
+    """Frames whose content measures the machine (the execution-time monitor): the same run on another
+    machine, or again, differs there; runs are compared bit for bit on every other frame."""
+    return frozenset(m.frame_id for m in database().messages
+                     if m.dbc is not None and "MeasuresTheMachine" in m.dbc.attributes
+                     and m.dbc.attributes["MeasuresTheMachine"].value)
 
 
 def sender_of(frame_id: int) -> str:

@@ -4,6 +4,7 @@ text, and the plug-ins), chosen by --format or the output's suffix."""
 from __future__ import annotations
 
 import inspect
+import time
 from pathlib import Path
 
 import can
@@ -49,4 +50,14 @@ def export(log: RunLog, source: Path, fmt: str | None, out: Path | None, channel
             if "channel" in options:
                 frame.channel = None  # the format's own numbering, not the bus name's trailing digits
             writer.on_message_received(frame)
+        _drained(writer)
     return target
+
+
+def _drained(writer: object, timeout: float = 60.0) -> None:
+    """Wait until a writer that buffers in a thread of its own (python-can's SqliteWriter) has taken every
+    frame: stopped with frames still queued, python-can 4.6's SqliteWriter drops them."""
+    queue = getattr(writer, "buffer", None)
+    end = time.monotonic() + timeout
+    while queue is not None and not queue.empty() and time.monotonic() < end:
+        time.sleep(0.01)

@@ -14,7 +14,7 @@ import can
 import numpy as np
 
 from hil.icd.codec import Codec
-from hil.icd.database import AP_STATUS, RIG, RIG_STATUS, SYNC, WHEEL_CMD, mode_number
+from hil.icd.database import AP_STATUS, AP_TIMING, RIG, RIG_STATUS, SYNC, WHEEL_CMD, mode_number
 from hil.plant.faults import FaultInjector
 from hil.plant.plant import Plant, PlantSample
 
@@ -47,6 +47,9 @@ class RigReport:
     planned_arrival: float | None = None  # AP_STATUS.t_final when the firmware first planned (SLEW or DETUMBLE)
     detumble_cycles: int = 0  # cycles whose AP_STATUS said DETUMBLE
     holding_since: float | None = None  # s: since when AP_STATUS has said HOLD, cycle after cycle
+    firmware_steps: list[tuple[float, float]] = field(default_factory=list)  # AP_TIMING: (CPU, wall) ms per step
+    firmware_budget: float | None = None  # ms, AP_TIMING.step_budget
+    firmware_overruns: int = 0  # AP_TIMING.overruns, the last heard
 
 
 class Rig:
@@ -125,6 +128,11 @@ class Rig:
                 continue
             if decoded.name == AP_STATUS:
                 self._status(decoded.signals)
+            elif decoded.name == AP_TIMING:
+                signals = decoded.signals
+                self.report.firmware_steps.append((signals["step_cpu"], signals["step_wall"]))
+                self.report.firmware_budget, self.report.firmware_overruns = signals["step_budget"], \
+                    int(signals["overruns"])
             elif decoded.name.startswith("AP_TLM_STATE"):
                 for key, value in decoded.signals.items():
                     if key.startswith("x2_"):

@@ -103,3 +103,14 @@ def wait_settled(value, quiet: float, timeout: float) -> bool:
         elif time.monotonic() - since >= quiet:
             return True
     return False
+
+
+def frames_so_far(path: Path) -> int:
+    """Frames in a log still being written (read as far as it is whole; 0 before its first chunk)."""
+    from hil.log.reader import read_run
+    from hil.log.record import LogError
+
+    try:
+        return read_run(path, keep_frames=False).frame_count
+    except LogError:
+        return 0

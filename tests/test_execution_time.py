@@ -1,0 +1,101 @@
+"""The flight computer's execution-time monitor and its background planning: every control step timed by
+the flight node and reported in AP_TIMING, scored by the bench from the frames; no control step does more
+than its slice of planning, counted in units of work, not measured in time; a plan not made by its
+deadline is said and counted; a step over its budget fails the run by default."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from firmware_model.autopilot import Autopilot, Measurement
+from hil.flight.config import autopilot_config
+from hil.icd.codec import Codec
+from hil.icd.database import AP_TIMING, database, machine_frame_ids
+from hil.log.reader import read_run
+from hil.runner import run_scenario
+from tests.conftest import PAPER_FILE, short
+from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
+
+TUMBLE = np.asarray(PAPER_OMEGA) / np.linalg.norm(PAPER_OMEGA) * 0.12  # rad/s: the user's big tumble
+
+
+def test_every_cycle_reports_its_step_and_the_bench_scores_it_from_the_frames(paper, tmp_path):
+    result = run_scenario(short(paper, 3.0), tmp_path, source=PAPER_FILE)
+    codec = Codec()
+    timing = [d.signals for f in read_run(tmp_path / "run.mcap").frames
+              if (d := codec.decode(f)) and d.name == AP_TIMING]
+    assert len(timing) == result.summary["cycles"] == 30
+    cpu = np.array([t["step_cpu"] for t in timing])
+    assert np.all(cpu > 0) and {t["step_budget"] for t in timing} == {10.0}  # 10 % of the 100 ms period
+    assert result.summary["firmware_step_ms"] == pytest.approx(list(np.percentile(cpu, (50, 99, 100))), abs=1e-9)
+    assert result.summary["firmware_step_budget_ms"] == 10.0 and result.summary["firmware_overruns"] == 0
+    assert machine_frame_ids() == {database().get_message_by_name(AP_TIMING).frame_id}
+
+
+def test_a_step_over_its_budget_is_an_overrun_counted_said_and_failed_by_default(paper):
+    s = short(paper, 2.0, autopilot__step_budget_ms=0.1)  # the first step plans the slew: more than 0.1 ms
+    result = run_scenario(s, None, log="none")
+    summary = result.summary
+    assert summary["firmware_step_budget_ms"] == 0.1 and 1 <= summary["firmware_overruns"] <= summary["cycles"]
+    assert any(f.startswith("firmware_step_ms max = ") and "wanted <= 0.1" in f for f in summary["failures"])
+    assert len([e for e in result.events if "overran its budget" in e[2]]) == 1  # said once, counted always
+    relaxed = run_scenario(short(s, 2.0, criteria__max_firmware_step_ms=1e3), None, log="none").summary
+    assert not any(f.startswith("firmware_step_ms") for f in relaxed["failures"])
+
+
+def work_per_step(autopilot: Autopilot, steps: int, measurement: Measurement) -> list[int]:
+    """Plan checks (Planner.excess calls) in each control step: a count of the planner's work."""
+    calls = [0]
+    excess = autopilot.planner.excess
+
+    def counted(*args, **kwargs):
+        calls[0] += 1
+        return excess(*args, **kwargs)
+
+    autopilot.planner.excess = counted  # type: ignore[method-assign]
+    per_step = []
+    for k in range(steps):
+        before = calls[0]
+        autopilot.step(dataclasses.replace(measurement, time=k * autopilot.config.period))
+        per_step.append(calls[0] - before)
+    return per_step
+
+
+def test_no_control_step_plans_more_than_its_slice(paper):
+    """The big tumble's first plan takes 30 plan checks and a predicted detumble: once inline in the first
+    step; now a slice a step, bounded by a count (the work is the same on any machine)."""
+    autopilot = Autopilot(autopilot_config(paper))
+    slice_ = autopilot.config.planning_slice
+    per_step = work_per_step(autopilot, 60, Measurement(0.0, TUMBLE, np.zeros(3), np.asarray(PAPER_BETA)))
+    assert max(per_step) <= slice_ and sum(per_step) > 3 * slice_  # the work was spread over many steps
+    assert autopilot.mode.name == "DETUMBLE"
+
+
+def test_the_wait_is_said_flown_as_braking_and_a_late_plan_counted():
+    from hil.scenario import load_scenario
+    from tests.conftest import LIBRARY
+
+    config = dataclasses.replace(autopilot_config(load_scenario(LIBRARY["vadali_junkins_100deg"])), plan_deadline=0.5)
+    autopilot = Autopilot(config)
+    events, commands = [], []
+    for k in range(60):
+        command = autopilot.step(Measurement(k * 0.1, TUMBLE, np.zeros(3), np.asarray(PAPER_BETA)))
+        events += command.events
+        commands.append(command)
+    waiting = [c for c in commands if c.planning]
+    assert waiting and all(c.mode.name == "ACQUIRE" for c in waiting)
+    assert all(np.all(np.sign(c.torque) == np.sign(TUMBLE)) for c in waiting)  # braking against the tumble
+    assert "planning the manoeuvre in the background; braking on meanwhile" in events[0]
+    late = [e for e in events if "late: not made" in e]
+    assert len(late) == 1 and commands[-1].late_plans == 1
+    assert any("the manoeuvre planned in" in e for e in events)
+
+
+def test_lock_step_takes_a_plan_up_at_the_same_cycle_in_every_run(paper):
+    s = short(paper, 4.0, initial__omega=TUMBLE.tolist())
+    runs = [run_scenario(s, None, log="none") for _ in range(2)]
+    planned = [[e for e in r.events if "planned in" in e[2]] for r in runs]
+    assert planned[0] and planned[0] == planned[1]  # the same time and the same units of work

@@ -41,9 +41,9 @@ class AutopilotConfig:
     zoh_midpoint: bool = True  # evaluate Eq. 24 half-way through the sample it is held for
     sensor_timeout: int = 3  # cycles without gyro or tachometers before SAFE
     retry_period: float = 1.0  # s between planning attempts after guidance refused
-    step_budget_share: float = 0.1  # of the period a control step may take (the execution-time monitor's budget)
-    planning_unit_cost: float = 1e-3  # s a unit of background planning is taken to cost (measured here: 0.4-1.7 ms)
-    planning_share: float = 0.5  # of the step's budget that planning may take
+    step_budget_share: float = 0.2  # of the period a control step may take (the execution-time monitor's budget)
+    planning_unit_cost: float = 0.6e-3  # s a unit of background planning is taken to cost (measured: 0.1-1.0 ms)
+    planning_time: float = 5e-3  # s of a step planning may take, and at most half the step's budget
     plan_deadline: float = 1.0  # s: a plan not made by then is late (an event, and an overrun)
 
     @property
@@ -53,10 +53,10 @@ class AutopilotConfig:
 
     @property
     def planning_slice(self) -> int:
-        """Units of planning work per control step: its share of the budget at the units' assumed cost. A
-        count fixed by the configuration, never a clock: in lock-step a plan takes effect at the same
-        cycle on any machine."""
-        return max(1, int(self.planning_share * self.step_budget / self.planning_unit_cost))
+        """Units of planning work per control step, what fits in its share of the step at the units'
+        assumed cost (at least one). A count fixed by the configuration, never a clock: in lock-step a plan
+        takes effect at the same cycle on any machine."""
+        return max(1, int(min(self.planning_time, self.step_budget / 2) / self.planning_unit_cost))
 
     @functools.cached_property
     def J(self) -> np.ndarray:

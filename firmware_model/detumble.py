@@ -13,7 +13,7 @@ import numpy as np
 from firmware_model.wheels import WheelModel
 from firmware_model.work import Work
 
-ONES = np.ones(3)
+BOTH_WAYS = np.array([np.ones(3), -np.ones(3)])
 
 
 def braking_torque(omega: np.ndarray, Omega: np.ndarray, J: np.ndarray, wheels: WheelModel, period: float,
@@ -22,7 +22,7 @@ def braking_torque(omega: np.ndarray, Omega: np.ndarray, J: np.ndarray, wheels: 
     driver delivers at its speed): bang-bang, the body's kinetic energy 1/2 omega^T J omega falling as
     fast as the wheels allow, since its rate is -omega . tau (Eq. 3: the gyroscopic term does no work).
     Linear near zero rate, with the gain that would stop an axis in about two periods."""
-    up, down = margin * wheels.available_torque(Omega, ONES), margin * wheels.available_torque(Omega, -ONES)
+    up, down = margin * wheels.available_torque(np.stack([Omega, Omega]), BOTH_WAYS)  # one call: both signs
     return np.clip(np.diag(J) / (2.0 * period) * omega, -down, up)
 
 

@@ -100,20 +100,32 @@ class Planner:
         """How much more the plan asks than the wheels give, at its worst point: the largest of each wheel's
         torque over `margin` times what it can give at its speed, and of (its speed over the speed margin)
         squared, both scaling about as 1/T^2 with the plan's duration T. At most 1: the wheels can fly it.
-        Infinite where gamma0 falls to min_gamma0, which no stretching mends. Every sample at once: Eqs.
-        22-23, 15, 24 and 2 on arrays of samples (tested against the per-sample functions)."""
+        Infinite where gamma0 falls to min_gamma0, which no stretching mends."""
+        return self._excess_at(plan, np.linspace(plan.start, plan.end, SAMPLES), h, margin)
+
+    def _checking(self, plan: Plan, h: np.ndarray, margin: float) -> Work[float]:
+        """`excess` as background work: a unit for each half of the samples."""
+        times = np.linspace(plan.start, plan.end, SAMPLES)
+        first = self._excess_at(plan, times[:SAMPLES // 2], h, margin)
+        yield
+        return max(first, self._excess_at(plan, times[SAMPLES // 2:], h, margin))
+
+    def _excess_at(self, plan: Plan, times: np.ndarray, h: np.ndarray, margin: float) -> float:
+        """The excess over the given samples, all at once: Eqs. 22-23, 15, 24 and 2 on arrays of samples
+        (tested against the per-sample functions)."""
         cfg, w = self.config, self.config.wheels
-        x1, x2, u = plan.states(np.linspace(plan.start, plan.end, SAMPLES))
+        x1, x2, u = plan.states(times)
         squared = np.einsum("ij,ij->i", x1, x1)
         x0 = np.sqrt(np.maximum(0.0, 1.0 - squared))
         if x0.min() <= cfg.min_gamma0:
             return math.inf
         x0c = x0[:, None]
-        omega = 2.0 * (x0c * x2 + x1 * (np.einsum("ij,ij->i", x1, x2) / x0)[:, None] - np.cross(x1, x2))  # Eq. 23
-        h_body = 2.0 * x1 * (x1 @ h)[:, None] + (x0 * x0 - squared)[:, None] * h - 2.0 * x0c * np.cross(x1, h)  # Eq. 15
-        tau = (-2.0 * (x0c * u + x1 * (np.einsum("ij,ij->i", x1, u) / x0)[:, None] - np.cross(x1, u)) @ cfg.J.T
+        omega = 2.0 * (x0c * x2 + x1 * (np.einsum("ij,ij->i", x1, x2) / x0)[:, None] - _cross(x1, x2))  # Eq. 23
+        h_body = (2.0 * x1 * (x1 @ h)[:, None] + (x0 * x0 - squared)[:, None] * h
+                  - 2.0 * x0c * _cross(x1, h[None, :]))  # Eq. 15
+        tau = (-2.0 * (x0c * u + x1 * (np.einsum("ij,ij->i", x1, u) / x0)[:, None] - _cross(x1, u)) @ cfg.J.T
                - 0.5 / x0c * np.einsum("ij,ij->i", omega, omega)[:, None] * (x1 @ cfg.J.T)
-               + np.cross(h_body, omega))  # Eq. 24
+               + _cross(h_body, omega))  # Eq. 24
         Omega = (h_body - omega @ cfg.I0.T) / w.IA  # Eq. 2
         available = np.maximum(w.available_torque(Omega, tau), 1e-12)
         speed = np.max(np.abs(Omega), axis=1) / (SPEED_MARGIN * w.Omega_max)
@@ -128,7 +140,7 @@ class Planner:
         while True:
             yield
             plan = self._made(make, start + T)
-            excess = math.inf if plan is None else self.excess(plan, h, margin)
+            excess = math.inf if plan is None else (yield from self._checking(plan, h, margin))
             if excess <= 1.0:
                 break
             if not math.isfinite(excess) or start + T > self.config.latest_arrival:
@@ -138,7 +150,7 @@ class Planner:
             middle = (short + T) / 2
             yield
             candidate = self._made(make, start + middle)
-            if candidate is not None and self.excess(candidate, h, margin) <= 1.0:
+            if candidate is not None and (yield from self._checking(candidate, h, margin)) <= 1.0:
                 T, plan = middle, candidate
             else:
                 short = middle
@@ -256,6 +268,12 @@ class Planner:
             raise GuidanceRefusedError(f"no schedule through the waypoints within the wheels' limits by "
                                        f"{cfg.latest_arrival:.0f} s")
         return Flight((Leg(cfg.target, h, plan),), why="the wheels cannot follow the waypoints' schedule")
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b for arrays of 3-vectors."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 def halfway(attitude: np.ndarray, target: np.ndarray) -> np.ndarray:

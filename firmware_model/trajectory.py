@@ -25,6 +25,12 @@ class Segment:
         u = (k[2:] * (k[2:] - 1) * s ** (k[2:] - 2)) @ c[2:]
         return x1, x2, u
 
+    def states(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`state` at many times at once, arrays of shape (len(times), 3)."""
+        s = (np.asarray(times, dtype=float) - self.start)[:, None]
+        c, k = self.coeffs, np.arange(len(self.coeffs))
+        return (s ** k) @ c, (k[1:] * s ** (k[1:] - 1)) @ c[1:], (k[2:] * (k[2:] - 1) * s ** (k[2:] - 2)) @ c[2:]
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -54,12 +60,22 @@ class Trajectory:
 
     def states(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """`state` at many times at once, arrays of shape (len(times), 3) (the planner's check)."""
-        x1, x2, u = (np.array(v) for v in zip(*(self.state(t) for t in times)))
+        times = np.asarray(times, dtype=float)
+        x1, x2, u = (np.zeros((times.size, 3)) for _ in range(3))
+        ends = np.array([segment.end for segment in self.segments])
+        which = np.searchsorted(ends, times, side="right")  # the first segment with t < its end
+        for i, segment in enumerate(self.segments):
+            here = which == i
+            if here.any():
+                x1[here], x2[here], u[here] = segment.states(np.maximum(times[here], segment.start))
+        after = which >= len(self.segments)  # at rest at the target after the end
+        if after.any():
+            x1[after] = self.segments[-1].states(np.array([self.end]))[0][0]
         return x1, x2, u
 
     def sample(self, n: int = 200) -> np.ndarray:
         """x1 at n evenly spaced times over the whole trajectory, shape (n, 3)."""
-        return np.array([self.state(t)[0] for t in np.linspace(self.start, self.end, n)])
+        return self.states(np.linspace(self.start, self.end, n))[0]
 
 
 def quintic(start: float, end: float, initial: tuple[np.ndarray, np.ndarray, np.ndarray],

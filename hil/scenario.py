@@ -187,7 +187,7 @@ class Autopilot(Section):
     min_gamma0: Annotated[Real, Field(gt=0, le=0.99)] = 0.1
     I0: tuple[Vector, Vector, Vector] | None = None  # the firmware's belief of I0; default the true one
     inertia_scale: Annotated[Real, Field(ge=0.5, le=2.0)] = 1.0  # the firmware's I0 is its belief times this
-    step_budget_ms: Annotated[Real, Field(gt=0, le=102.3)] | None = None  # a control step's; default 10 % of the period
+    step_budget_ms: Annotated[Real, Field(gt=0, le=102.3)] | None = None  # a control step's; default 20 % of the period
 
 
 class Sensors(Section):

@@ -50,14 +50,17 @@ def scenario_files(paths: list[Path]) -> list[Path]:
 
 def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
               started: Callable[[int, str, int], None] | None = None,
-              progress: Callable[[int, int], None] | None = None) -> list[Verdict]:
-    """Run each file into out_dir/<scenario name>/; `started(index, name, cycles)` announces each run."""
+              progress: Callable[[int, int], None] | None = None, pacing: str | None = None) -> list[Verdict]:
+    """Run each file into out_dir/<scenario name>/; `started(index, name, cycles)` announces each run;
+    `pacing` (lockstep or realtime) overrides every scenario's bus.pacing."""
     verdicts = []
     for index, path in enumerate(files):
         begin = time.perf_counter()
         name = path.stem
         try:
             scenario = load_scenario(path)
+            if pacing is not None:
+                scenario = scenario.with_values({"bus.pacing": pacing}, str(path))
             name = scenario.name
             if started:
                 started(index, name, scenario.cycles)

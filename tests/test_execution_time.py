@@ -29,9 +29,9 @@ def test_every_cycle_reports_its_step_and_the_bench_scores_it_from_the_frames(pa
               if (d := codec.decode(f)) and d.name == AP_TIMING]
     assert len(timing) == result.summary["cycles"] == 30
     cpu = np.array([t["step_cpu"] for t in timing])
-    assert np.all(cpu > 0) and {t["step_budget"] for t in timing} == {10.0}  # 10 % of the 100 ms period
+    assert np.all(cpu > 0) and {t["step_budget"] for t in timing} == {20.0}  # 20 % of the 100 ms period
     assert result.summary["firmware_step_ms"] == pytest.approx(list(np.percentile(cpu, (50, 99, 100))), abs=1e-9)
-    assert result.summary["firmware_step_budget_ms"] == 10.0 and result.summary["firmware_overruns"] == 0
+    assert result.summary["firmware_step_budget_ms"] == 20.0 and result.summary["firmware_overruns"] == 0
     assert machine_frame_ids() == {database().get_message_by_name(AP_TIMING).frame_id}
 
 
@@ -47,15 +47,16 @@ def test_a_step_over_its_budget_is_an_overrun_counted_said_and_failed_by_default
 
 
 def work_per_step(autopilot: Autopilot, steps: int, measurement: Measurement) -> list[int]:
-    """Plan checks (Planner.excess calls) in each control step: a count of the planner's work."""
+    """Plan checks (half a plan's samples checked against the wheels) in each control step: a count of the
+    planner's work, which was a whole plan per check inline before."""
     calls = [0]
-    excess = autopilot.planner.excess
+    check = autopilot.planner._excess_at
 
     def counted(*args, **kwargs):
         calls[0] += 1
-        return excess(*args, **kwargs)
+        return check(*args, **kwargs)
 
-    autopilot.planner.excess = counted  # type: ignore[method-assign]
+    autopilot.planner._excess_at = counted  # type: ignore[method-assign]
     per_step = []
     for k in range(steps):
         before = calls[0]

@@ -352,6 +352,7 @@ def test_every_plan_is_within_the_wheels_and_an_arrival_they_cannot_meet_is_move
     command, events, when = until_planned(Autopilot(config(t_final=40.0)),
                                           Measurement(0.0, PAPER_OMEGA, np.zeros(3), PAPER_BETA))
     assert command.t_final == pytest.approx(flight.arrival) and command.arrival_moved and when < 1.0
+    assert command.late_plans == 0  # made within the plan's deadline
     assert any(f"arrival moved from 40.00 s to {flight.arrival:.2f} s" in e for e in events)
     paper = planner.plan(e, h_target(e), 100.0)
     assert paper.arrival == 100.0 and paper.why == ""  # the paper's case flies as asked
@@ -437,3 +438,22 @@ def test_the_planners_check_of_all_samples_at_once_is_the_per_sample_arithmetic(
             speed = float(np.max(np.abs(Omega))) / (SPEED_MARGIN * w.Omega_max)
             worst = max(worst, float(np.max(np.abs(tau) / available)) / TORQUE_MARGIN, speed * speed)
         assert planner.excess(plan, h) == pytest.approx(worst, rel=1e-12)
+
+
+def test_a_plans_states_at_many_times_are_its_state_at_each():
+    """The planner's vectorised sampling of a plan against `state(t)`, for the command generator, a
+    quintic restart and a path of several segments, before, inside and after the plan."""
+    from firmware_model.path import path_trajectory
+    from firmware_model.trajectory import Trajectory, quintic
+
+    x1, x2 = to_transformed(reduced_attitude(PAPER_BETA), PAPER_OMEGA)
+    zero = np.zeros(3)
+    plans = [CommandGenerator(x1, x2, 0.0, 100.0),
+             Trajectory((quintic(5.0, 60.0, (x1, x2, np.full(3, 1e-5)), (zero, zero, zero)),)),
+             path_trajectory(x1, x2, 0.0, [(30.0, 0.5 * x1), (60.0, 0.2 * x1)], 100.0, 0.1)]
+    for plan in plans:
+        times = np.concatenate([np.linspace(plan.start - 1.0, plan.end + 1.0, 97), [plan.start, plan.end]])
+        vectorised = plan.states(times)
+        for j, t in enumerate(times):
+            for a, b in zip(plan.state(t), vectorised):
+                assert np.allclose(a, b[j], rtol=1e-12, atol=1e-15), (type(plan).__name__, t)

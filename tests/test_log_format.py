@@ -20,7 +20,7 @@ from hil.icd.bus_server import confined_bus
 from hil.log import record
 from hil.log.reader import McapReader, read_run
 from hil.log.writer import McapWriter
-from tests.conftest import PAPER_FILE
+from tests.conftest import PAPER_FILE, autopilot_frames, rig_frames
 from tests.support.processes import cpu_ticks, interruptible, wait_settled
 
 
@@ -278,7 +278,7 @@ def test_can_player_replays_our_file_onto_a_bus(tmp_path, fmu_path):
             got += listener.recv(timeout=0.5) is not None
         player.wait(timeout=30)
         listener.shutdown()
-    assert got == expected == 50 * 16
+    assert got == expected == rig_frames(50) + autopilot_frames(50)
 
 
 KILLED_WRITER = """

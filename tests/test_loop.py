@@ -207,7 +207,7 @@ def test_paper_scenario_through_the_loop(paper_runs, mode):
 @pytest.mark.slow
 def test_lockstep_frames_are_identical_in_every_bus_mode(paper_runs):
     virtual, processes = (frames(paper_runs[m][1] / "run.mcap") for m in (VIRTUAL, PROCESSES))
-    assert len(virtual) == rig_frames(1000) + autopilot_frames(1000)
+    assert len(virtual) == rig_frames(1000) + autopilot_frames(1000) - 1000 * len(machine_frame_ids())
     assert virtual == processes
 
 

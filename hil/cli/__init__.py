@@ -164,14 +164,35 @@ def _print_run(result, name: str) -> None:
     table = Table(title=f"{name}: {summary['status'].upper()}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
+    timing = {"firmware_step_ms": "control step, thread CPU (ms)", "firmware_step_wall_ms": "control step, wall (ms)",
+              "command_latency_ms_p50_p99_max": "command latency (ms)",
+              "cycle_jitter_ms_p50_p99_max": "cycle jitter (ms)"}
     for key, value in summary.items():
-        if key not in ("failures", "rejected_by_reason", "passed", "status"):
+        if key not in ("failures", "rejected_by_reason", "passed", "status", *timing):
             table.add_row(key, _shown(value))
     Console().print(table)
+    _print_timing(summary, timing)
     for t, who, text in result.events:
         print(f"t={t:.3f} s [{who}] {text}")
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
+
+
+def _print_timing(summary: dict, rows: dict[str, str]) -> None:
+    """The flight computer's step times beside the rig's latency and jitter (the real-time figures)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    budget = summary.get("firmware_step_budget_ms")
+    table = Table(title=f"timing: step budget {_shown(budget)} ms, {summary.get('firmware_overruns', 0)} overruns"
+                        + (f", {summary['deadline_misses']} deadline misses" if "deadline_misses" in summary else ""))
+    table.add_column("quantity", overflow="fold")
+    for column in ("p50", "p99", "max"):
+        table.add_column(column, justify="right", no_wrap=True)
+    for key, label in rows.items():
+        if summary.get(key):
+            table.add_row(label, *(_shown(v, 4) for v in summary[key]))
+    Console().print(table)
 
 
 def _suite(args: argparse.Namespace) -> int:
@@ -193,17 +214,18 @@ def _suite(args: argparse.Namespace) -> int:
             bar.reset(run, total=cycles, description=name)
 
         verdicts = run_suite(files, out, bus=_bus(args, fallback=False), started=started,
-                             progress=lambda k, n: bar.update(run, completed=k))
+                             progress=lambda k, n: bar.update(run, completed=k), pacing=args.pacing)
     table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == PASS for v in verdicts)} passed")
     table.add_column("scenario", no_wrap=True)
     table.add_column("verdict")
-    for column in ("angle err rad", "rate err rad/s", "peak torque N m", "wall s"):
+    for column in ("angle err rad", "rate err rad/s", "peak torque N m", "step max ms", "wall s"):
         table.add_column(column, justify="right")
     for v in verdicts:
         s = v.summary or {}
+        step = s.get("firmware_step_ms")
         table.add_row(v.name, v.status.upper(), *(f"{s[k]:.3g}" if s.get(k) is not None else "-" for k in (
             "terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm")),
-            f"{v.wall_time_s:.2f}")
+            f"{step[2]:.3g}" if step else "-", f"{v.wall_time_s:.2f}")
     Console().print(table)
     for v in verdicts:
         if v.message:
@@ -426,6 +448,7 @@ def parser() -> argparse.ArgumentParser:
                        help="scenario files or directories (default: the scenario library)")
     suite.add_argument("--out", default="runs", help="each run goes to OUT/NAME (default runs)")
     suite.add_argument("--junit", help="write a JUnit XML report here")
+    suite.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides every scenario's bus.pacing")
     _bus_options(suite, "where the frames go (default: each scenario's bus.mode)")
     suite.set_defaults(run=_suite)
     campaign = commands.add_parser(

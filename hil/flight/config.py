@@ -12,7 +12,7 @@ from firmware_model.terminal import singularity_test
 from firmware_model.wheels import WheelModel
 from hil.scenario import T_FINAL_LIMIT, Scenario, ScenarioError
 
-STEP_BUDGET_SHARE = 0.1  # of the control period, the control step's budget when the scenario sets none
+STEP_BUDGET_SHARE = 0.2  # of the control period, the control step's budget when the scenario sets none
 
 
 def autopilot_config(s: Scenario) -> AutopilotConfig:

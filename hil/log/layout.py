@@ -1,7 +1,8 @@
 """The Foxglove layout that ships with the bench (`foxglove_layout.json` beside this module): the paper's
 Figs. D1-D3 as Plot panels, the wheel speeds, the spacecraft turning in the 3D panel (inertial -> body
-from /plant/attitude), the flight modes and the events. Built with the foxglove-sdk's layout types;
-`python -m hil.log.layout` writes it again, and a test checks the two agree."""
+from /plant/attitude), the flight modes, the control step against its budget and the events. Built
+with the foxglove-sdk's layout types; `python -m hil.log.layout` writes it again, and a test checks the
+two agree."""
 
 from __future__ import annotations
 
@@ -36,7 +37,11 @@ def layout() -> fl.Layout:
                                      config=fl.StateTransitionsConfig(paths=[
                                          fl.StateTransitionsSeries(value="/can/AP_STATUS.mode", label="mode"),
                                          fl.StateTransitionsSeries(value="/can/RIG_STATUS.state", label="rig")]))
-    side = _split("column", attitude, _plot("Wheel speeds Omega_i", "Omega", "rad/s"), modes,
+    timing = fl.PlotPanel(title="Control step against its budget (AP_TIMING, ms)", config=fl.PlotConfig(paths=[
+        fl.PlotSeries(value="/can/AP_TIMING.step_cpu", label="step, thread CPU"),
+        fl.PlotSeries(value="/can/AP_TIMING.step_wall", label="step, wall"),
+        fl.PlotSeries(value="/can/AP_TIMING.step_budget", label="budget")], show_legend=True))
+    side = _split("column", attitude, _plot("Wheel speeds Omega_i", "Omega", "rad/s"), modes, timing,
                   fl.LogPanel(title="Events", config=fl.LogConfig(topic_to_render=EVENTS)))
     return fl.Layout(content=_split("row", figures, side))
 

@@ -77,6 +77,7 @@ class Planning:
     taken_up: Callable[[Estimate, Flight], None]  # what the mode machine does with it once made
     waiting: str  # COAST or BRAKE
     requested: float  # the arrival asked for
+    retry: bool = False  # SAFE trying again after a refusal: said only if it succeeds (each fact once)
     late: bool = False
 
 
@@ -177,9 +178,9 @@ class Autopilot:
     def _plan(self, e: Estimate, work: Work[Flight], requested: float, why: str,
               taken_up: Callable[[Estimate, Flight], None], waiting: str) -> None:
         """Start making a plan in the background, and do this step's slice of it."""
-        self.planning = Planning(Task(work), e.time, why, taken_up, waiting, requested)
+        self.planning = Planning(Task(work), e.time, why, taken_up, waiting, requested, retry=self.mode == Mode.SAFE)
         self._work_on_plan(e)
-        if self.planning is not None:
+        if self.planning is not None and not self.planning.retry:
             self._note(e.time, f"planning {why} in the background; {waiting} meanwhile")
 
     def _work_on_plan(self, e: Estimate) -> None:
@@ -191,14 +192,14 @@ class Autopilot:
         self.planning_units += planning.task.advance(cfg.planning_slice - self.planning_units)
         task = planning.task
         if not task.done:
-            if not planning.late and e.time - planning.asked > cfg.plan_deadline + 1e-9:
+            if not planning.late and not planning.retry and e.time - planning.asked > cfg.plan_deadline + 1e-9:
                 planning.late = True
                 self.late_plans += 1
                 self._note(e.time, f"plan of {planning.why} late: not made {e.time - planning.asked:.2f} s after it "
                                    f"was asked for ({task.units} units of work so far)")
             return
         self.planning = None
-        if e.time > planning.asked + 1e-9:
+        if e.time > planning.asked + 1e-9 and not (planning.retry and task.error is not None):
             self._note(e.time, f"{planning.why} planned in {e.time - planning.asked:.2f} s ({task.units} units of "
                                "work)")
         if isinstance(task.error, GuidanceRefusedError):

@@ -100,3 +100,22 @@ def test_lock_step_takes_a_plan_up_at_the_same_cycle_in_every_run(paper):
     runs = [run_scenario(s, None, log="none") for _ in range(2)]
     planned = [[e for e in r.events if "planned in" in e[2]] for r in runs]
     assert planned[0] and planned[0] == planned[1]  # the same time and the same units of work
+
+
+def test_safe_tries_again_in_silence_until_a_plan_fits():
+    """SAFE after a refusal plans again once a retry_period, each attempt in the background; a refusal the
+    retry meets again is not said again (the event stream carries each fact once)."""
+    from hil.campaign.cases import case
+    from hil.campaign.spec import load_campaign
+
+    campaign, base, _ = load_campaign("envelope")
+    scenario = case(campaign, base, 9)[0]  # no manoeuvre within the wheels' limits reaches the target in time
+    autopilot = Autopilot(autopilot_config(scenario))
+    m = Measurement(0.0, np.asarray(scenario.initial.omega), np.asarray(scenario.initial.Omega),
+                    scenario.initial.attitude)
+    events = []
+    for k in range(200):
+        events += autopilot.step(dataclasses.replace(m, time=k * 0.1)).events
+    assert autopilot.mode.name == "SAFE"
+    assert len([e for e in events if "guidance refused" in e]) == 1
+    assert len([e for e in events if "planning the manoeuvre in the background" in e]) == 1, events

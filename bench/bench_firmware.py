@@ -43,7 +43,7 @@ def us_per_step(config: AutopilotConfig, measurements: list[Measurement]) -> flo
 
 
 def counting(plan, calls: list[int]):
-    """The planner's plan(), counting its calls in calls[0]."""
+    """The planner's planning(), counting the plans started in calls[0]."""
     def counted(*args, **kwargs):
         calls[0] += 1
         return plan(*args, **kwargs)
@@ -51,13 +51,14 @@ def counting(plan, calls: list[int]):
 
 
 def envelope_steps(cases: int) -> tuple[list[float], list[float]]:
-    """Seconds per control step and per planning step over the first `cases` cases of the envelope."""
+    """Seconds per control step and per step that starts a plan (its first slice; the rest of the plan's
+    work goes with the later steps, a bounded slice each) over the first `cases` cases of the envelope."""
     campaign, base, _ = load_campaign("envelope")
     control, planning = [], []
     for k in range(cases):
         scenario = case(campaign, base, k)[0]
         autopilot, plans = Autopilot(autopilot_config(scenario)), [0]
-        autopilot.planner.plan = counting(autopilot.planner.plan, plans)  # type: ignore[method-assign]
+        autopilot.planner.planning = counting(autopilot.planner.planning, plans)  # type: ignore[method-assign]
         with Plant(build_fmu(), plant_parameters(scenario), step=scenario.period) as plant:
             sample = plant.sample()
             for j in range(scenario.cycles):

@@ -101,16 +101,16 @@ class Planner:
         torque over `margin` times what it can give at its speed, and of (its speed over the speed margin)
         squared, both scaling about as 1/T^2 with the plan's duration T. At most 1: the wheels can fly it.
         Infinite where gamma0 falls to min_gamma0, which no stretching mends."""
-        return self._excess_at(plan, np.linspace(plan.start, plan.end, SAMPLES), h, margin)
+        return self.excess_at(plan, np.linspace(plan.start, plan.end, SAMPLES), h, margin)
 
     def _checking(self, plan: Plan, h: np.ndarray, margin: float) -> Work[float]:
         """`excess` as background work: a unit for each half of the samples."""
         times = np.linspace(plan.start, plan.end, SAMPLES)
-        first = self._excess_at(plan, times[:SAMPLES // 2], h, margin)
+        first = self.excess_at(plan, times[:SAMPLES // 2], h, margin)
         yield
-        return max(first, self._excess_at(plan, times[SAMPLES // 2:], h, margin))
+        return max(first, self.excess_at(plan, times[SAMPLES // 2:], h, margin))
 
-    def _excess_at(self, plan: Plan, times: np.ndarray, h: np.ndarray, margin: float) -> float:
+    def excess_at(self, plan: Plan, times: np.ndarray, h: np.ndarray, margin: float) -> float:
         """The excess over the given samples, all at once: Eqs. 22-23, 15, 24 and 2 on arrays of samples
         (tested against the per-sample functions)."""
         cfg, w = self.config, self.config.wheels

@@ -136,8 +136,8 @@ def test_a_script_without_a_main_guard_gets_one_clear_error_before_any_worker_st
 def test_the_main_guard_is_found_where_it_is(source, guarded):
     import ast
 
-    from hil.campaign.cluster import _guarded
+    from hil.campaign.cluster import in_main_guard
 
     tree = ast.parse(source)
     line = max(n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call) and ast.unparse(n.func) in ("run", "main"))
-    assert _guarded(tree, line) == guarded
+    assert in_main_guard(tree, line) == guarded

@@ -216,7 +216,7 @@ def test_a_suite_of_only_bad_files_ran_nothing_and_exits_2(tmp_path, capsys):
 
 
 def test_the_campaign_table_keeps_every_number_whole_at_80_columns(capsys, monkeypatch):
-    from hil.cli import _print_campaign
+    from hil.cli import print_campaign_summary
 
     monkeypatch.setenv("COLUMNS", "80")
     spread = {"p50": 4.99761234e-07, "p90": 5.12345678e-07, "p99": 6.35e-07, "max": 1.23456789e-05, "missing": 0}
@@ -224,7 +224,7 @@ def test_the_campaign_table_keeps_every_number_whole_at_80_columns(capsys, monke
                "finished": 20, "success_rate": 1.0, "success_rate_95": [0.8389, 1.0], "failures": [],
                "percentiles": {"terminal_attitude_error_rad": spread, "terminal_rate_error_rad_s": spread,
                                "max_wheel_speed_rad_s": spread}}
-    _print_campaign(summary)
+    print_campaign_summary(summary)
     out = capsys.readouterr().out
     assert max(len(line) for line in out.splitlines()) <= 80
     for shown in ("4.998e-07", "5.123e-07", "6.35e-07", "1.235e-05"):

@@ -50,13 +50,13 @@ def work_per_step(autopilot: Autopilot, steps: int, measurement: Measurement) ->
     """Plan checks (half a plan's samples checked against the wheels) in each control step: a count of the
     planner's work, which was a whole plan per check inline before."""
     calls = [0]
-    check = autopilot.planner._excess_at
+    check = autopilot.planner.excess_at
 
     def counted(*args, **kwargs):
         calls[0] += 1
         return check(*args, **kwargs)
 
-    autopilot.planner._excess_at = counted  # type: ignore[method-assign]
+    autopilot.planner.excess_at = counted  # type: ignore[method-assign]
     per_step = []
     for k in range(steps):
         before = calls[0]

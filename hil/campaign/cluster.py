@@ -71,7 +71,7 @@ def _sigint_ignored_by_children() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
 
 
-def _guarded(tree: ast.Module, line: int) -> bool:
+def in_main_guard(tree: ast.Module, line: int) -> bool:
     """Whether `line` of a module lies in a top-level `if __name__ == "__main__":` block."""
     for node in tree.body:
         if node.lineno <= line <= (node.end_lineno or node.lineno):
@@ -101,6 +101,6 @@ def check_main_guard() -> None:
         tree = ast.parse(open(path, encoding="utf-8").read())
     except (OSError, SyntaxError, UnicodeDecodeError):
         return
-    if not _guarded(tree, line):
+    if not in_main_guard(tree, line):
         raise BadInputError(f"{path}:{line}: a campaign on a local cluster starts worker processes that import "
                             "this script again; call it under `if __name__ == \"__main__\":`")

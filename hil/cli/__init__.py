@@ -260,7 +260,7 @@ def _campaign(args: argparse.Namespace) -> int:
         result = run_campaign(args.target[0], out, workers=args.workers, scheduler=args.scheduler,
                               resume=args.resume, bus=args.bus, progress=progress,
                               announce=lambda link: bar.console.print(f"Dask dashboard: {link}"))
-    _print_campaign(result.summary)
+    print_campaign_summary(result.summary)
     print(f"wrote {out / 'results.parquet'}, {out / 'campaign.json'} and plots in {out}")
     return errors.PASSED if result.summary["passed"] else errors.FAILED
 
@@ -275,7 +275,8 @@ def _campaign_left(out: Path, target: str) -> str:
             "flies the rest")
 
 
-def _print_campaign(summary: dict) -> None:
+def print_campaign_summary(summary: dict) -> None:
+    """A campaign's verdict and percentiles as a table that keeps every number whole at any width."""
     from rich.console import Console
     from rich.table import Table
 

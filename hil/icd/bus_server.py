@@ -14,12 +14,14 @@ import secrets
 import signal
 import socketserver
 import subprocess
+import sys
 import threading
 import typing
 from collections.abc import Iterator
 from http.server import HTTPServer
 
 from can_remote.server import ClientRequestHandler
+from can_remote.websocket import WebsocketClosed
 
 from hil import child_process
 from hil.icd.bus import BusSetupError
@@ -46,6 +48,12 @@ class ConfinedHandler(ClientRequestHandler):
 class ConfinedServer(socketserver.ThreadingMixIn, HTTPServer):
     daemon_threads = True
 
+    def handle_error(self, request: object, client_address: object) -> None:
+        """A request whose client vanished (a broken connection) ends quietly; anything else as usual."""
+        error = sys.exc_info()[1]
+        if not isinstance(error, OSError | WebsocketClosed):
+            super().handle_error(request, client_address)  # type: ignore[arg-type]
+
     def __init__(self, secret: str, channel: str) -> None:
         self.secret = secret
         # what every client's bus is, whatever it asks for: the one virtual channel, timestamps kept
@@ -54,9 +62,19 @@ class ConfinedServer(socketserver.ThreadingMixIn, HTTPServer):
         super().__init__(("127.0.0.1", 0), ConfinedHandler)
 
 
+def _quiet_on_a_vanished_client(args: threading.ExceptHookArgs) -> None:
+    """A client killed mid-run (a SIGKILLed node) ends python-can-remote's thread sending to it with a
+    broken connection: that is the client's news, told by whoever watches it, not a traceback of the
+    server's on the bench's stderr. Anything else is still printed."""
+    if issubclass(args.exc_type, OSError | WebsocketClosed):
+        return
+    threading.__excepthook__(args)
+
+
 def serve() -> None:
     """Body of the server process: print the port, serve until SIGTERM or the bench's death."""
     child_process.die_with_parent()
+    threading.excepthook = _quiet_on_a_vanished_client
     server = ConfinedServer(os.environ[SECRET], os.environ[CHANNEL])
     signal.signal(signal.SIGTERM, lambda *_: threading.Thread(target=server.shutdown).start())
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the bench, not the terminal, ends it

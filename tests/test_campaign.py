@@ -9,6 +9,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -260,7 +261,8 @@ def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     os.killpg(run.pid, signal.SIGINT)
     stdout, err = run.communicate(timeout=120)
     assert run.returncode == 130, err
-    lines = [line for line in err.strip().splitlines() if not line.startswith("Dask dashboard: ")]
+    lines = [line for line in err.strip().splitlines()  # the dashboard's address, and progress off a terminal
+             if not line.startswith("Dask dashboard: ") and not re.match(r"smoke: \d+ not passed: \d+ of 16 ", line)]
     assert len(lines) == 1 and "Traceback" not in err and "KeyboardInterrupt" not in err, err
     finished = len(read_journal(out / JOURNAL))
     assert lines[0] == (f"hil: interrupted; the {finished} finished cases are in {out / JOURNAL}; "

@@ -128,7 +128,8 @@ def test_an_interrupted_run_keeps_the_earlier_results_and_its_own_log_beside_the
     os.killpg(run.pid, signal.SIGINT)
     _, err = run.communicate(timeout=30)
     assert run.returncode == 130 and f"what was recorded is in {partial}" in err, err
-    assert len(err.strip().splitlines()) == 1, err
+    said = [line for line in err.strip().splitlines() if not line.startswith("vadali_junkins_100deg: ")]  # progress
+    assert len(said) == 1, err
     assert {k: v for k, v in snapshot(out).items() if k != PARTIAL_LOG} == before
     assert read_run(partial).complete and read_run(partial).frame_count > 100
 

@@ -227,10 +227,16 @@ class Autopilot:
         cfg = self.config
         assert self.planning is not None
         if self.planning.waiting == BRAKE:
-            tau = braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin)
-        else:
-            tau = ZERO
-        volts, _ = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
+            return self._body_axes(e, braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin))
+        return self._body_axes(e, ZERO)
+
+    def _body_axes(self, e: Estimate, tau: np.ndarray, saturation: bool = False) -> Command:
+        """The wheel torques asked in body axes (braking, or none) as voltages, with the transformed state
+        for telemetry; with `saturation`, a wheel the driver clamps is handled as in a slew."""
+        cfg = self.config
+        volts, clamped = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
+        if saturation:
+            self._saturation(e, clamped)
         x1, x2 = to_transformed(reduced_attitude(relative_to_target(e.attitude, cfg.target)), e.omega)
         return self._command(voltages=volts, torque=tau, x1=x1, x2=x2)
 
@@ -248,11 +254,8 @@ class Autopilot:
             if self.mode != Mode.SLEW:
                 return self._command()
             return self._slew(e)
-        tau = braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin)
-        volts, clamped = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
-        self._saturation(e, clamped)
-        x1, x2 = to_transformed(reduced_attitude(relative_to_target(e.attitude, cfg.target)), e.omega)
-        return self._command(voltages=volts, torque=tau, x1=x1, x2=x2)
+        return self._body_axes(e, braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin),
+                               saturation=True)
 
     def _leg(self, time: float) -> Leg:
         return next((leg for leg in self.legs if time < leg.end - 1e-9), self.legs[-1])

@@ -34,6 +34,8 @@ Plan = CommandGenerator | Trajectory
 TORQUE_MARGIN = 0.85  # of what each wheel can give at its speed
 SPEED_MARGIN = 0.95  # of Omega_max
 SAMPLES = 64  # points along a plan where it is checked
+ARRIVAL_TOLERANCE = 0.005  # of the plan's duration: how near the earliest arrival the planner gets
+GUIDED_PROBES = 3  # probes of the earliest arrival placed by the 1/T^2 law before plain bisection
 # The slew after a detumble is planned from the predicted stop with this share of the torque margin, and
 # planned again from the measured stop with all of it: the body does not stop quite where the model says,
 # and the arrival announced at the start is to hold.
@@ -104,9 +106,12 @@ class Planner:
         return self.excess_at(plan, np.linspace(plan.start, plan.end, SAMPLES), h, margin)
 
     def _checking(self, plan: Plan, h: np.ndarray, margin: float) -> Work[float]:
-        """`excess` as background work: a unit for each half of the samples."""
+        """`excess` as background work: a unit for each half of the samples. A plan its first half refuses
+        is not checked further: that half's excess, a lower bound of the plan's, is returned."""
         times = np.linspace(plan.start, plan.end, SAMPLES)
         first = self.excess_at(plan, times[:SAMPLES // 2], h, margin)
+        if first > 1.0:
+            return first
         yield
         return max(first, self.excess_at(plan, times[SAMPLES // 2:], h, margin))
 
@@ -134,9 +139,11 @@ class Planner:
     def earliest(self, make: Callable[[float], Plan], start: float, wanted: float, h: np.ndarray,
                  margin: float) -> Work[Plan | None]:
         """make(end) at the wanted end if the wheels can fly it, else at the earliest end found that they
-        can: stretched by the square root of the excess (torque and speed scale about as 1/T^2), then
-        bisected to within 2 %. A unit of work per plan checked."""
-        T, short = max(wanted - start, 2 * self.config.period), None
+        can, to within ARRIVAL_TOLERANCE. Torque and speed scale about as 1/T^2 with the duration T, so a plan too short
+        by an excess e is stretched by about sqrt(e); the bracket so found is closed by probing where that
+        law puts the end (just beyond it, or just short of the shortest plan that fits), and by bisection
+        after GUIDED_PROBES of those. A unit of work per half of a plan checked."""
+        T, short, short_excess = max(wanted - start, 2 * self.config.period), None, math.inf
         while True:
             yield
             plan = self._made(make, start + T)
@@ -145,15 +152,21 @@ class Planner:
                 break
             if not math.isfinite(excess) or start + T > self.config.latest_arrival:
                 return None
-            short, T = T, T * min(3.0, max(1.05, 1.02 * math.sqrt(excess)))
-        while short is not None and T - short > 0.02 * T:
-            middle = (short + T) / 2
+            short, short_excess, T = T, excess, T * min(3.0, max(1.05, 1.02 * math.sqrt(excess)))
+        probes = 0
+        while short is not None and T - short > ARRIVAL_TOLERANCE * T:
+            if probes < GUIDED_PROBES and math.isfinite(short_excess):
+                law = short * math.sqrt(short_excess) * (1 + ARRIVAL_TOLERANCE / 4)
+                middle, probes = min(law, T * (1 - 0.75 * ARRIVAL_TOLERANCE)), probes + 1
+            else:
+                middle = (short + T) / 2
             yield
             candidate = self._made(make, start + middle)
-            if candidate is not None and (yield from self._checking(candidate, h, margin)) <= 1.0:
+            excess = math.inf if candidate is None else (yield from self._checking(candidate, h, margin))
+            if excess <= 1.0:
                 T, plan = middle, candidate
             else:
-                short = middle
+                short, short_excess = middle, excess
         return plan
 
     @staticmethod

@@ -54,7 +54,11 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
         except OSError as error:
             raise BenchError(f"cannot start a local Dask cluster: {error}") from None
     with cluster, Client(cluster) as connected:
-        yield connected
+        try:
+            yield connected
+        except BaseException:  # stopped (Ctrl-C) or failed: what the scheduler says as it is shut down with
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)  # work in hand (keys forgotten) is no news
+            raise
 
 
 @contextlib.contextmanager

@@ -84,7 +84,7 @@ class Planning:
 class Autopilot:
     def __init__(self, config: AutopilotConfig) -> None:
         self.config = config
-        self.estimator = AttitudeEstimator(config.period, config.sensor_timeout)
+        self.estimator = AttitudeEstimator(config.period, config.sensor_timeout, config.belief)
         self.planner = Planner(config)
         self.mode = Mode.ACQUIRE
         self.replans = 0
@@ -135,6 +135,11 @@ class Autopilot:
     def step(self, m: Measurement) -> Command:
         self.planning_units = 0
         estimate = self.estimator.update(m)
+        fix = self.estimator.fix
+        if fix is not None and not fix.accepted:
+            self._note(m.time, f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
+                               f"{self.config.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
+                               f" arcsec from the prediction ({self.estimator.filter.rejected} refused so far)")
         if self.estimator.silent:
             return self._safe(m.time, f"no valid gyro or tachometer data for {self.estimator.missing} cycles")
         if estimate is None:

@@ -1,5 +1,7 @@
 """The attitude estimator: from each cycle's sensor frames, the state the firmware acts on (attitude, body
-rate, wheel speeds), and whether its rate sensors have gone silent."""
+rate, wheel speeds), and whether its rate sensors have gone silent. The attitude and the gyro's bias come
+from the gyro-stellar filter (firmware_model.mekf); gyro and tachometers are held over a missing cycle
+or two."""
 
 from __future__ import annotations
 
@@ -7,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_model.attitude import compose
+from firmware_model.mekf import GyroStellarFilter, SensorBelief, Update
 
 
 @dataclass(frozen=True)
@@ -24,18 +26,21 @@ class Measurement:
 class Estimate:
     time: float
     attitude: np.ndarray  # inertial (star-tracker) frame to body, scalar first
-    omega: np.ndarray  # body rate, rad/s
+    omega: np.ndarray  # body rate, rad/s: the gyro less the estimated bias
     Omega: np.ndarray  # wheel speeds relative to the body, rad/s
+    bias: np.ndarray | None = None  # the gyro bias estimated, rad/s
+    sigma: np.ndarray | None = None  # 1 sigma per axis: attitude (rad), then bias (rad/s)
 
 
 class AttitudeEstimator:
-    """The star tracker when it has a fresh fix, else the last estimate carried forward by the gyro
-    (Eq. 9, exact for a constant rate); gyro and tachometers held over a missing cycle or two."""
+    """The filter started at the first fix, propagated every cycle on the gyro, updated at each fresh fix;
+    `fix` holds what this cycle's fix did (None without one)."""
 
-    def __init__(self, period: float, sensor_timeout: int) -> None:
+    def __init__(self, period: float, sensor_timeout: int, belief: SensorBelief) -> None:
         self.period, self.sensor_timeout = period, sensor_timeout
         self.missing = 0  # cycles in a row without gyro or tachometers
-        self.attitude: np.ndarray | None = None
+        self.filter = GyroStellarFilter(belief)
+        self.fix: Update | None = None
         self._gyro: np.ndarray | None = None
         self._tach: np.ndarray | None = None
 
@@ -43,8 +48,13 @@ class AttitudeEstimator:
     def silent(self) -> bool:
         return self.missing >= self.sensor_timeout
 
+    @property
+    def attitude(self) -> np.ndarray | None:
+        return self.filter.attitude
+
     def update(self, m: Measurement) -> Estimate | None:
         """This cycle's estimate, or None while there is none to act on."""
+        self.fix = None
         if m.gyro is None or m.tach is None:
             self.missing += 1
         else:
@@ -52,16 +62,13 @@ class AttitudeEstimator:
             self._gyro, self._tach = np.asarray(m.gyro, float), np.asarray(m.tach, float)
         if self._gyro is None or self._tach is None or self.silent:
             return None
-        self._propagate(m.attitude, self._gyro)
-        if self.attitude is None:
+        f = self.filter
+        if f.attitude is not None:
+            f.propagate(self._gyro, self.period)
+            if m.attitude is not None:
+                self.fix = f.update(m.attitude)
+        elif m.attitude is not None:
+            f.start(m.attitude)
+        if f.attitude is None:
             return None
-        return Estimate(m.time, self.attitude, self._gyro, self._tach)
-
-    def _propagate(self, fix: np.ndarray | None, gyro: np.ndarray) -> None:
-        if fix is not None:
-            self.attitude = np.asarray(fix, dtype=float) / np.linalg.norm(fix)
-        elif self.attitude is not None:
-            angle = np.linalg.norm(gyro) * self.period
-            axis = gyro / np.linalg.norm(gyro) if angle > 0 else np.zeros(3)
-            step = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
-            self.attitude = compose(step, self.attitude)
+        return Estimate(m.time, f.attitude, f.rate(self._gyro), self._tach, f.bias, f.sigma)

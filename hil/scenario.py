@@ -201,6 +201,18 @@ class Sensors(Section):
     st_rate: Annotated[Real, Field(ge=0, le=1000)] = _default("st_rate")
 
 
+class Estimator(Section):
+    """The firmware's belief of its sensors, its gyro-stellar filter's tuning; the defaults are the
+    firmware's own (firmware_model.config.DEFAULT_BELIEF: the bench's ideal sensors). Not read from
+    [sensors]: a knowledge error is a test."""
+
+    gyro_noise_density: Annotated[Real, Field(gt=0, le=1)] = 1e-5
+    gyro_bias_random_walk: Annotated[Real, Field(gt=0, le=1)] = 1e-9
+    st_noise: Annotated[Real, Field(gt=0, le=3600)] = 0.012
+    bias_sigma: Annotated[Real, Field(gt=0, le=1)] = 1e-7
+    gate: Annotated[Real, Field(gt=0, le=1e6)] = 21.1075
+
+
 class Disturbance(Section):
     torque: tuple[Torque, Torque, Torque] = (0.0, 0.0, 0.0)
 
@@ -266,6 +278,8 @@ FIELD_UNITS = {  # the unit of every number a scenario holds, by dotted field (a
     "sensors.seed": "1", "sensors.gyro_noise_density": "rad/s/sqrt(Hz)", "sensors.gyro_bias": "rad/s",
     "sensors.gyro_bias_random_walk": "rad/s/sqrt(s)", "sensors.gyro_quantum": "rad/s",
     "sensors.tach_resolution": "rad/s", "sensors.st_noise": "arcsec", "sensors.st_rate": "Hz",
+    "estimator.gyro_noise_density": "rad/s/sqrt(Hz)", "estimator.gyro_bias_random_walk": "rad/s/sqrt(s)",
+    "estimator.st_noise": "arcsec", "estimator.bias_sigma": "rad/s", "estimator.gate": "1",
     "disturbance.torque": "N m",
     "faults.frame_loss": "1", "faults.corrupt_every": "cycles", "faults.autopilot_crash_at": "s",
     "faults.command_delay_cycles": "cycles", "faults.driver_current": "1",
@@ -294,6 +308,7 @@ class Scenario(Section):
     initial: Initial = Field(default_factory=Initial)
     autopilot: Autopilot = Field(default_factory=Autopilot)
     sensors: Sensors = Field(default_factory=Sensors)
+    estimator: Estimator = Field(default_factory=Estimator)
     disturbance: Disturbance = Field(default_factory=Disturbance)
     faults: Faults = Field(default_factory=Faults)
     bus: Bus = Field(default_factory=Bus)

@@ -3,6 +3,7 @@ the ICD (never typed in)."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,7 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+from firmware_model.mekf import SensorBelief
 from hil.icd.database import AUTOPILOT, RIG, frames_per_cycle
 from hil.plant.build import build_fmu
 from hil.scenario import Scenario, library, load_scenario
@@ -24,6 +26,11 @@ settings.load_profile("ci")
 ROOT = Path(__file__).parents[1]
 LIBRARY = library()
 PAPER_FILE = LIBRARY["vadali_junkins_100deg"]
+
+# A belief that takes each fix as the attitude (a gyro believed far worse than the star tracker, no
+# gate): for the mode machine's tests, whose sensor streams are chosen to drive it, not physical.
+FIX_TAKEN_AS_TRUE = SensorBelief(gyro_noise_density=1.0, gyro_bias_random_walk=1e-9, st_noise=1e-9, bias_sigma=1e-9,
+                                 gate=math.inf)
 
 
 @pytest.fixture(scope="session")

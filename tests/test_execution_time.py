@@ -16,7 +16,7 @@ from hil.icd.codec import Codec
 from hil.icd.database import AP_TIMING, database, machine_frame_ids
 from hil.log.reader import read_run
 from hil.runner import run_scenario
-from tests.conftest import PAPER_FILE, short
+from tests.conftest import FIX_TAKEN_AS_TRUE, PAPER_FILE, short
 from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
 
 TUMBLE = np.asarray(PAPER_OMEGA) / np.linalg.norm(PAPER_OMEGA) * 0.12  # rad/s: the user's big tumble
@@ -109,8 +109,9 @@ def test_safe_tries_again_in_silence_until_a_plan_fits():
     from hil.campaign.spec import load_campaign
 
     campaign, base, _ = load_campaign("envelope")
-    scenario = case(campaign, base, 9)[0]  # no manoeuvre within the wheels' limits reaches the target in time
-    autopilot = Autopilot(autopilot_config(scenario))
+    scenario = case(campaign, base, 9)[0]  # no manoeuvre within the wheels' limits reaches the target in time; a spin,
+    # its attitude fixed: a stream to drive the mode machine
+    autopilot = Autopilot(dataclasses.replace(autopilot_config(scenario), belief=FIX_TAKEN_AS_TRUE))
     m = Measurement(0.0, np.asarray(scenario.initial.omega), np.asarray(scenario.initial.Omega),
                     scenario.initial.attitude)
     events = []

@@ -24,6 +24,7 @@ from firmware_model.linearization import to_physical, to_transformed, torque_to_
 from firmware_model.planner import TORQUE_MARGIN, Planner, halfway
 from firmware_model.terminal import CommandGenerator, SampledTerminalPlan, discrete_terminal_input, singularity_test
 from firmware_model.wheels import WheelModel
+from tests.conftest import FIX_TAKEN_AS_TRUE
 from tests.support.reference_plant import (
     I_MAX,
     IA,
@@ -308,7 +309,7 @@ def test_a_refusal_the_wheels_cannot_mend_is_said_once_and_not_planned_again():
     """In SAFE for momentum beyond the wheels' storage, with the momentum unchanged: one refusal, one
     transition, no note repeated once a second (past t_final too), and no planning after the first."""
     omega = np.array([0.0, 0.0, 1.0]) * 0.97 * IA * OMEGA_MAX / PAPER_I0[2, 2]
-    autopilot = Autopilot(config(t_final=100.0))
+    autopilot = Autopilot(config(t_final=100.0, belief=FIX_TAKEN_AS_TRUE))  # a spin with a fixed attitude
     plans = []
     planned = autopilot.planner.planning
     autopilot.planner.planning = lambda *a, **k: plans.append(a) or planned(*a, **k)
@@ -402,7 +403,7 @@ def test_a_start_near_180_deg_flies_through_an_intermediate_attitude():
 
 
 def test_at_the_planned_arrival_off_the_target_it_re_plans_rather_than_hold():
-    autopilot = Autopilot(config(t_final=60.0))
+    autopilot = Autopilot(config(t_final=60.0, belief=FIX_TAKEN_AS_TRUE))  # the attitude jumps, the gyro still
     rest = dict(gyro=np.zeros(3), tach=np.zeros(3))
     first, _, _ = until_planned(autopilot, Measurement(0.0, attitude=np.array([np.cos(0.1), np.sin(0.1), 0.0, 0.0]),
                                                        **rest))

@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from firmware_model.attitude import reduced_attitude, relative_to_target
-from firmware_model.config import AutopilotConfig, Guidance
+from firmware_model.config import ARCSEC, AutopilotConfig, Guidance
 from firmware_model.linearization import to_transformed
+from firmware_model.mekf import SensorBelief
 from firmware_model.terminal import singularity_test
 from firmware_model.wheels import WheelModel
 from hil.scenario import T_FINAL_LIMIT, Scenario, ScenarioError
@@ -19,7 +20,11 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
     wheels = WheelModel(IA=s.spacecraft.IA, k_m=s.motor.k_m, R=s.motor.R, i_max=s.motor.i_max, V_bus=s.motor.V_bus,
                         Omega_max=s.motor.Omega_max, friction_coulomb=s.motor.friction_coulomb,
                         friction_viscous=s.motor.friction_viscous, friction_speed=s.motor.friction_speed)
+    e = s.estimator
+    belief = SensorBelief(gyro_noise_density=e.gyro_noise_density, gyro_bias_random_walk=e.gyro_bias_random_walk,
+                          st_noise=e.st_noise * ARCSEC, bias_sigma=e.bias_sigma, gate=e.gate)
     return AutopilotConfig(I0=np.asarray(s.autopilot.I0 or s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
+                           belief=belief,
                            period=s.period, target=s.target, t_final=s.manoeuvre.t_final,
                            waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
                            guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
@@ -53,4 +58,5 @@ def firmware_record(s: Scenario) -> dict[str, str]:
                   guidance=c.guidance.value,
                   regulator=str(c.regulator), saturation_reset=str(c.saturation_reset), fallback=str(c.fallback),
                   min_gamma0=repr(c.min_gamma0), waypoints=str(len(c.waypoints)))
+    record.update({f"estimator.{name}": repr(float(value)) for name, value in vars(c.belief).items()})
     return record

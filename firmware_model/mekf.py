@@ -1,0 +1,133 @@
+"""The gyro-stellar attitude filter: a multiplicative extended Kalman filter (Lefferts, Markley and Shuster
+1982) of the attitude and the gyro's bias. Its state is the small body-axis rotation from the estimated
+attitude to the true one and the error of the bias estimate; the attitude itself is carried as a
+quaternion, the error folded into it after each update. Propagated each control cycle on the gyro less
+the estimated bias (Eq. 9), its covariance with the gyro's angle and rate random walks (Farrenkopf's
+discrete model); updated at each fresh star-tracker fix, a fix inconsistent with the prediction (its
+chi-square beyond the gate) refused. Pure: no I/O."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_model.attitude import compose, conjugate, skew
+
+ZERO3 = np.zeros((3, 3))
+EYE3 = np.eye(3)
+
+
+@dataclass(frozen=True)
+class SensorBelief:
+    """What the firmware believes of its sensors (SI units): its filter's tuning, not the plant's truth."""
+
+    gyro_noise_density: float  # rad/s/sqrt(Hz): the angle random walk
+    gyro_bias_random_walk: float  # rad/s/sqrt(s): the rate random walk
+    st_noise: float  # rad, 1 sigma per axis of a star-tracker fix
+    bias_sigma: float  # rad/s, 1 sigma per axis of the turn-on bias (the initial covariance)
+    gate: float  # chi-square (3 degrees of freedom) beyond which a fix is refused
+
+    def process_noise(self, dt: float) -> np.ndarray:
+        """Q over one step of dt: the angle and rate random walks integrated (Farrenkopf)."""
+        v, u = self.gyro_noise_density ** 2, self.gyro_bias_random_walk ** 2
+        return np.block([[(v * dt + u * dt ** 3 / 3.0) * EYE3, -(u * dt ** 2 / 2.0) * EYE3],
+                         [-(u * dt ** 2 / 2.0) * EYE3, u * dt * EYE3]])
+
+
+def rotation(angle_vector: np.ndarray) -> np.ndarray:
+    """The quaternion of a rotation by |v| about v (scalar first, the convention of Eq. 6)."""
+    angle = float(np.linalg.norm(angle_vector))
+    if angle == 0.0:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) / angle * angle_vector])
+
+
+def rotation_matrix(angle_vector: np.ndarray) -> np.ndarray:
+    """C of that rotation (Eq. 14 in closed form): what a body-axis vector becomes after it."""
+    angle = float(np.linalg.norm(angle_vector))
+    if angle == 0.0:
+        return EYE3.copy()
+    a = angle_vector / angle
+    return math.cos(angle) * EYE3 + (1.0 - math.cos(angle)) * np.outer(a, a) - math.sin(angle) * skew(a)
+
+
+def attitude_error(measured: np.ndarray, estimated: np.ndarray) -> np.ndarray:
+    """The small body-axis rotation (rad) from `estimated` to `measured`: twice the vector part of their
+    relative quaternion, on the shorter way round."""
+    delta = compose(measured, conjugate(estimated))
+    return 2.0 * delta[1:] if delta[0] >= 0 else -2.0 * delta[1:]
+
+
+@dataclass(frozen=True)
+class Update:
+    """What one star-tracker fix did to the filter."""
+
+    innovation: np.ndarray  # rad, body axes
+    chi_square: float  # of the innovation against its covariance
+    accepted: bool
+
+
+class GyroStellarFilter:
+    """The attitude (inertial to body, scalar first) and the gyro bias, with their 6 x 6 covariance
+    (attitude error first, rad^2; then the bias's, (rad/s)^2). None until the first fix."""
+
+    def __init__(self, belief: SensorBelief) -> None:
+        self.belief = belief
+        self.attitude: np.ndarray | None = None
+        self.bias = np.zeros(3)
+        self.covariance = np.zeros((6, 6))
+        self.rejected = 0  # fixes the gate refused
+        self._gyro: np.ndarray | None = None  # the last sample propagated on
+
+    def start(self, fix: np.ndarray) -> None:
+        """From the first fix: the attitude it gives, zero bias; covariance the fix's and the turn-on bias's."""
+        b = self.belief
+        self.attitude = np.asarray(fix, dtype=float) / np.linalg.norm(fix)
+        self.bias = np.zeros(3)
+        self.covariance = np.diag([b.st_noise ** 2] * 3 + [b.bias_sigma ** 2] * 3)
+
+    def rate(self, gyro: np.ndarray) -> np.ndarray:
+        """The body rate the gyro gives: less the estimated bias."""
+        return np.asarray(gyro, dtype=float) - self.bias
+
+    def propagate(self, gyro: np.ndarray, dt: float) -> None:
+        """One step of dt ending at this sample: the attitude turned by the mean of the last and this
+        bias-corrected sample (Eq. 9, second order in a rate that changes linearly under the wheels' held
+        torque), the covariance through the error's transition and the random walks."""
+        assert self.attitude is not None
+        rate = self.rate(gyro)
+        mean = rate if self._gyro is None else (self.rate(self._gyro) + rate) / 2.0
+        self._gyro = np.asarray(gyro, dtype=float)
+        turn = mean * dt
+        self.attitude = compose(rotation(turn), self.attitude)
+        self.attitude /= np.linalg.norm(self.attitude)
+        transition = np.block([[rotation_matrix(turn), -dt * EYE3], [ZERO3, EYE3]])
+        self.covariance = transition @ self.covariance @ transition.T + self.belief.process_noise(dt)
+
+    def update(self, fix: np.ndarray) -> Update:
+        """A fresh star-tracker fix: the Kalman update (Joseph form), the attitude error folded into the
+        quaternion and the bias corrected; refused when its chi-square exceeds the gate."""
+        assert self.attitude is not None
+        P, noise = self.covariance, self.belief.st_noise ** 2 * EYE3
+        innovation = attitude_error(np.asarray(fix, dtype=float) / np.linalg.norm(fix), self.attitude)
+        S = P[:3, :3] + noise
+        chi_square = float(innovation @ np.linalg.solve(S, innovation))
+        if chi_square > self.belief.gate:
+            self.rejected += 1
+            return Update(innovation, chi_square, False)
+        K = np.linalg.solve(S, P[:3, :]).T  # P H^T S^-1, S symmetric
+        correction = K @ innovation
+        self.attitude = compose(rotation(correction[:3]), self.attitude)
+        self.attitude /= np.linalg.norm(self.attitude)
+        self.bias = self.bias + correction[3:]
+        A = np.eye(6)
+        A[:, :3] -= K
+        self.covariance = A @ P @ A.T + K @ noise @ K.T
+        return Update(innovation, chi_square, True)
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """1 sigma per axis: the attitude's (rad), then the bias's (rad/s)."""
+        return np.sqrt(np.diag(self.covariance))

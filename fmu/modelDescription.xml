@@ -121,6 +121,9 @@
     <ScalarVariable name="E_resistive" valueReference="136" causality="output" variability="continuous" description="energy dissipated in the windings"><Real unit="J"/></ScalarVariable>
     <ScalarVariable name="E_friction" valueReference="137" causality="output" variability="continuous" description="energy dissipated by wheel friction"><Real unit="J"/></ScalarVariable>
     <ScalarVariable name="E_kinetic" valueReference="138" causality="output" variability="continuous" description="kinetic energy of body and wheels"><Real unit="J"/></ScalarVariable>
+    <ScalarVariable name="gyro_bias_now[1]" valueReference="139" causality="output" variability="continuous" description="the gyro bias now (truth: the turn-on bias after its random walk)"><Real unit="rad/s"/></ScalarVariable>
+    <ScalarVariable name="gyro_bias_now[2]" valueReference="140" causality="output" variability="continuous" description="the gyro bias now (truth: the turn-on bias after its random walk)"><Real unit="rad/s"/></ScalarVariable>
+    <ScalarVariable name="gyro_bias_now[3]" valueReference="141" causality="output" variability="continuous" description="the gyro bias now (truth: the turn-on bias after its random walk)"><Real unit="rad/s"/></ScalarVariable>
     <ScalarVariable name="seed" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="sensor noise seed"><Integer start="1"/></ScalarVariable>
     <ScalarVariable name="saturated[1]" valueReference="300" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
     <ScalarVariable name="saturated[2]" valueReference="301" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
@@ -168,10 +171,13 @@
       <Unknown index="83" dependencies=""/>
       <Unknown index="84" dependencies=""/>
       <Unknown index="85" dependencies=""/>
+      <Unknown index="86" dependencies=""/>
       <Unknown index="87" dependencies=""/>
       <Unknown index="88" dependencies=""/>
-      <Unknown index="89" dependencies=""/>
       <Unknown index="90" dependencies=""/>
+      <Unknown index="91" dependencies=""/>
+      <Unknown index="92" dependencies=""/>
+      <Unknown index="93" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="47"/>
@@ -213,10 +219,13 @@
       <Unknown index="83"/>
       <Unknown index="84"/>
       <Unknown index="85"/>
+      <Unknown index="86"/>
       <Unknown index="87"/>
       <Unknown index="88"/>
-      <Unknown index="89"/>
       <Unknown index="90"/>
+      <Unknown index="91"/>
+      <Unknown index="92"/>
+      <Unknown index="93"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

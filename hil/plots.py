@@ -1,5 +1,6 @@
 """A run's report: summary.json and the plots, drawn with matplotlib's Agg canvas straight to PNG (the
-paper's Figs. D1-D3, the wheel speeds and voltages, and for a real-time run its timing), from the run's
+paper's Figs. D1-D3, the wheel speeds and voltages, the estimation error within the estimator's 3 sigma,
+and for a real-time run its timing), from the run's
 history in memory. `python -m hil.plots` is the plotter process the CLI starts when a run begins: it
 pays for importing matplotlib while the run goes on, then draws what it is sent on stdin."""
 
@@ -16,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hil import child_process, quaternion
-from hil.report import PLOTS, TIMING_PLOT, Plotter, Request, write_atomically, write_summary
+from hil.report import ESTIMATION_PLOT, PLOTS, TIMING_PLOT, Plotter, Request, write_atomically, write_summary
 from hil.score import History
 
 if TYPE_CHECKING:
@@ -28,6 +29,8 @@ def draw(request: Request) -> list[Path]:
     if request.jitter and request.latencies:
         paths.append(write_timing_plot(request.jitter, request.latencies, request.period, request.out_dir,
                                        request.title))
+    if request.history.estimation:
+        paths.append(write_estimation_plot(request.history.estimation, request.out_dir, request.title))
     return paths
 
 
@@ -106,6 +109,26 @@ def write_timing_plot(jitter: list[float], latencies: list[float], period: float
     fig.suptitle(f"Real-time pacing at {1 / period:.0f} Hz: {title}", fontsize=10)
     fig.tight_layout()
     return save(fig, out_dir / TIMING_PLOT)
+
+
+def write_estimation_plot(records: list[dict], out_dir: Path, title: str) -> Path:
+    """The flight computer's estimation error against plant truth, per body axis, within the estimator's
+    own +-3 sigma: the attitude (top) and the gyro bias (bottom)."""
+    t = np.array([r["time"] for r in records])
+    fig = figure(7, 6)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.09, top=0.9, hspace=0.35)
+    for ax, key, unit in zip(fig.subplots(2, 1, sharex=True), ("attitude", "bias"), ("rad", "rad/s")):
+        error, bound = np.array([r[key] for r in records]), np.array([r[f"{key}_3sigma"] for r in records])
+        for i in range(3):
+            ax.plot(t, error[:, i], color=f"C{i}", linewidth=0.8, label=f"axis {i + 1}")
+            ax.plot(t, bound[:, i], color=f"C{i}", linewidth=0.6, linestyle="--")
+            ax.plot(t, -bound[:, i], color=f"C{i}", linewidth=0.6, linestyle="--")
+        ax.set_ylabel(f"{key} error ({unit})")
+        ax.grid(alpha=0.3)
+    ax.set_xlabel("t (s)")
+    fig.axes[0].legend(fontsize=8, ncol=3)
+    fig.suptitle(f"Estimation error against plant truth, within the estimator's ±3σ (dashed)\n{title}", fontsize=10)
+    return save(fig, out_dir / ESTIMATION_PLOT)
 
 
 def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: Plotter | None = None) -> None:

@@ -22,6 +22,7 @@ if TYPE_CHECKING:  # the CLI imports this module first thing, to start the plott
 
 PLOTS = ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png")
 TIMING_PLOT = "timing.png"
+ESTIMATION_PLOT = "estimation.png"
 UMASK = os.umask(0o022)
 os.umask(UMASK)
 

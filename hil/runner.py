@@ -15,10 +15,12 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 import numpy as np
 
 from hil import quaternion
+from hil.estimation import estimation_error, estimation_summary
 from hil.flight.config import check_flyable, firmware_record
 from hil.flight.node import NodeSummary
 from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
+from hil.log.record import ESTIMATE, ESTIMATION_ERROR
 from hil.log.writer_process import RecorderProcess
 from hil.plant.build import build_fmu, unpacked
 from hil.plant.faults import FaultInjector
@@ -53,7 +55,7 @@ def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np
     payload: dict = {"time": sample.time, "saturated": list(sample.saturated),
                      "voltage_command": voltages.tolist(), "external_torque": external_torque.tolist(),
                      "gamma": quaternion.error(sample.beta, target)[1:].tolist()}
-    for name in ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied"):
+    for name in ("beta", "omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied", "gyro_bias"):
         payload[name] = getattr(sample, name).tolist()
     return payload
 
@@ -131,7 +133,8 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), FaultInjector(s.sensors.seed, s.faults.frame_loss,
                                                                                 s.faults.corrupt_every))
         history = History()
-        schedule = Schedule(rig, host, Pacing(None if lockstep else s.period), _observer(history, recorder, s, epoch),
+        observe = _observer(history, recorder, s, epoch, rig)
+        schedule = Schedule(rig, host, Pacing(None if lockstep else s.period), observe,
                             lambda: drain(recorder_bus, recorder.on_message_received), s.faults.autopilot_crash_at,
                             stop_after_hold=s.stop_after_hold_s)
         recorder.wait_ready()
@@ -161,14 +164,27 @@ def _rig_settings(s: Scenario, epoch: float, spacing: float) -> RigSettings:
                        external_torque=s.disturbance.torque, epoch=epoch, frame_seconds=spacing)
 
 
-def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float):
-    """What the scheduler calls at each communication point: the history for the report, truth for the log."""
+def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float, rig: Rig):
+    """What the scheduler calls at each communication point: the history for the report, truth for the log,
+    and what the flight computer estimated this cycle with its error against the truth."""
     lockstep = s.bus.pacing == LOCKSTEP
 
     def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
         history.add(sample, voltages)
-        recorder.write_truth(epoch + sample.time if lockstep else time.time(),
-                             truth_payload(sample, voltages, torque, s.target))
+        stamp = epoch + sample.time if lockstep else time.time()
+        recorder.write_truth(stamp, truth_payload(sample, voltages, torque, s.target))
+        e = rig.estimate
+        if e is None:
+            return
+        rig.estimate = None  # once: the end of the run observes the last state again
+        recorder.write_record(stamp, ESTIMATE, {
+            "time": sample.time, "attitude": e.attitude.tolist(), "bias": e.bias.tolist(),
+            "attitude_3sigma": e.attitude_3sigma.tolist(), "bias_3sigma": e.bias_3sigma.tolist(),
+            "fixes_rejected": e.fixes_rejected})
+        error = estimation_error(sample.time, sample.beta, sample.gyro_bias, e.attitude, e.bias, e.attitude_3sigma,
+                                 e.bias_3sigma)
+        history.estimation.append(error)
+        recorder.write_record(stamp, ESTIMATION_ERROR, error)
 
     return observe
 
@@ -275,6 +291,8 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
     summary["firmware_step_wall_ms"] = _percentiles(steps[:, 1] * 1e-3) if steps.size else None
     summary["firmware_step_budget_ms"] = report.firmware_budget
     summary["firmware_overruns"] = report.firmware_overruns
+    summary.update(estimation_summary(history.estimation, report.holding_since))
+    summary["fixes_rejected"] = report.fixes_rejected
     if report.latencies:
         summary["command_latency_ms_p50_p99_max"] = _percentiles(report.latencies)
     if pacing.jitter:

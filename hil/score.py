@@ -35,6 +35,8 @@ SUMMARY_UNITS = {  # every key of summary.json and the unit of its numbers (a ve
     "deadline_misses": COUNT, "arrival_ratio": "1", "failures": TEXT,
     "firmware_step_ms": "ms", "firmware_step_wall_ms": "ms", "firmware_step_budget_ms": "ms",
     "firmware_overruns": COUNT,
+    "estimation_error_rad": "rad", "nees_mean": "1", "gyro_bias_error_rad_s": "rad/s",
+    "gyro_bias_within_3sigma": "true/false", "fixes_rejected": COUNT,
 }
 
 
@@ -54,6 +56,7 @@ class History:
     Omega: list[np.ndarray] = field(default_factory=list)
     tau: list[np.ndarray] = field(default_factory=list)
     voltage: list[np.ndarray] = field(default_factory=list)
+    estimation: list[dict] = field(default_factory=list)  # /bench/estimation_error, each cycle the estimator said
 
     def add(self, sample, voltages: np.ndarray) -> None:
         self.time.append(sample.time)

@@ -55,7 +55,8 @@ def test_paper_scenario_through_the_cli(tmp_path, fmu_path):
     assert summary["h_inertial"] == pytest.approx([0.22030, 0.90914, 0.28042], abs=5e-6)  # 1.90914 is a typo
     assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
     assert summary["arrival_time_s"] == pytest.approx(100.0) and summary["status"] == "pass"
-    for plot in ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png"):
+    for plot in ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png",
+                 "estimation.png"):
         assert (out / plot).stat().st_size > 10_000
     with open(out / "run.mcap", "rb") as stream:
         topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}

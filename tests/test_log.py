@@ -217,7 +217,7 @@ def test_the_foxglove_layout_shows_what_a_run_logs(paper_log):
     paths = re.findall(r'"(?:value|topicToRender)": "(/[^"]+)"', LAYOUT_PATH.read_text())
     assert len(paths) >= 12
     log = read_run(paper_log[0])
-    topics = ("/plant/state", "/can/AP_STATUS", "/can/RIG_STATUS", "/can/AP_TIMING")
+    topics = ("/plant/state", "/can/AP_STATUS", "/can/RIG_STATUS", "/can/AP_TIMING", "/bench/estimation_error")
     first = {topic: json.loads(messages(paper_log[0], topic)[0][2].data) for topic in topics}
     for path in paths:
         topic, _, field = path.partition(".")

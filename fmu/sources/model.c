@@ -20,7 +20,8 @@ const char *model_variable_name(unsigned vr, char *out, int n) {
         {VR_H_INERTIAL, 3, "h_inertial"}, {VR_V_APPLIED, 3, "V_applied"}, {VR_GYRO, 3, "gyro"},
         {VR_TACH, 3, "tach"}, {VR_ST_BETA0, 1, "st_beta0"}, {VR_ST_BETA, 3, "st_beta"},
         {VR_E_ELECTRICAL, 1, "E_electrical"}, {VR_E_RESISTIVE, 1, "E_resistive"}, {VR_E_FRICTION, 1, "E_friction"},
-        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_SEED, 1, "seed"}, {VR_SATURATED, 3, "saturated"},
+        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_GYRO_BIAS_NOW, 3, "gyro_bias_now"}, {VR_SEED, 1, "seed"},
+        {VR_SATURATED, 3, "saturated"},
         {VR_ST_VALID, 1, "st_valid"}};
     if (vr >= VR_I0 && vr < VR_I0 + 9) {
         snprintf(out, n, "I0[%u,%u]", (vr - VR_I0) / 3 + 1, (vr - VR_I0) % 3 + 1);

@@ -53,7 +53,8 @@ typedef enum {
     VR_E_RESISTIVE = 136,
     VR_E_FRICTION = 137,
     VR_E_KINETIC = 138,
-    VR_REAL_END = 139,
+    VR_GYRO_BIAS_NOW = 139, /* gyro_bias_now[1..3] rad/s: truth     */
+    VR_REAL_END = 142,
     VR_SEED = 200,         /* Integer parameter                    */
     VR_SATURATED = 300,    /* Boolean saturated[1..3]              */
     VR_ST_VALID = 303      /* Boolean: a star-tracker sample was taken this step */

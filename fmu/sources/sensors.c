@@ -52,6 +52,7 @@ void sensors_sample(Model *m, double t, double dt) {
     double nd = R(VR_GYRO_ND), rw = R(VR_GYRO_RW);
     for (int i = 0; i < 3; i++) {
         if (rw > 0 && dt > 0) m->gyro_bias[i] += rw * sqrt(dt) * gaussian(&m->rng);
+        R(VR_GYRO_BIAS_NOW + i) = m->gyro_bias[i];
         double noise = (nd > 0 && dt > 0) ? nd / sqrt(dt) * gaussian(&m->rng) : 0.0;
         R(VR_GYRO + i) = quantize(m->x[X_OMEGA + i] + m->gyro_bias[i] + noise, R(VR_GYRO_Q));
         R(VR_TACH + i) = quantize(m->x[X_WHEEL + i], R(VR_TACH_Q));

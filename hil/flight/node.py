@@ -94,11 +94,26 @@ class AutopilotNode:
         for i in (1, 2, 3):
             self._send(f"AP_TLM_INPUT_{i}", {f"u_nom_{i}": command.u_nominal[i - 1],
                                              f"du_{i}": command.u_correction[i - 1]}, clamp=True)
+        self._send_estimate()
         self._send(AP_TIMING, {"step_cpu": cpu * 1e-6, "step_wall": wall * 1e-6, "step_budget": budget * 1e3,
                                "overruns": min(self.overruns + command.late_plans, 255)}, clamp=True)
         # last, so that a lock-step rig has the whole cycle's answer when the command arrives
         self._send(WHEEL_CMD, {"voltage_1": command.voltages[0], "voltage_2": command.voltages[1],
                                "voltage_3": command.voltages[2], "sync_echo": cycle % 16})
+
+    def _send_estimate(self) -> None:
+        """What the attitude estimator knows (AP_EST_*): its attitude, bias and 3 sigma; zeros, not valid,
+        before its first fix."""
+        f = self.firmware.estimator.filter
+        valid = f.attitude is not None
+        q = f.attitude if f.attitude is not None else np.zeros(4)
+        bias, sigma3 = (f.bias, 3.0 * f.sigma) if valid else (np.zeros(3), np.zeros(6))
+        self._send("AP_EST_ATT_1", {"est_q0": q[0], "est_q1": q[1], "est_valid": int(valid)})
+        self._send("AP_EST_ATT_2", {"est_q2": q[2], "est_q3": q[3]})
+        self._send("AP_EST_BIAS", dict(zip(("bias_x", "bias_y", "bias_z"), bias)), clamp=True)
+        self._send("AP_EST_SIGMA", dict(zip(("att_3sigma_x", "att_3sigma_y", "att_3sigma_z"), sigma3[:3])), clamp=True)
+        self._send("AP_EST_BIAS_SIGMA", {**dict(zip(("bias_3sigma_x", "bias_3sigma_y", "bias_3sigma_z"), sigma3[3:])),
+                                         "fixes_rejected": min(f.rejected, 65535)}, clamp=True)
 
     def _status(self, command: Command) -> dict[str, float]:
         status = {"mode": int(command.mode), "replans": min(command.replans, 255),

@@ -1,6 +1,7 @@
 """The Foxglove layout that ships with the bench (`foxglove_layout.json` beside this module): the paper's
 Figs. D1-D3 as Plot panels, the wheel speeds, the spacecraft turning in the 3D panel (inertial -> body
-from /plant/attitude), the flight modes, the control step against its budget and the events. Built
+from /plant/attitude), the flight modes, the control step against its budget, the estimation error
+against the estimator's 3 sigma and the events. Built
 with the foxglove-sdk's layout types; `python -m hil.log.layout` writes it again, and a test checks the
 two agree."""
 
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-from hil.log.record import ATTITUDE, EVENTS, TRUTH
+from hil.log.record import ATTITUDE, ESTIMATION_ERROR, EVENTS, TRUTH
 
 LAYOUT_PATH = Path(str(files("hil.log") / "foxglove_layout.json"))
 
@@ -41,7 +42,13 @@ def layout() -> fl.Layout:
         fl.PlotSeries(value="/can/AP_TIMING.step_cpu", label="step, thread CPU"),
         fl.PlotSeries(value="/can/AP_TIMING.step_wall", label="step, wall"),
         fl.PlotSeries(value="/can/AP_TIMING.step_budget", label="budget")], show_legend=True))
-    side = _split("column", attitude, _plot("Wheel speeds Omega_i", "Omega", "rad/s"), modes, timing,
+    estimation = fl.PlotPanel(title=f"Estimation error within +-3 sigma, axis 1 ({ESTIMATION_ERROR}, rad)",
+                              config=fl.PlotConfig(paths=[
+                                  fl.PlotSeries(value=f"{ESTIMATION_ERROR}.attitude[0]", label="error, axis 1"),
+                                  fl.PlotSeries(value=f"{ESTIMATION_ERROR}.attitude_3sigma[0]", label="+3 sigma"),
+                                  fl.PlotSeries(value=f"{ESTIMATION_ERROR}.attitude_norm", label="|error|")],
+                                  show_legend=True))
+    side = _split("column", attitude, _plot("Wheel speeds Omega_i", "Omega", "rad/s"), modes, timing, estimation,
                   fl.LogPanel(title="Events", config=fl.LogConfig(topic_to_render=EVENTS)))
     return fl.Layout(content=_split("row", figures, side))
 

@@ -29,15 +29,18 @@ class MemoryRecorder(can.Listener):
         """Nothing to wait for: there is no writer process."""
 
     def on_message_received(self, msg: can.Message) -> None:
-        self._items.append((record.values(msg), time.time_ns()))
+        self._items.append((record.FRAME, record.values(msg), time.time_ns()))
         self.frames += 1
         self.by_sender[sender_of(msg.arbitration_id)] += 1
 
     def write_truth(self, stamp: float, payload: dict) -> None:
-        self._items.append((stamp, payload))
+        self._items.append((record.TRUTH_ITEM, stamp, payload))
+
+    def write_record(self, stamp: float, topic: str, payload: dict) -> None:
+        self._items.append((record.RECORD, stamp, topic, payload))
 
     def write_event(self, stamp: float, level: str, source: str, text: str) -> None:
-        self._items.append((stamp, level, source, text))
+        self._items.append((record.EVENT, stamp, level, source, text))
 
     def stop(self) -> None:
         """The run is over; what was kept stays until `save` or until this recorder is dropped."""
@@ -50,13 +53,8 @@ class MemoryRecorder(can.Listener):
 
     def _save(self, file: BinaryIO) -> None:
         with McapWriter(file, metadata=self._metadata, attachments=self._attachments) as writer:
-            for item in self._items:
-                if len(item) == 2 and isinstance(item[0], tuple):
-                    writer.write_frame(*item)
-                elif len(item) == 2:
-                    writer.write_truth(*item)
-                else:
-                    writer.write_event(*item)
+            for kind, *item in self._items:
+                writer.write_item(kind, *item)
 
 
 class _Kept(io.BytesIO):

@@ -16,6 +16,8 @@ from hil.icd.database import sender_of
 
 # the topics of a run log
 FRAMES, REJECTED, TRUTH, ATTITUDE, EVENTS = "/can/frames", "/can/rejected", "/plant/state", "/plant/attitude", "/events"
+ESTIMATE, ESTIMATION_ERROR = "/flight/estimate", "/bench/estimation_error"
+FRAME, TRUTH_ITEM, EVENT, RECORD = 0, 1, 2, 3  # the kinds of item a recorder hands the log's writer
 
 # field: its JSON schema type; the order is that of the tuples handed to the writer process
 FIELDS: dict[str, dict[str, Any]] = {

@@ -40,14 +40,33 @@ CHUNK_BYTES = 16 * 1024
 MEDIA_TYPES = {".dbc": "text/x-dbc", ".xml": "application/xml", ".toml": "application/toml",
                ".json": "application/json"}
 LEVELS = {"info": LogLevel.Info, "warning": LogLevel.Warning, "error": LogLevel.Error}
-TRUTH_VECTORS = ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied", "voltage_command",
-                 "external_torque")
+TRUTH_VECTORS = ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied", "gyro_bias",
+                 "voltage_command", "external_torque")
 TRUTH_SCHEMA = {"type": "object", "title": "plant.State", "properties": {
     "time": {"type": "number", "description": "s, simulated"},
     "beta": {"type": "array", "items": {"type": "number"}, "description": "attitude quaternion, scalar first"},
     "gamma": {"type": "array", "items": {"type": "number"}, "description": "reduced attitude relative to the target"},
     **{name: {"type": "array", "items": {"type": "number"}} for name in TRUTH_VECTORS},
     "saturated": {"type": "array", "items": {"type": "boolean"}}}}
+_NUMBERS = {"type": "array", "items": {"type": "number"}}
+RECORD_SCHEMAS = {  # the bench's other JSON topics: each record's schema
+    record.ESTIMATE: {"type": "object", "title": "flight.Estimate", "properties": {
+        "time": {"type": "number", "description": "s, simulated: the control cycle the estimate is for"},
+        "attitude": {**_NUMBERS, "description": "the estimator's quaternion, inertial to body, scalar first"},
+        "bias": {**_NUMBERS, "description": "rad/s, the gyro bias estimated"},
+        "attitude_3sigma": {**_NUMBERS, "description": "rad, per body axis"},
+        "bias_3sigma": {**_NUMBERS, "description": "rad/s, per axis"},
+        "fixes_rejected": {"type": "integer", "description": "star-tracker fixes the gate refused so far"}}},
+    record.ESTIMATION_ERROR: {"type": "object", "title": "bench.EstimationError", "properties": {
+        "time": {"type": "number", "description": "s, simulated"},
+        "attitude": {**_NUMBERS, "description": "rad, the rotation from the estimate to the truth, body axes"},
+        "attitude_norm": {"type": "number", "description": "rad"},
+        "attitude_3sigma": {**_NUMBERS, "description": "rad, the estimator's own bound, for the plot"},
+        "bias": {**_NUMBERS, "description": "rad/s, the true bias less the estimate"},
+        "bias_3sigma": {**_NUMBERS, "description": "rad/s"},
+        "nees": {"type": "number", "description": "the attitude error's normalised squared size (3 degrees of "
+                                                  "freedom, the estimator's per-axis sigmas)"}}},
+}
 REJECTED_SCHEMA = {"type": "object", "title": "can.Rejected", "properties": {
     "timestamp": {"type": "number"}, "arbitration_id": {"type": "integer"}, "name": {"type": "string"},
     "reason": {"type": "string"}, "data": {"type": "string", "contentEncoding": "base64"}}}
@@ -146,6 +165,17 @@ class McapWriter(BinaryIOMessageWriter):
         with self._lock:
             self._write(self._json_channel(TRUTH, lambda: TRUTH_SCHEMA), stamp, json.dumps(payload).encode())
             self._write(self._foxglove_channel(ATTITUDE, FrameTransform), stamp, transform.encode())
+
+    def write_item(self, kind: int, *item: object) -> None:
+        """An item handed over as (kind, *arguments), a kind of hil.log.record."""
+        {record.FRAME: self.write_frame, record.TRUTH_ITEM: self.write_truth, record.RECORD: self.write_record,
+         record.EVENT: self.write_event}[kind](*item)  # type: ignore[operator]
+
+    def write_record(self, stamp_s: float, topic: str, payload: dict) -> None:
+        """A JSON record on one of the bench's topics of RECORD_SCHEMAS."""
+        stamp = log_time(stamp_s)
+        with self._lock:
+            self._write(self._json_channel(topic, lambda: RECORD_SCHEMAS[topic]), stamp, json.dumps(payload).encode())
 
     def write_event(self, stamp_s: float, level: str, source: str, text: str) -> None:
         """A mode transition, a fault, a watchdog trip: a foxglove.Log on /events."""

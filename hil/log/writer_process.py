@@ -26,7 +26,6 @@ from hil.log import record
 
 READY = "ready"
 POLL_PERIOD = 0.002  # s; on this VM waking a reader costs the writing side ~50 us per write
-FRAME, TRUTH, EVENT = 0, 1, 2  # what a handed-over item is
 
 
 class RecorderError(BenchError):
@@ -55,12 +54,7 @@ def _serve(pipe: Connection) -> None:
             if batch is None:
                 break
             for kind, *item in batch:
-                if kind == FRAME:
-                    writer.write_frame(*item)
-                elif kind == TRUTH:
-                    writer.write_truth(*item)
-                else:
-                    writer.write_event(*item)
+                writer.write_item(kind, *item)
     finally:
         writer.stop()
     with contextlib.suppress(OSError):  # nobody left to tell
@@ -102,18 +96,22 @@ class RecorderProcess(can.Listener):
 
     def on_message_received(self, msg: can.Message) -> None:
         with self._lock:
-            self._batch.append((FRAME, record.values(msg), time.time_ns()))
+            self._batch.append((record.FRAME, record.values(msg), time.time_ns()))
             self.frames += 1
             self.by_sender[sender_of(msg.arbitration_id)] += 1
 
     def write_truth(self, stamp: float, payload: dict) -> None:
         with self._lock:
-            self._batch.append((TRUTH, stamp, payload))
+            self._batch.append((record.TRUTH_ITEM, stamp, payload))
             self._hand_over()
+
+    def write_record(self, stamp: float, topic: str, payload: dict) -> None:
+        with self._lock:
+            self._batch.append((record.RECORD, stamp, topic, payload))
 
     def write_event(self, stamp: float, level: str, source: str, text: str) -> None:
         with self._lock:
-            self._batch.append((EVENT, stamp, level, source, text))
+            self._batch.append((record.EVENT, stamp, level, source, text))
 
     def _hand_over(self) -> None:
         if self._batch:

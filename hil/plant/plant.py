@@ -45,6 +45,7 @@ class PlantSample:
     gyro: np.ndarray
     tach: np.ndarray
     st_beta: np.ndarray
+    gyro_bias: np.ndarray  # the gyro's bias now (truth)
     st_valid: bool
     saturated: tuple[bool, bool, bool]
     energy: dict[str, float]
@@ -61,6 +62,7 @@ REAL_OUTPUTS: dict[str, list[str]] = {  # PlantSample field: the FMU's Real outp
     **{name: vector(name) for name in ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied",
                                        "gyro", "tach")},
     "st_beta": ["st_beta0", *vector("st_beta")],
+    "gyro_bias": vector("gyro_bias_now"),
     "energy": list(ENERGIES),
 }
 BOOLEAN_OUTPUTS = [*vector("saturated"), "st_valid"]

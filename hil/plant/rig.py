@@ -33,6 +33,31 @@ class RigSettings:
     frame_seconds: float = 0.0  # one frame's time on the bus: the spacing of the slots
 
 
+@dataclass(frozen=True)
+class FlightEstimate:
+    """What the flight computer's attitude estimator said in one cycle (AP_EST_*), as the rig decoded it."""
+
+    attitude: np.ndarray  # inertial to body, scalar first
+    bias: np.ndarray  # rad/s
+    attitude_3sigma: np.ndarray  # rad
+    bias_3sigma: np.ndarray  # rad/s
+    fixes_rejected: int
+
+
+ESTIMATE_FRAMES = ("AP_EST_ATT_1", "AP_EST_ATT_2", "AP_EST_BIAS", "AP_EST_SIGMA", "AP_EST_BIAS_SIGMA")
+
+
+def flight_estimate(frames: dict[str, dict[str, float]]) -> FlightEstimate | None:
+    """A cycle's AP_EST_* frames as one estimate; None unless all came and the estimator had an attitude."""
+    if any(name not in frames for name in ESTIMATE_FRAMES) or not frames["AP_EST_ATT_1"]["est_valid"]:
+        return None
+    a1, a2, b, sa, sb = (frames[name] for name in ESTIMATE_FRAMES)
+    axes = ("x", "y", "z")
+    return FlightEstimate(np.array([a1["est_q0"], a1["est_q1"], a2["est_q2"], a2["est_q3"]]),
+                          np.array([b[f"bias_{k}"] for k in axes]), np.array([sa[f"att_3sigma_{k}"] for k in axes]),
+                          np.array([sb[f"bias_3sigma_{k}"] for k in axes]), int(sb["fixes_rejected"]))
+
+
 @dataclass
 class RigReport:
     cycles: int = 0
@@ -50,6 +75,7 @@ class RigReport:
     firmware_steps: list[tuple[float, float]] = field(default_factory=list)  # AP_TIMING: (CPU, wall) ms per step
     firmware_budget: float | None = None  # ms, AP_TIMING.step_budget
     firmware_overruns: int = 0  # AP_TIMING.overruns, the last heard
+    fixes_rejected: int = 0  # AP_EST_BIAS_SIGMA.fixes_rejected, the last heard
 
 
 class Rig:
@@ -61,6 +87,7 @@ class Rig:
         self.voltages = np.zeros(3)
         self.external_torque = np.asarray(settings.external_torque, dtype=float)
         self.sample = plant.sample()
+        self.estimate: FlightEstimate | None = None  # what the flight computer estimated this cycle, if it said
         # commands received and not yet applied; at the start, the driver's zero volts
         self._in_transit: collections.deque = collections.deque([np.zeros(3)] * settings.command_delay_cycles)
         self._missed = 0
@@ -111,6 +138,8 @@ class Rig:
     def await_command(self, cycle: int, deadline: float | None = None) -> np.ndarray | None:
         """The command answering this cycle's SYNC. Lock-step waits for it (up to the timeout; not at all
         while the watchdog holds the wheels at zero); real time takes what arrives before `deadline`."""
+        self.estimate = None
+        estimate_frames: dict[str, dict[str, float]] = {}
         if deadline is not None:
             end = deadline
         else:
@@ -126,20 +155,29 @@ class Rig:
             decoded = self.codec.decode(message)
             if decoded is None:
                 continue
-            if decoded.name == AP_STATUS:
-                self._status(decoded.signals)
-            elif decoded.name == AP_TIMING:
-                signals = decoded.signals
-                self.report.firmware_steps.append((signals["step_cpu"], signals["step_wall"]))
-                self.report.firmware_budget, self.report.firmware_overruns = signals["step_budget"], \
-                    int(signals["overruns"])
-            elif decoded.name.startswith("AP_TLM_STATE"):
-                for key, value in decoded.signals.items():
-                    if key.startswith("x2_"):
-                        self.report.first_x2.setdefault(key, value)
-            elif decoded.name == WHEEL_CMD and int(decoded.signals["sync_echo"]) == cycle % 16:
+            if decoded.name == WHEEL_CMD and int(decoded.signals["sync_echo"]) == cycle % 16:
                 self.report.latencies.append(time.perf_counter() - self._sync_time)
+                self.estimate = flight_estimate(estimate_frames)
+                if self.estimate is not None:
+                    self.report.fixes_rejected = self.estimate.fixes_rejected
                 return np.array([decoded.signals[f"voltage_{i}"] for i in (1, 2, 3)])
+            self._telemetry(decoded.name, decoded.signals, estimate_frames)
+
+    def _telemetry(self, name: str, signals: dict[str, float], estimate_frames: dict[str, dict[str, float]]) -> None:
+        """What the flight computer reports of itself: its status, its step times, its estimate (kept
+        until the cycle's command closes it), its first x2."""
+        report = self.report
+        if name == AP_STATUS:
+            self._status(signals)
+        elif name == AP_TIMING:
+            report.firmware_steps.append((signals["step_cpu"], signals["step_wall"]))
+            report.firmware_budget, report.firmware_overruns = signals["step_budget"], int(signals["overruns"])
+        elif name in ESTIMATE_FRAMES:
+            estimate_frames[name] = signals
+        elif name.startswith("AP_TLM_STATE"):
+            for key, value in signals.items():
+                if key.startswith("x2_"):
+                    report.first_x2.setdefault(key, value)
 
     def _status(self, status: dict[str, float]) -> None:
         """What the flight computer says of its manoeuvre: the arrival it first announced, its detumble."""

@@ -15,13 +15,14 @@ from firmware_model.wheels import WheelModel
 ARCSEC = np.pi / (180.0 * 3600.0)  # rad
 # The filter's tuning when nothing else is loaded: the bench's ideal sensors as the ICD carries them. The
 # star tracker's quaternion is quantised at 1e-7 per component (0.012 arcsec per axis); the gyro, at
-# 1e-7 rad/s, is ideal, but the propagation over a cycle of a slewing body is not: its model error (up to
-# 1e-7 rad a cycle) is carried as an angle random walk of 1e-5 rad/s/sqrt(Hz), so each fix is trusted
-# over the propagated attitude, as the firmware did before it had a filter (the same terminal errors to
-# every digit). A small bias allowed for (1e-7 rad/s, walking 1e-9 rad/s/sqrt(s)); a fix refused beyond
-# the chi-square (3 degrees of freedom) that a consistent one exceeds once in 10^4. Flight sensors need
-# their own belief (`[estimator]`).
-DEFAULT_BELIEF = SensorBelief(gyro_noise_density=1e-5, gyro_bias_random_walk=1e-9, st_noise=0.012 * ARCSEC,
+# 1e-7 rad/s, is ideal, but the propagation over a cycle of a turning body is not: its model error (3e-5
+# rad a cycle for the envelope's fastest tumbles, 0.35 rad/s braked at full torque) is carried as an
+# angle random walk of 1e-3 rad/s/sqrt(Hz), so each fix is trusted over the propagated attitude, as the
+# firmware did before it had a filter (the same terminal errors to every digit), and none is refused. A
+# small bias allowed for (1e-7 rad/s, walking 1e-9 rad/s/sqrt(s)); a fix refused beyond the chi-square
+# (3 degrees of freedom) that a consistent one exceeds once in 10^4. Flight sensors need their own
+# belief (`[estimator]`).
+DEFAULT_BELIEF = SensorBelief(gyro_noise_density=1e-3, gyro_bias_random_walk=1e-9, st_noise=0.012 * ARCSEC,
                               bias_sigma=1e-7, gate=21.1075)
 
 

@@ -130,8 +130,7 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
-        rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), FaultInjector(s.sensors.seed, s.faults.frame_loss,
-                                                                                s.faults.corrupt_every))
+        rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), _faults(s))
         history = History()
         observe = _observer(history, recorder, s, epoch, rig)
         schedule = Schedule(rig, host, Pacing(None if lockstep else s.period), observe,
@@ -156,6 +155,13 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         if out_dir is not None:
             write_atomically(out_dir / "run.mcap", kept)
     return RunResult(summary, history, events, rig.report, schedule.pacing, kept)
+
+
+def _faults(s: Scenario) -> FaultInjector:
+    f = s.faults
+    return FaultInjector(s.sensors.seed, f.frame_loss, f.corrupt_every,
+                         None if f.st_outage is None else (f.st_outage.start, f.st_outage.duration),
+                         None if f.st_outlier is None else (f.st_outlier.time, f.st_outlier.angle_deg))
 
 
 def _rig_settings(s: Scenario, epoch: float, spacing: float) -> RigSettings:

@@ -206,7 +206,7 @@ class Estimator(Section):
     firmware's own (firmware_model.config.DEFAULT_BELIEF: the bench's ideal sensors). Not read from
     [sensors]: a knowledge error is a test."""
 
-    gyro_noise_density: Annotated[Real, Field(gt=0, le=1)] = 1e-5
+    gyro_noise_density: Annotated[Real, Field(gt=0, le=1)] = 1e-3
     gyro_bias_random_walk: Annotated[Real, Field(gt=0, le=1)] = 1e-9
     st_noise: Annotated[Real, Field(gt=0, le=3600)] = 0.012
     bias_sigma: Annotated[Real, Field(gt=0, le=1)] = 1e-7
@@ -217,6 +217,16 @@ class Disturbance(Section):
     torque: tuple[Torque, Torque, Torque] = (0.0, 0.0, 0.0)
 
 
+class StarTrackerOutage(Section):
+    start: NonNegative  # s
+    duration: Annotated[Real, Field(gt=0, le=1e7)]  # s
+
+
+class StarTrackerOutlier(Section):
+    time: NonNegative  # s: the first fix from then on is wrong
+    angle_deg: Annotated[Real, Field(gt=0, le=180)]  # its error, about the body's x axis
+
+
 class Faults(Section):
     frame_loss: Annotated[Real, Field(ge=0, lt=1)] = 0.0  # a sensor frame's chance of loss
     corrupt_every: Count = 0  # every n-th cycle four frames a receiver must reject
@@ -224,6 +234,8 @@ class Faults(Section):
     command_delay_cycles: Annotated[int, Strict(), Field(ge=0, le=10_000)] = 0  # the driver applies commands late
     driver_current: Annotated[Real, Field(gt=0, le=1)] = 1.0  # of motor.i_max a degraded driver gives; unknown to
     # the firmware, which plans with motor.i_max
+    st_outage: StarTrackerOutage | None = None  # no star-tracker fix from start for duration
+    st_outlier: StarTrackerOutlier | None = None  # one wrong but well-formed fix
 
 
 class Bus(Section):
@@ -262,6 +274,7 @@ class PassCriteria(Section):
     final_mode: Literal[MODES] | None = None  # type: ignore[valid-type]
     frames_rejected_min: Count | None = None
     watchdog_trips_min: Count | None = None
+    fixes_rejected_min: Count | None = None
     max_firmware_step_ms: Annotated[Real, Field(gt=0)] | None = None  # thread CPU time; default: the step budget
 
 
@@ -283,11 +296,14 @@ FIELD_UNITS = {  # the unit of every number a scenario holds, by dotted field (a
     "disturbance.torque": "N m",
     "faults.frame_loss": "1", "faults.corrupt_every": "cycles", "faults.autopilot_crash_at": "s",
     "faults.command_delay_cycles": "cycles", "faults.driver_current": "1",
+    "faults.st_outage.start": "s", "faults.st_outage.duration": "s", "faults.st_outlier.time": "s",
+    "faults.st_outlier.angle_deg": "deg",
     "bus.bitrate": "bit/s", "bus.command_timeout": "s", "bus.watchdog_cycles": "cycles",
     "criteria.terminal_attitude_error_rad": "rad", "criteria.terminal_rate_error_rad_s": "rad/s",
     "criteria.max_wheel_torque_nm": "N m", "criteria.max_wheel_speed_rad_s": "rad/s",
     "criteria.max_bus_load_percent": "%", "criteria.max_replans": "count", "criteria.min_replans": "count",
     "criteria.frames_rejected_min": "count", "criteria.watchdog_trips_min": "count",
+    "criteria.fixes_rejected_min": "count",
     "criteria.max_firmware_step_ms": "ms", "autopilot.step_budget_ms": "ms",
 }
 

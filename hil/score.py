@@ -106,6 +106,7 @@ CRITERIA = {  # criterion: (summary key, comparison)
     "min_replans": ("replans", ">="),
     "frames_rejected_min": ("frames_rejected", ">="),
     "watchdog_trips_min": ("watchdog_trips", ">="),
+    "fixes_rejected_min": ("fixes_rejected", ">="),
 }
 
 

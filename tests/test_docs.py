@@ -4,6 +4,7 @@ campaign dispersion kind is documented, the README's test command is the one CI 
 from __future__ import annotations
 
 import re
+import typing
 
 import pytest
 from pydantic import BaseModel
@@ -18,8 +19,11 @@ PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 def fields(model: type[BaseModel], prefix: str = "") -> list[str]:
     names = []
     for name, info in model.model_fields.items():
-        if isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel):
-            names += fields(info.annotation, f"{prefix}{name}.")
+        optional = typing.get_args(info.annotation) if type(None) in typing.get_args(info.annotation) else ()
+        section = next((t for t in (info.annotation, *optional)  # a section, or an optional one
+                        if isinstance(t, type) and issubclass(t, BaseModel)), None)
+        if section is not None:
+            names += fields(section, f"{prefix}{name}.")
         else:
             names.append(prefix + name)
     return names

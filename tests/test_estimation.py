@@ -62,3 +62,43 @@ def test_a_filter_that_believes_its_star_tracker_ten_times_worse_says_so_in_its_
     """A knowledge error the scoring shows: sigmas far wider than the errors, NEES far below 3."""
     summary = held_run(tmp_path, **{"estimator.st_noise": 50.0})[0].summary
     assert summary["nees_mean"] < 0.5
+
+
+def wheel_commands(log):
+    return [m for m in topic(log, "/can/WHEEL_CMD")]
+
+
+def test_a_wrong_fix_is_refused_and_never_reaches_the_wheels(tmp_path):
+    """The library's outlier case against the same run with that one fix simply missing: the gate refuses
+    the wrong fix, and the wheel commands of the two runs are the same, cycle for cycle."""
+    s = load_scenario(library()["st_outlier"]).with_values({"duration": 55.0})
+    wrong = run_scenario(s, tmp_path / "wrong", log="all")
+    one_missing = {"faults.st_outlier": None, "faults.st_outage": {"start": 50.0, "duration": 0.1}}
+    missing = run_scenario(s.with_values(one_missing), tmp_path / "missing", log="all")
+    assert wrong.summary["fixes_rejected"] == 1 and missing.summary["fixes_rejected"] == 0
+    assert any("star-tracker fix refused" in text for t, _, text in wrong.events if t == pytest.approx(50.0))
+    commands = [wheel_commands(tmp_path / run / "run.mcap") for run in ("wrong", "missing")]
+    assert len(commands[0]) == 550 and commands[0] == commands[1]
+
+
+def test_an_outage_grows_the_estimators_bound_and_the_next_fix_is_taken(tmp_path):
+    result = run_scenario(load_scenario(library()["st_outage"]).with_values({"duration": 75.0}), tmp_path, log="none")
+    sigma = {round(r["time"], 1): r["attitude_3sigma"][0] for r in result.history.estimation}
+    during = [sigma[round(t, 1)] for t in np.arange(40.0, 70.0, 0.1)]
+    assert np.all(np.diff(during) >= 0) and during[-1] > 2 * sigma[39.5]  # on the gyro alone (1e-7 rad steps)
+    assert sigma[74.9] < 0.6 * during[-1]  # fixes taken again
+    assert result.summary["fixes_rejected"] == 0 and result.summary["max_wheel_torque_nm"] <= 0.2
+    assert any("star tracker out until t = 70.000 s" in text for _, _, text in result.events)
+
+
+def test_with_ideal_sensors_the_default_belief_takes_every_fix_of_a_fast_tumble():
+    """The envelope's case 274 tumbles at 0.35 rad/s and is braked at full torque from the first cycle:
+    the propagation's own error over a cycle (3e-5 rad) is inside the default belief, so no fix is
+    refused and each is taken as the attitude (a belief of 1e-5 rad/s/sqrt(Hz) refused four)."""
+    from hil.campaign.cases import case
+    from hil.campaign.spec import load_campaign
+
+    campaign, base, _ = load_campaign("envelope")
+    result = run_scenario(case(campaign, base, 274)[0].with_values({"duration": 3.0}), None, log="none")
+    assert result.summary["fixes_rejected"] == 0
+    assert max(r["attitude_norm"] for r in result.history.estimation) < 1e-6

@@ -122,3 +122,10 @@ def test_the_estimator_starts_at_the_first_fix_and_reports_its_fixes():
     assert first is not None and first.attitude == pytest.approx([0.0, 1.0, 0.0, 0.0]) and estimator.fix is None
     estimator.update(Measurement(0.2, still, still, np.array([0.0, 1.0, 0.0, 0.0])))
     assert estimator.fix is not None and estimator.fix.accepted
+
+
+def test_a_scenario_without_an_estimator_section_loads_the_firmwares_default_belief():
+    from hil.flight.config import autopilot_config
+    from hil.scenario import library, load_scenario
+
+    assert autopilot_config(load_scenario(library()["rest_to_rest"])).belief == DEFAULT_BELIEF

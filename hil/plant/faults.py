@@ -1,11 +1,14 @@
-"""Fault injection on the rig side: lost sensor frames and frames a receiver must reject."""
+"""Fault injection on the rig side: lost sensor frames, frames a receiver must reject, and a star tracker
+that goes out or gives a wrong but well-formed fix."""
 
 from __future__ import annotations
 
 import random
 
 import can
+import numpy as np
 
+from hil import quaternion
 from hil.icd.codec import Codec
 from hil.icd.database import sensor_frames
 
@@ -13,9 +16,27 @@ LOSSY_FRAMES = frozenset(sensor_frames())
 
 
 class FaultInjector:
-    def __init__(self, seed: int, frame_loss: float = 0.0, corrupt_every: int = 0) -> None:
+    def __init__(self, seed: int, frame_loss: float = 0.0, corrupt_every: int = 0,
+                 st_outage: tuple[float, float] | None = None, st_outlier: tuple[float, float] | None = None) -> None:
         self._random = random.Random(seed)
         self.frame_loss, self.corrupt_every = frame_loss, corrupt_every
+        self.st_outage = st_outage  # (start, duration), s
+        self._out = False  # the outage has begun (and was said)
+        self._outlier = st_outlier  # (time, angle in deg): the first fix from then on, turned about body x
+
+    def star_tracker(self, time: float, fix: np.ndarray) -> tuple[np.ndarray | None, str | None]:
+        """The fix the star tracker gives at `time` (None: it is out), and what was done to it, if anything."""
+        if self.st_outage is not None:
+            start, duration = self.st_outage
+            if start - 1e-9 <= time < start + duration - 1e-9:
+                said, self._out = self._out, True
+                return None, None if said else f"star tracker out until t = {start + duration:.3f} s"
+        if self._outlier is not None and time >= self._outlier[0] - 1e-9:
+            angle = self._outlier[1]
+            self._outlier = None
+            wrong = quaternion.product(quaternion.from_axis_angle((1.0, 0.0, 0.0), angle), fix)
+            return wrong, f"star tracker: a wrong fix sent, {angle:g} deg off about the body's x axis"
+        return fix, None
 
     def drop(self, name: str) -> bool:
         return name in LOSSY_FRAMES and self.frame_loss > 0 and self._random.random() < self.frame_loss

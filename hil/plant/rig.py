@@ -119,9 +119,12 @@ class Rig:
         self._send("GYRO_2", {"rate_z": s.gyro[2]}, clamp=True)
         self._send("TACH_1", {"speed_1": s.tach[0], "speed_2": s.tach[1]}, clamp=True)
         self._send("TACH_2", {"speed_3": s.tach[2]}, clamp=True)
-        if s.st_valid:
-            self._send("ATTITUDE_1", {"q0": s.st_beta[0], "q1": s.st_beta[1]})
-            self._send("ATTITUDE_2", {"q2": s.st_beta[2], "q3": s.st_beta[3]})
+        fix, done = self.faults.star_tracker(s.time, s.st_beta) if s.st_valid and self.faults else (s.st_beta, None)
+        if done:
+            self.report.events.append((s.time, done))
+        if s.st_valid and fix is not None:
+            self._send("ATTITUDE_1", {"q0": fix[0], "q1": fix[1]})
+            self._send("ATTITUDE_2", {"q2": fix[2], "q3": fix[3]})
         if self.codec.clamped.total() > clamped_before:
             if not self.report.sensor_saturated_cycles:
                 self.report.events.append((s.time, "sensor reading beyond the ICD range, sent at the limit: "

@@ -120,3 +120,30 @@ def test_safe_tries_again_in_silence_until_a_plan_fits():
     assert autopilot.mode.name == "SAFE"
     assert len([e for e in events if "guidance refused" in e]) == 1
     assert len([e for e in events if "planning the manoeuvre in the background" in e]) == 1, events
+
+
+def test_the_step_is_timed_without_the_interpreters_collections():
+    """A collection of the whole process (in a Dask worker, up to 80 ms of the bench's heap) is not the
+    firmware's work: the flight node times the step with the collector off, and turns it on after."""
+    import gc
+
+    import can
+
+    from hil.flight.node import AutopilotNode
+    from hil.icd.database import RIG
+    from hil.scenario import load_scenario
+
+    bus = can.Bus(interface="virtual", channel="gc-test", receive_own_messages=False)
+    node = AutopilotNode(bus, autopilot_config(short(load_scenario(PAPER_FILE), 1.0)))
+    seen = []
+    step = node.firmware.step
+    node.firmware.step = lambda m: seen.append(gc.isenabled()) or step(m)  # type: ignore[method-assign]
+    rig = Codec(RIG)
+    for name, signals in (("GYRO_1", {"rate_x": 0.01, "rate_y": 0.005}), ("GYRO_2", {"rate_z": 0.001}),
+                          ("TACH_1", {"speed_1": 0.0, "speed_2": 0.0}), ("TACH_2", {"speed_3": 0.0}),
+                          ("ATTITUDE_1", {"q0": PAPER_BETA[0], "q1": PAPER_BETA[1]}),
+                          ("ATTITUDE_2", {"q2": PAPER_BETA[2], "q3": PAPER_BETA[3]}),
+                          ("SYNC", {"cycle": 0, "period_us": 100_000})):
+        node.handle(rig.encode(name, signals))
+    bus.shutdown()
+    assert seen == [False] and gc.isenabled()

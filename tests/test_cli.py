@@ -195,7 +195,8 @@ def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     assert run.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     log = read_run(log_file)  # an unfinished run's log, beside whatever an earlier run left
     assert log.complete and log.frame_count > 100
-    assert log.topic_counts["/plant/state"] >= log.frame_count // 16
+    cycle = rig_frames(1) + autopilot_frames(1)  # the frames of one cycle, from the ICD
+    assert log.topic_counts["/plant/state"] >= log.frame_count // cycle  # truth each cycle, to its last
 
 
 @pytest.mark.parametrize(("signum", "code", "said"), [(signal.SIGINT, 130, "hil: interrupted"),

@@ -56,15 +56,16 @@ def _rates(y: list[float], tau: list[float], I0: list[list[float]], J_inv: list[
 
 
 STEPS_PER_UNIT = 4  # RK4 steps of a predicted detumble per unit of background work (about a plan check's cost)
+PREDICTION_STEP = 0.1  # s: the prediction's step at least, whatever the control period (at 100 Hz, a tenth the work)
 
 
 def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np.ndarray, I0: np.ndarray,
                  J: np.ndarray, wheels: WheelModel, period: float, margin: float, done_rate: float,
                  limit: float) -> Work[Stop | None]:
-    """The detumble flown in the firmware's model, one control period at a time (the torque held, one RK4
-    step), until |omega| <= done_rate; None if it would not be done by `limit`. Background work: a unit
-    every STEPS_PER_UNIT steps."""
-    J_inv, inertia, IA, h = np.linalg.inv(J).tolist(), np.asarray(I0).tolist(), wheels.IA, period
+    """The detumble flown in the firmware's model, a step of the control period (at least PREDICTION_STEP)
+    at a time, the torque held over it, one RK4 step, until |omega| <= done_rate; None if it would not be
+    done by `limit`. Background work: a unit every STEPS_PER_UNIT steps."""
+    J_inv, inertia, IA, h = np.linalg.inv(J).tolist(), np.asarray(I0).tolist(), wheels.IA, max(period, PREDICTION_STEP)
     y = [float(v) for v in (*attitude, *omega, *Omega)]
     steps = 0
     while math.sqrt(y[4] * y[4] + y[5] * y[5] + y[6] * y[6]) > done_rate:
@@ -73,7 +74,7 @@ def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np
         steps += 1
         if steps % STEPS_PER_UNIT == 0:
             yield
-        tau = braking_torque(np.array(y[4:7]), np.array(y[7:10]), J, wheels, period, margin).tolist()
+        tau = braking_torque(np.array(y[4:7]), np.array(y[7:10]), J, wheels, h, margin).tolist()
         k1 = _rates(y, tau, inertia, J_inv, IA)
         k2 = _rates([a + h / 2 * b for a, b in zip(y, k1)], tau, inertia, J_inv, IA)
         k3 = _rates([a + h / 2 * b for a, b in zip(y, k2)], tau, inertia, J_inv, IA)
@@ -81,5 +82,5 @@ def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np
         y = [a + h / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
         norm = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
         y[:4] = [q / norm for q in y[:4]]
-        time += period
+        time += h
     return Stop(time, np.array(y[:4]), np.array(y[4:7]), np.array(y[7:10]))

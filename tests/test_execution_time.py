@@ -147,3 +147,20 @@ def test_the_step_is_timed_without_the_interpreters_collections():
         node.handle(rig.encode(name, signals))
     bus.shutdown()
     assert seen == [False] and gc.isenabled()
+
+
+def test_a_tumbles_first_plan_costs_the_same_work_at_100_hz_as_at_10_hz():
+    """The detumble is predicted in steps of at least 0.1 s whatever the control period: at 100 Hz (one
+    unit of planning a step) the first plan of the library's real-time tumble is made within its 1 s
+    deadline, not ten times the work later."""
+    from hil.scenario import library, load_scenario
+
+    s = short(load_scenario(library()["realtime_tumble_150deg"]), 1.5, bus__pacing="lockstep")
+    units = {}
+    for rate in (10.0, 100.0):
+        result = run_scenario(s.with_values({"autopilot.rate_hz": rate}), None, log="none")
+        planned = next((text for _, _, text in result.events if "the manoeuvre planned in" in text), "")
+        assert planned, f"no plan made by 1.5 s at {rate:g} Hz"
+        units[rate] = int(planned.split("(")[1].split()[0])
+        assert result.summary["firmware_overruns"] == 0, rate
+    assert abs(units[100.0] - units[10.0]) <= 0.1 * units[10.0]

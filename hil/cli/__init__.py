@@ -409,6 +409,47 @@ def _export(args: argparse.Namespace) -> int:
     return _damaged(log)
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from hil import comparison
+    from hil.plots import write_overlay_plots
+
+    atol = comparison.tolerances(args.atol)
+    if not args.rtol >= 0:
+        raise errors.BadInputError(f"--rtol {args.rtol}: a tolerance is a number >= 0")
+    a, b = comparison.load(args.a), comparison.load(args.b)
+    console = Console(stderr=False)
+    differences = []
+    if a.summary is not None and b.summary is not None:
+        differences = comparison.summary_differences(a.summary, b.summary, atol, args.rtol)
+        table = Table(title=f"summaries: {a.name} and {b.name}")
+        for column in ("key", "A", "B", "B - A", "unit", ""):
+            table.add_column(column, overflow="fold")  # at 80 columns a cell wraps; nothing is cut
+        for d in differences:
+            delta = f"{d.b - d.a:.6g}" if comparison.both_numbers(d.a, d.b) else ""
+            table.add_row(d.key, _shown(d.a, 9), _shown(d.b, 9), delta, d.unit or "", "" if d.compared else "machine")
+        console.print(table if differences else "summaries: the same")
+    else:
+        console.print("summaries: not compared (a summary.json is missing beside a log)")
+    first = comparison.first_frame_difference(a.log, b.log)
+    if first is None:
+        console.print(f"frames: the same, {len(comparison.compared_frames(a.log))} of them (AP_TIMING left out: "
+                      "it measures the machine)")
+    else:
+        console.print(f"frames: the first that differs is number {first.index + 1} (AP_TIMING left out)\n"
+                      f"  A: {comparison.describe_frame(first.a)}\n  B: {comparison.describe_frame(first.b)}")
+    if args.out and a.log.truth and b.log.truth:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = write_overlay_plots([("A", a.log.truth), ("B", b.log.truth)], out)
+        console.print(f"wrote {len(paths)} overlay plots in {out}")
+    agree = first is None and not any(d.compared for d in differences)
+    console.print("AGREE" if agree else "DIFFER")
+    return errors.PASSED if agree else errors.FAILED
+
+
 def _bus_options(command: argparse.ArgumentParser, what: str) -> None:
     command.add_argument("--bus", help=f"{what}: virtual, processes, or INTERFACE:CHANNEL (e.g. socketcan:vcan0); "
                                        "or python-can's own options below")
@@ -484,6 +525,15 @@ def parser() -> argparse.ArgumentParser:
     inspect.add_argument("log")
     inspect.add_argument("--json", action="store_true", help="the same facts as JSON, whole")
     inspect.set_defaults(run=_inspect)
+    compare = commands.add_parser("compare", help="two runs side by side: summaries, the first frame that "
+                                                  "differs, overlay plots; exit 0 when they agree, 1 when not")
+    compare.add_argument("a", help="a run's directory (run.mcap, summary.json) or a log")
+    compare.add_argument("b", help="the other")
+    compare.add_argument("--atol", action="append", default=[], metavar="KEY=VALUE",
+                         help="a summary key's absolute tolerance, in its unit (repeatable; default 0: the same)")
+    compare.add_argument("--rtol", type=float, default=0.0, help="relative tolerance on every summary number")
+    compare.add_argument("--out", help="directory for the overlay plots of Figs. D1-D3 and the wheel speeds")
+    compare.set_defaults(run=_compare)
     export = commands.add_parser("export", help="write the frames of a log in another format, through python-can")
     export.add_argument("log")
     export.add_argument("--format", help="asc, blf, csv, db, log, trc, txt, ... (default: the suffix of --out)")

@@ -1,0 +1,159 @@
+"""Two runs side by side (`hil compare A B`): their summaries key by key with the difference and its unit,
+the first CAN frame in which they part (its id, time, bytes and decoded signals in each), and the
+verdict: they agree when every summary number is within the tolerances asked and the frames are the
+same bit for bit. What measures the machine (wall time, step times, latencies, the AP_TIMING frame) is
+shown but never compared: the same run on another machine differs there."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import can
+
+from hil.errors import BadInputError
+from hil.icd.database import database, machine_frame_ids, signals
+from hil.log.reader import RunLog, read_run
+from hil.score import SUMMARY_UNITS, unit_of
+
+MACHINE_KEYS = frozenset({  # summary keys a machine, not the flight, decides
+    "wall_time_s", "real_time_factor", "command_latency_ms_p50_p99_max", "cycle_jitter_ms_p50_p99_max",
+    "deadline_misses", "firmware_step_ms", "firmware_step_wall_ms", "firmware_overruns", "failures", "status",
+    "passed"})
+
+
+@dataclass(frozen=True)
+class Run:
+    """One side of the comparison: its log, and its summary.json when there is one beside the log."""
+
+    name: str
+    log: RunLog
+    summary: dict[str, Any] | None
+
+
+@dataclass(frozen=True)
+class Difference:
+    key: str
+    a: Any
+    b: Any
+    unit: str | None
+    compared: bool  # False for what measures the machine
+
+
+@dataclass(frozen=True)
+class FirstDifference:
+    """The first frame (in order, machine frames left out) where the runs part."""
+
+    index: int
+    a: can.Message | None
+    b: can.Message | None
+
+
+def load(path: str | Path) -> Run:
+    """A run directory (its run.mcap or run.partial.mcap, and summary.json) or a log file."""
+    path = Path(path)
+    if path.is_dir():
+        log = next((path / n for n in ("run.mcap", "run.partial.mcap") if (path / n).exists()), None)
+        if log is None:
+            raise BadInputError(f"{path}: no run.mcap in this directory: give a run's directory or a log")
+        summary_path = path / "summary.json"
+    elif path.exists():
+        log, summary_path = path, path.with_name("summary.json")
+    else:
+        raise BadInputError(f"{path}: no such run directory or log")
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
+    return Run(str(path), read_run(log, keep_frames=True, keep_truth=True), summary)
+
+
+def _leaves(value: Any, key: str) -> list[tuple[str, Any]]:
+    if isinstance(value, dict):
+        return [leaf for k, v in value.items() for leaf in _leaves(v, f"{key}.{k}")]
+    if isinstance(value, list):
+        return [leaf for i, v in enumerate(value) for leaf in _leaves(v, f"{key}[{i + 1}]")]
+    return [(key, value)]
+
+
+def summary_differences(a: dict[str, Any], b: dict[str, Any], atol: dict[str, float],
+                        rtol: float) -> list[Difference]:
+    """Every summary entry (vectors and dicts entry by entry) that is not the same, or not within
+    atol[key] + rtol |b| for numbers; the machine's entries always, marked not compared."""
+    left, right = dict(_leaves(a, "")), dict(_leaves(b, ""))
+    out = []
+    for key in [*left, *(k for k in right if k not in left)]:
+        name = key.lstrip(".")
+        x, y = left.get(key), right.get(key)
+        machine = name.split("[")[0].split(".")[0] in MACHINE_KEYS
+        if machine:
+            if x != y:
+                out.append(Difference(name, x, y, unit_of(name), False))
+            continue
+        if both_numbers(x, y):
+            fx, fy = float(x), float(y)  # type: ignore[arg-type]
+            limit = atol.get(name.split("[")[0], 0.0) + rtol * abs(fy)
+            if not (abs(fx - fy) <= limit or (math.isnan(fx) and math.isnan(fy))):
+                out.append(Difference(name, x, y, unit_of(name), True))
+        elif x != y:
+            out.append(Difference(name, x, y, unit_of(name), True))
+    return out
+
+
+def both_numbers(x: Any, y: Any) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) for v in (x, y))
+
+
+def first_frame_difference(a: RunLog, b: RunLog) -> FirstDifference | None:
+    """Frames compared in order by id, flags and bytes (their time stamps shown, not compared), the
+    execution-time monitor's frames left out; None when the two are the same."""
+    left, right = compared_frames(a), compared_frames(b)
+    for i in range(max(len(left), len(right))):
+        x, y = (left[i] if i < len(left) else None), (right[i] if i < len(right) else None)
+        if x is None or y is None or not _same_frame(x, y):
+            return FirstDifference(i, x, y)
+    return None
+
+
+def compared_frames(log: RunLog) -> list[can.Message]:
+    """The frames a comparison looks at: all but the execution-time monitor's."""
+    machine = machine_frame_ids()
+    return [m for m in log.frames if m.arbitration_id not in machine]
+
+
+def _same_frame(x: can.Message, y: can.Message) -> bool:
+    return (x.arbitration_id, x.is_extended_id, x.dlc, bytes(x.data)) == (y.arbitration_id, y.is_extended_id,
+                                                                          y.dlc, bytes(y.data))
+
+
+def describe_frame(m: can.Message | None) -> str:
+    """A frame as a line: id and ICD name, time, bytes, and its signals decoded where the ICD knows it."""
+    if m is None:
+        return "(none: the run has no more frames)"
+    text = f"0x{m.arbitration_id:03X} t={m.timestamp:.6f} [{bytes(m.data).hex(' ')}]"
+    try:
+        message = database().get_message_by_frame_id(m.arbitration_id)
+    except KeyError:
+        return text + " (not in the ICD)"
+    try:
+        decoded = signals(message, bytes(m.data))
+    except Exception:  # a frame the ICD cannot decode is shown as bytes; why is the receiver's business
+        return f"{text} {message.name} (does not decode)"
+    return f"{text} {message.name} " + ", ".join(f"{k}={v:.9g}" for k, v in decoded.items())
+
+
+def tolerances(given: list[str]) -> dict[str, float]:
+    """`KEY=VALUE` pairs, each KEY a summary key (its unit the value's): BadInputError naming the valid keys."""
+    out = {}
+    for item in given:
+        key, _, value = item.partition("=")
+        if key not in SUMMARY_UNITS or key in MACHINE_KEYS:
+            valid = ", ".join(sorted(set(SUMMARY_UNITS) - MACHINE_KEYS))
+            raise BadInputError(f"--atol {item}: {key!r} is not a summary key compared between runs (valid: {valid})")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise BadInputError(f"--atol {item}: wanted KEY=NUMBER, in the key's unit ({SUMMARY_UNITS[key]})") from None
+        if not out[key] >= 0:
+            raise BadInputError(f"--atol {item}: a tolerance is a number >= 0")
+    return out

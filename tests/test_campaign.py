@@ -268,3 +268,39 @@ def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     assert lines[0] == (f"hil: interrupted; the {finished} finished cases are in {out / JOURNAL}; "
                         f"`hil campaign smoke --out {out} --resume` flies the rest")
     assert not any(alive(p) for p in workers)
+
+
+def test_worst_lists_the_largest_cases_with_their_rerun_commands(local):
+    out = local[0]
+    result = hil("campaign", "worst", out, "terminal_attitude_error_rad", "-n", "3")
+    assert result.returncode == 0, result.stderr
+    rows = sorted(read_table(out), key=lambda r: -r["terminal_attitude_error_rad"])[:3]
+    commands = [line for line in result.stdout.splitlines() if line.startswith("hil campaign rerun")]
+    assert commands == [f"hil campaign rerun {out} {row['case']}" for row in rows]
+    assert "(rad)" in result.stdout
+
+
+def test_plot_draws_any_two_columns_with_units_and_refuses_a_bad_key(local, tmp_path):
+    out = local[0]
+    png = tmp_path / "scatter.png"
+    result = hil("campaign", "plot", out, "initial.omega[1]", "terminal_rate_error_rad_s", "--color", "seed",
+                 "--out", png)
+    assert result.returncode == 0, result.stderr
+    assert png.stat().st_size > 10_000
+    bad = hil("campaign", "plot", out, "initial.omega[9]", "terminal_rate_error_rad_s")
+    assert bad.returncode == 2 and "not a numeric column of the campaign's table (valid: " in bad.stderr
+    assert "terminal_attitude_error_rad" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    assert hil("campaign", "worst", tmp_path, "terminal_rate_error_rad_s").returncode == 2  # no campaign there
+
+
+def test_the_notebook_example_in_the_docs_runs_on_the_smoke_campaign(local):
+    """docs/campaigns.md's pandas example, as written, on a finished smoke campaign (the `analysis` extra)."""
+    import io
+    from contextlib import redirect_stdout
+
+    text = (Path(__file__).parent.parent / "docs" / "campaigns.md").read_text()
+    example = text.split("### In a notebook", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    printed = io.StringIO()
+    with redirect_stdout(printed):
+        exec(example.replace("runs/smoke/results.parquet", str(local[0] / "results.parquet")), {})
+    assert "terminal_attitude_error_rad" in printed.getvalue() and "(rad)" in printed.getvalue()

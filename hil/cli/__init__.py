@@ -242,8 +242,13 @@ def _campaign(args: argparse.Namespace) -> int:
         return _list("campaigns")
     if args.target[:1] == ["rerun"]:
         return _rerun(args)
+    if args.target[:1] == ["worst"]:
+        return _worst(args)
+    if args.target[:1] == ["plot"]:
+        return _plot(args)
     if len(args.target) != 1:
-        raise errors.BadInputError("hil campaign: give one campaign file or library name (or rerun DIR CASE)")
+        raise errors.BadInputError("hil campaign: give one campaign file or library name (or rerun DIR CASE, "
+                                   "worst DIR KEY, plot DIR X Y)")
     from hil.campaign.runner import run_campaign
     from hil.campaign.spec import load_campaign
 
@@ -298,6 +303,44 @@ def print_campaign_summary(summary: dict) -> None:
     Console().print(table)
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
+
+
+def _worst(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from hil.campaign import exploration
+
+    if len(args.target) != 3:
+        raise errors.BadInputError("hil campaign worst: give the campaign's directory and a key (-n N cases)")
+    directory = Path(args.target[1])
+    rows = exploration.load_rows(directory)
+    key = exploration.checked(args.target[2], rows, "hil campaign worst:")
+    table = Table(title=f"the {args.n} worst cases of {directory} by {key} ({exploration.unit(key)}), largest first")
+    for column in ("case", key, "status"):
+        table.add_column(column, overflow="fold")
+    cases = exploration.worst(rows, key, args.n)
+    for row in cases:
+        table.add_row(str(row["case"]), _shown(row[key], 6), str(row.get("status", "")))
+    Console().print(table)
+    for row in cases:  # whole lines, to copy: a table cell would fold them at the terminal's width
+        print(f"hil campaign rerun {directory} {row['case']}")
+    return errors.PASSED
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from hil.campaign import exploration
+
+    if len(args.target) != 4:
+        raise errors.BadInputError("hil campaign plot: give the campaign's directory, X and Y (--color Z)")
+    directory = Path(args.target[1])
+    rows = exploration.load_rows(directory)
+    x, y = (exploration.checked(c, rows, f"hil campaign plot: {axis}") for axis, c in zip("XY", args.target[2:]))
+    color = None if args.color is None else exploration.checked(args.color, rows, "hil campaign plot: --color")
+    path = Path(args.out) if args.out else directory / f"plot_{x}_{y}.png".replace("[", "_").replace("]", "")
+    exploration.write_scatter(rows, x, y, color, f"{directory.name}: {len(rows)} cases", path)
+    print(f"wrote {path}")
+    return errors.PASSED
 
 
 def _rerun(args: argparse.Namespace) -> int:
@@ -496,7 +539,8 @@ def parser() -> argparse.ArgumentParser:
     campaign = commands.add_parser(
         "campaign", help="a Monte Carlo campaign: dispersed cases through the bench, on a Dask cluster",
         usage="hil campaign CAMPAIGN [--out DIR] [--workers N | --scheduler ADDRESS] [--resume] [--bus MODE]\n"
-              "       hil campaign rerun DIR CASE [--out OUT]\n       hil campaign --list")
+              "       hil campaign rerun DIR CASE [--out OUT]\n       hil campaign worst DIR KEY [-n N]\n"
+              "       hil campaign plot DIR X Y [--color Z] [--out PNG]\n       hil campaign --list")
     campaign.add_argument("target", nargs="*", metavar="CAMPAIGN | rerun DIR CASE",
                           help="a campaign file or library name; or `rerun`, a campaign's directory and a case")
     campaign.add_argument("--list", action="store_true", help="list the campaign library")
@@ -506,6 +550,8 @@ def parser() -> argparse.ArgumentParser:
     campaign.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask cluster, e.g. tcp://HOST:8786")
     campaign.add_argument("--resume", action="store_true", help="run only the cases DIR does not hold yet")
     campaign.add_argument("--bus", help="every case's bus: virtual (default), processes, INTERFACE:CHANNEL")
+    campaign.add_argument("-n", type=_count(1, 1_000_000), default=10, help="worst: how many cases (default 10)")
+    campaign.add_argument("--color", metavar="Z", help="plot: the column that colours the points")
     campaign.set_defaults(run=_campaign)
     autopilot = commands.add_parser("autopilot", help="the emulated flight computer alone, on a bus")
     autopilot.add_argument("scenario", help="scenario file or library name (the firmware's configuration)")

@@ -30,19 +30,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cases", type=int, default=20, help="envelope cases in lock-step (default 20)")
     parser.add_argument("--runs", type=int, default=3, help="real-time runs per rate (default 3)")
+    parser.add_argument("--realtime-only", action="store_true", help="the real-time runs alone")
     args = parser.parse_args()
     print("| run | steps | p50 ms | p99 ms | max ms | |")
     print("| --- | --- | --- | --- | --- | --- |")
-    paper = load_scenario(library()["vadali_junkins_100deg"])
-    steps, summary = steps_ms(paper)
-    print(row("lock-step: the paper's case", steps, f" overruns {summary['firmware_overruns']} |"))
-    campaign, base, _ = load_campaign("envelope")
-    pooled, worst_case = [], []
-    for k in range(args.cases):
-        steps, summary = steps_ms(case(campaign, base, k)[0])
-        pooled.append(steps)
-        worst_case.append(summary["firmware_overruns"])
-    print(row(f"lock-step: {args.cases} envelope cases", np.concatenate(pooled), f" overruns {sum(worst_case)} |"))
+    if not args.realtime_only:
+        lock_step(args.cases)
     realtime = load_scenario(library()["realtime_tumble_150deg"])
     for rate in (10.0, 100.0):
         s = realtime.with_values({"autopilot.rate_hz": rate})
@@ -54,6 +47,20 @@ def main() -> None:
                       f" latency max {latency[2]:.2f} ms, deadline misses {summary['deadline_misses']}, overruns "
                       f"{summary['firmware_overruns']}; floor: jitter p99 {floor99:.3f} ms, max {floor_worst:.2f} ms, "
                       f"misses {floor_misses} |"))
+
+
+def lock_step(cases: int) -> None:
+    """The paper's case and the first envelope cases, in lock-step."""
+    paper = load_scenario(library()["vadali_junkins_100deg"])
+    steps, summary = steps_ms(paper)
+    print(row("lock-step: the paper's case", steps, f" overruns {summary['firmware_overruns']} |"))
+    campaign, base, _ = load_campaign("envelope")
+    pooled, worst_case = [], []
+    for k in range(cases):
+        steps, summary = steps_ms(case(campaign, base, k)[0])
+        pooled.append(steps)
+        worst_case.append(summary["firmware_overruns"])
+    print(row(f"lock-step: {cases} envelope cases", np.concatenate(pooled), f" overruns {sum(worst_case)} |"))
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ order. Lock-step runs as fast as the nodes answer; real time paces each cycle to
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -57,6 +58,13 @@ class Schedule:
     stop_after_hold: float | None = None  # s: the run ends once the flight computer has held the target this long
 
     def run(self, cycles: int, progress: Callable[[int], None] | None = None) -> None:
+        """The cycles; in real time with the interpreter's cyclic collector off (a collection over the
+        run's growing history stalled cycles for tens of ms at 100 Hz; reference counting still frees
+        what is not a cycle), and on again when the run ends. Lock-step leaves it as it is."""
+        collecting = self.pacing.period is not None and gc.isenabled()
+        if collecting:
+            gc.collect()
+            gc.disable()
         try:
             self._run(cycles, progress)
         except BenchError:
@@ -64,6 +72,9 @@ class Schedule:
         except Exception as error:  # the bus or a helper went away under the run
             raise BenchError(f"the run stopped at t = {self.rig.sample.time:.3f} s: {type(error).__name__}: "
                              f"{error}") from error
+        finally:
+            if collecting:
+                gc.enable()
 
     def _run(self, cycles: int, progress: Callable[[int], None] | None) -> None:
         rig, host = self.rig, self.host

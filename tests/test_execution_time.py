@@ -164,3 +164,16 @@ def test_a_tumbles_first_plan_costs_the_same_work_at_100_hz_as_at_10_hz():
         units[rate] = int(planned.split("(")[1].split()[0])
         assert result.summary["firmware_overruns"] == 0, rate
     assert abs(units[100.0] - units[10.0]) <= 0.1 * units[10.0]
+
+
+@pytest.mark.parametrize("pacing, collecting", [("realtime", False), ("lockstep", True)])
+def test_a_real_time_run_is_paced_with_the_cyclic_collector_off(paper, monkeypatch, pacing, collecting):
+    import gc
+
+    from hil.score import History
+
+    seen = []
+    add = History.add
+    monkeypatch.setattr(History, "add", lambda self, *a: seen.append(gc.isenabled()) or add(self, *a))
+    run_scenario(short(paper, 0.5, bus__pacing=pacing), None, log="none")
+    assert seen and set(seen) == {collecting} and gc.isenabled()

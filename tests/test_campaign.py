@@ -267,6 +267,9 @@ def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     finished = len(read_journal(out / JOURNAL))
     assert lines[0] == (f"hil: interrupted; the {finished} finished cases are in {out / JOURNAL}; "
                         f"`hil campaign smoke --out {out} --resume` flies the rest")
+    gone = time.monotonic() + 10  # stopped by the campaign; a worker's process may take a moment to be torn down
+    while any(alive(p) for p in workers) and time.monotonic() < gone:
+        time.sleep(0.1)
     assert not any(alive(p) for p in workers)
 
 

@@ -28,8 +28,6 @@ class Estimate:
     attitude: np.ndarray  # inertial (star-tracker) frame to body, scalar first
     omega: np.ndarray  # body rate, rad/s: the gyro less the estimated bias
     Omega: np.ndarray  # wheel speeds relative to the body, rad/s
-    bias: np.ndarray | None = None  # the gyro bias estimated, rad/s
-    sigma: np.ndarray | None = None  # 1 sigma per axis: attitude (rad), then bias (rad/s)
 
 
 class AttitudeEstimator:
@@ -47,10 +45,6 @@ class AttitudeEstimator:
     @property
     def silent(self) -> bool:
         return self.missing >= self.sensor_timeout
-
-    @property
-    def attitude(self) -> np.ndarray | None:
-        return self.filter.attitude
 
     def update(self, m: Measurement) -> Estimate | None:
         """This cycle's estimate, or None while there is none to act on."""
@@ -71,4 +65,4 @@ class AttitudeEstimator:
             f.start(m.attitude)
         if f.attitude is None:
             return None
-        return Estimate(m.time, f.attitude, f.rate(self._gyro), self._tach, f.bias, f.sigma)
+        return Estimate(m.time, f.attitude, f.rate(self._gyro), self._tach)

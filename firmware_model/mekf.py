@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_model.attitude import compose, conjugate, skew
+from firmware_model.attitude import compose, conjugate, direction_cosines
 
 ZERO3 = np.zeros((3, 3))
 EYE3 = np.eye(3)
@@ -42,15 +42,6 @@ def rotation(angle_vector: np.ndarray) -> np.ndarray:
     if angle == 0.0:
         return np.array([1.0, 0.0, 0.0, 0.0])
     return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) / angle * angle_vector])
-
-
-def rotation_matrix(angle_vector: np.ndarray) -> np.ndarray:
-    """C of that rotation (Eq. 14 in closed form): what a body-axis vector becomes after it."""
-    angle = float(np.linalg.norm(angle_vector))
-    if angle == 0.0:
-        return EYE3.copy()
-    a = angle_vector / angle
-    return math.cos(angle) * EYE3 + (1.0 - math.cos(angle)) * np.outer(a, a) - math.sin(angle) * skew(a)
 
 
 def attitude_error(measured: np.ndarray, estimated: np.ndarray) -> np.ndarray:
@@ -100,10 +91,10 @@ class GyroStellarFilter:
         rate = self.rate(gyro)
         mean = rate if self._gyro is None else (self.rate(self._gyro) + rate) / 2.0
         self._gyro = np.asarray(gyro, dtype=float)
-        turn = mean * dt
-        self.attitude = compose(rotation(turn), self.attitude)
+        step = rotation(mean * dt)  # a turn of a cycle: its scalar part is positive, its vector part gamma
+        self.attitude = compose(step, self.attitude)
         self.attitude /= np.linalg.norm(self.attitude)
-        transition = np.block([[rotation_matrix(turn), -dt * EYE3], [ZERO3, EYE3]])
+        transition = np.block([[direction_cosines(step[1:]), -dt * EYE3], [ZERO3, EYE3]])  # Eq. 14
         self.covariance = transition @ self.covariance @ transition.T + self.belief.process_noise(dt)
 
     def update(self, fix: np.ndarray) -> Update:

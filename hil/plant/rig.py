@@ -88,6 +88,7 @@ class Rig:
         self.external_torque = np.asarray(settings.external_torque, dtype=float)
         self.sample = plant.sample()
         self.estimate: FlightEstimate | None = None  # what the flight computer estimated this cycle, if it said
+        self._estimate_frames: dict[str, dict[str, float]] = {}  # this cycle's AP_EST_* signals, by frame
         # commands received and not yet applied; at the start, the driver's zero volts
         self._in_transit: collections.deque = collections.deque([np.zeros(3)] * settings.command_delay_cycles)
         self._missed = 0
@@ -142,7 +143,8 @@ class Rig:
         """The command answering this cycle's SYNC. Lock-step waits for it (up to the timeout; not at all
         while the watchdog holds the wheels at zero); real time takes what arrives before `deadline`."""
         self.estimate = None
-        estimate_frames: dict[str, dict[str, float]] = {}
+        estimate_frames = self._estimate_frames
+        estimate_frames.clear()
         if deadline is not None:
             end = deadline
         else:

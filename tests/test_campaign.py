@@ -13,6 +13,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -250,14 +251,15 @@ def test_a_case_that_errors_is_a_row_with_its_reason_and_the_campaign_goes_on(tm
 def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     """SIGINT to the whole process group, as a terminal sends it: the workers ignore it, the campaign
     stops them and says in one line where its finished cases are and how to fly the rest."""
-    from tests.support.processes import alive, descendants, interruptible
+    from tests.support.processes import alive, command_line, descendants, interruptible, wait_until
 
     out = tmp_path / "out"
     run = subprocess.Popen([sys.executable, "-m", "hil", "campaign", "smoke", "--out", str(out), "--workers", "2"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                            preexec_fn=interruptible)
     wait_for_rows(out, 1, run)
-    workers = descendants(run.pid)
+    processes = {p: command_line(p) for p in descendants(run.pid)}
+    workers = [p for p, line in processes.items() if "resource_tracker" not in line]
     os.killpg(run.pid, signal.SIGINT)
     stdout, err = run.communicate(timeout=120)
     assert run.returncode == 130, err
@@ -267,10 +269,52 @@ def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     finished = len(read_journal(out / JOURNAL))
     assert lines[0] == (f"hil: interrupted; the {finished} finished cases are in {out / JOURNAL}; "
                         f"`hil campaign smoke --out {out} --resume` flies the rest")
-    gone = time.monotonic() + 10  # stopped by the campaign; a worker's process may take a moment to be torn down
-    while any(alive(p) for p in workers) and time.monotonic() < gone:
-        time.sleep(0.1)
-    assert not any(alive(p) for p in workers)
+    assert not [p for p in workers if alive(p)]  # stopped by the campaign before it exits
+    # multiprocessing's resource tracker ends on its own once the campaign's end of its pipe has closed
+    assert wait_until(lambda: not any(alive(p) for p in processes), timeout=10)
+
+
+_RELEASE = threading.Event()
+
+
+def _held() -> bool:
+    return _RELEASE.wait(60)
+
+
+def test_a_ctrl_c_handled_inside_a_collector_callback_still_stops_the_wait():
+    """Python handles a signal wherever the main thread is; a KeyboardInterrupt raised inside a garbage
+    collector callback (Dask's scheduler installs one) is printed as "Exception ignored" and lost, and
+    a campaign flew to its end after Ctrl-C. The wait raises it between cases, a case still running."""
+    import gc
+
+    from distributed import Client
+
+    from hil.campaign.cluster import finished
+
+    sent = []
+
+    def interrupt_in_the_collector(phase: str, info: dict) -> None:
+        if not sent:
+            sent.append(phase)
+            signal.raise_signal(signal.SIGINT)
+
+    with Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None) as dask:
+        quick, slow = dask.submit(lambda: 1, pure=False), dask.submit(_held, pure=False)
+        done = finished([quick, slow])
+        try:
+            assert next(done) is quick
+            gc.callbacks.append(interrupt_in_the_collector)
+            try:
+                gc.collect()
+            finally:
+                gc.callbacks.remove(interrupt_in_the_collector)
+            with pytest.raises(KeyboardInterrupt):
+                next(done)
+            assert sent and not slow.done()
+        finally:
+            done.close()
+            _RELEASE.set()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_worst_lists_the_largest_cases_with_their_rerun_commands(local):

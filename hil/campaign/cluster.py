@@ -14,13 +14,16 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+import time
+from collections.abc import Iterable, Iterator
 
 from hil.errors import BadInputError, BenchError
 
 # A case is one long pure-Python loop in the worker's thread: Dask's statistical profiler (a stack sample
 # every 10 ms, taking the GIL from the case) costs it more than 10 %; a campaign has no use for it.
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+WORKER_EXIT_S = 5.0  # a stopped worker's process has this long to end before it is killed
+INTERRUPT_POLL_S = 0.05  # how often the wait for finished cases looks for a Ctrl-C
 
 
 @contextlib.contextmanager
@@ -53,12 +56,55 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
                                    silence_logs=logging.ERROR)
         except OSError as error:
             raise BenchError(f"cannot start a local Dask cluster: {error}") from None
-    with cluster, Client(cluster) as connected:
+    with _workers_ended(cluster), cluster, Client(cluster) as connected:
         try:
             yield connected
         except BaseException:  # stopped (Ctrl-C) or failed: what the scheduler says as it is shut down with
             logging.getLogger("distributed").setLevel(logging.CRITICAL)  # work in hand (keys forgotten) is no news
             raise
+
+
+@contextlib.contextmanager
+def _workers_ended(cluster) -> Iterator[None]:
+    """Leave only once the cluster's worker processes have ended: a nanny told to stop returns before its
+    worker's process is gone, and a campaign that says it stopped must have stopped them. One stuck past
+    WORKER_EXIT_S is killed."""
+    import psutil
+
+    processes = [psutil.Process(worker.process.pid) for worker in cluster.workers.values()
+                 if getattr(worker, "process", None) is not None and worker.process.pid is not None]
+    try:
+        yield
+    finally:
+        _, stuck = psutil.wait_procs(processes, timeout=WORKER_EXIT_S)
+        for process in stuck:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                process.kill()
+        psutil.wait_procs(stuck, timeout=WORKER_EXIT_S)
+
+
+def finished(futures: Iterable) -> Iterator:
+    """The futures as they finish. A Ctrl-C here is noted by the handler and raised by this wait, between
+    two cases: Python raises KeyboardInterrupt wherever the main thread is when it handles the signal, and
+    one raised inside a collector callback (Dask's scheduler installs one) is printed as "Exception
+    ignored" and lost, so that the campaign flew on to its end."""
+    from distributed import as_completed
+
+    interrupted = threading.Event()
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set()) if main else None
+    try:
+        pending = as_completed(list(futures))
+        while not pending.is_empty():
+            if interrupted.is_set():
+                raise KeyboardInterrupt
+            if pending.has_ready():
+                yield next(pending)
+            else:
+                time.sleep(INTERRUPT_POLL_S)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
 
 
 @contextlib.contextmanager

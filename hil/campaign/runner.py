@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.campaign.cases import case
-from hil.campaign.cluster import client
+from hil.campaign.cluster import client, finished
 from hil.campaign.plots import write_campaign_plots
 from hil.campaign.results import JOURNAL, Results, read_journal
 from hil.campaign.spec import Campaign, load_campaign
@@ -106,31 +106,32 @@ def _check_resume(out_dir: Path, spec: dict[str, Any], resume: bool) -> None:
 
 def _fly(dask: Any, plan: Plan, todo: list[int], fmu: bytes, results: Results, out_dir: Path,
          progress: Progress | None) -> None:
-    from distributed import KilledWorker, as_completed
+    from distributed import KilledWorker
 
     shipped_plan, shipped_fmu = dask.scatter([plan, fmu], broadcast=True)
     tag = uuid.uuid4().hex[:8]
     futures = {dask.submit(run_case, shipped_plan, k, shipped_fmu, key=f"hil-case-{tag}-{k}", pure=False): k
                for k in todo}
     total, bad = plan.campaign.runs, sum(row["status"] != "pass" for row in results.rows)
-    for future in as_completed(list(futures)):
-        k = futures.pop(future)
-        try:
-            outcome = future.result()
-        except KilledWorker as error:
-            outcome = Outcome({**case_row(k, None, {}), "status": ERROR,
-                               "reason": f"the case killed every worker that ran it ({error})"})
-        future.release()
-        row = outcome.row
-        if outcome.log is not None:
-            kept = out_dir / CASES / f"{k:05d}" / "run.mcap"
-            kept.parent.mkdir(parents=True, exist_ok=True)
-            write_atomically(kept, outcome.log)
-            row["log"] = str(kept.relative_to(out_dir))
-        results.add(row)
-        bad += row["status"] != "pass"
-        if progress:
-            progress(len(results.done), total, bad)
+    with contextlib.closing(finished(futures)) as done:  # its Ctrl-C handler is given back however it ends
+        for future in done:
+            k = futures.pop(future)
+            try:
+                outcome = future.result()
+            except KilledWorker as error:
+                outcome = Outcome({**case_row(k, None, {}), "status": ERROR,
+                                   "reason": f"the case killed every worker that ran it ({error})"})
+            future.release()
+            row = outcome.row
+            if outcome.log is not None:
+                kept = out_dir / CASES / f"{k:05d}" / "run.mcap"
+                kept.parent.mkdir(parents=True, exist_ok=True)
+                write_atomically(kept, outcome.log)
+                row["log"] = str(kept.relative_to(out_dir))
+            results.add(row)
+            bad += row["status"] != "pass"
+            if progress:
+                progress(len(results.done), total, bad)
 
 
 def read_plan(out_dir: Path) -> Plan:

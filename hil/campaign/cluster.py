@@ -15,7 +15,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 
 from hil.errors import BadInputError, BenchError
 
@@ -83,7 +83,7 @@ def _workers_ended(cluster) -> Iterator[None]:
         psutil.wait_procs(stuck, timeout=WORKER_EXIT_S)
 
 
-def finished(futures: Iterable) -> Iterator:
+def finished(futures: Iterable) -> Generator:
     """The futures as they finish. A Ctrl-C here is noted by the handler and raised by this wait, between
     two cases: Python raises KeyboardInterrupt wherever the main thread is when it handles the signal, and
     one raised inside a collector callback (Dask's scheduler installs one) is printed as "Exception

@@ -58,7 +58,7 @@ class AutopilotConfig:
     retry_period: float = 1.0  # s between planning attempts after guidance refused
     step_budget_share: float = 0.2  # of the period a control step may take (the execution-time monitor's budget)
     planning_unit_cost: float = 0.6e-3  # s a unit of background planning is taken to cost (measured: 0.1-1.0 ms)
-    planning_time: float = 5e-3  # s of a step planning may take, and at most half the step's budget
+    planning_time: float = 4e-3  # s of a step planning may take, and at most half the step's budget
     plan_deadline: float = 1.0  # s: a plan not made by then is late (an event, and an overrun)
 
     @property

@@ -34,6 +34,7 @@ Plan = CommandGenerator | Trajectory
 TORQUE_MARGIN = 0.85  # of what each wheel can give at its speed
 SPEED_MARGIN = 0.95  # of Omega_max
 SAMPLES = 64  # points along a plan where it is checked
+_AHEAD, _BEHIND = [1, 2, 0], [2, 0, 1]  # a x b, row-wise: a[:, _AHEAD] b[:, _BEHIND] - a[:, _BEHIND] b[:, _AHEAD]
 ARRIVAL_TOLERANCE = 0.005  # of the plan's duration: how near the earliest arrival the planner gets
 GUIDED_PROBES = 3  # probes of the earliest arrival placed by the 1/T^2 law before plain bisection
 # The slew after a detumble is planned from the predicted stop with this share of the torque margin, and
@@ -105,16 +106,6 @@ class Planner:
         Infinite where gamma0 falls to min_gamma0, which no stretching mends."""
         return self.excess_at(plan, np.linspace(plan.start, plan.end, SAMPLES), h, margin)
 
-    def _checking(self, plan: Plan, h: np.ndarray, margin: float) -> Work[float]:
-        """`excess` as background work: a unit for each half of the samples. A plan its first half refuses
-        is not checked further: that half's excess, a lower bound of the plan's, is returned."""
-        times = np.linspace(plan.start, plan.end, SAMPLES)
-        first = self.excess_at(plan, times[:SAMPLES // 2], h, margin)
-        if first > 1.0:
-            return first
-        yield
-        return max(first, self.excess_at(plan, times[SAMPLES // 2:], h, margin))
-
     def excess_at(self, plan: Plan, times: np.ndarray, h: np.ndarray, margin: float) -> float:
         """The excess over the given samples, all at once: Eqs. 22-23, 15, 24 and 2 on arrays of samples
         (tested against the per-sample functions)."""
@@ -124,13 +115,15 @@ class Planner:
         x0 = np.sqrt(np.maximum(0.0, 1.0 - squared))
         if x0.min() <= cfg.min_gamma0:
             return math.inf
-        x0c = x0[:, None]
-        omega = 2.0 * (x0c * x2 + x1 * (np.einsum("ij,ij->i", x1, x2) / x0)[:, None] - _cross(x1, x2))  # Eq. 23
+        x0c, ahead, behind = x0[:, None], x1[:, _AHEAD], x1[:, _BEHIND]  # x1 x b = ahead b[_BEHIND] - behind b[_AHEAD]
+        omega = 2.0 * (x0c * x2 + x1 * (np.einsum("ij,ij->i", x1, x2) / x0)[:, None]
+                       - (ahead * x2[:, _BEHIND] - behind * x2[:, _AHEAD]))  # Eq. 23
         h_body = (2.0 * x1 * (x1 @ h)[:, None] + (x0 * x0 - squared)[:, None] * h
-                  - 2.0 * x0c * _cross(x1, h[None, :]))  # Eq. 15
-        tau = (-2.0 * (x0c * u + x1 * (np.einsum("ij,ij->i", x1, u) / x0)[:, None] - _cross(x1, u)) @ cfg.J.T
+                  - 2.0 * x0c * (ahead * h[_BEHIND] - behind * h[_AHEAD]))  # Eq. 15
+        tau = (-2.0 * (x0c * u + x1 * (np.einsum("ij,ij->i", x1, u) / x0)[:, None]
+                       - (ahead * u[:, _BEHIND] - behind * u[:, _AHEAD])) @ cfg.J.T
                - 0.5 / x0c * np.einsum("ij,ij->i", omega, omega)[:, None] * (x1 @ cfg.J.T)
-               + _cross(h_body, omega))  # Eq. 24
+               + (h_body[:, _AHEAD] * omega[:, _BEHIND] - h_body[:, _BEHIND] * omega[:, _AHEAD]))  # Eq. 24
         Omega = (h_body - omega @ cfg.I0.T) / w.IA  # Eq. 2
         available = np.maximum(w.available_torque(Omega, tau), 1e-12)
         speed = np.max(np.abs(Omega), axis=1) / (SPEED_MARGIN * w.Omega_max)
@@ -142,12 +135,12 @@ class Planner:
         can, to within ARRIVAL_TOLERANCE. Torque and speed scale about as 1/T^2 with the duration T, so a plan too short
         by an excess e is stretched by about sqrt(e); the bracket so found is closed by probing where that
         law puts the end (just beyond it, or just short of the shortest plan that fits), and by bisection
-        after GUIDED_PROBES of those. A unit of work per half of a plan checked."""
+        after GUIDED_PROBES of those. A unit of work per plan made and checked."""
         T, short, short_excess = max(wanted - start, 2 * self.config.period), None, math.inf
         while True:
             yield
             plan = self._made(make, start + T)
-            excess = math.inf if plan is None else (yield from self._checking(plan, h, margin))
+            excess = math.inf if plan is None else self.excess(plan, h, margin)
             if excess <= 1.0:
                 break
             if not math.isfinite(excess) or start + T > self.config.latest_arrival:
@@ -162,7 +155,7 @@ class Planner:
                 middle = (short + T) / 2
             yield
             candidate = self._made(make, start + middle)
-            excess = math.inf if candidate is None else (yield from self._checking(candidate, h, margin))
+            excess = math.inf if candidate is None else self.excess(candidate, h, margin)
             if excess <= 1.0:
                 T, plan = middle, candidate
             else:
@@ -281,12 +274,6 @@ class Planner:
             raise GuidanceRefusedError(f"no schedule through the waypoints within the wheels' limits by "
                                        f"{cfg.latest_arrival:.0f} s")
         return Flight((Leg(cfg.target, h, plan),), why="the wheels cannot follow the waypoints' schedule")
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b for arrays of 3-vectors."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 def halfway(attitude: np.ndarray, target: np.ndarray) -> np.ndarray:

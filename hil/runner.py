@@ -86,14 +86,16 @@ STREAM, ALL, FAILURES, NONE = "stream", "all", "failures", "none"  # what become
 Recorder: TypeAlias = "RecorderProcess | MemoryRecorder"
 
 
-def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Recorder:
-    """`stream`: written as the run goes, by a writer process (a killed run keeps what it recorded). The
-    others keep the frames in memory and write the log after the verdict: always (`all`), if the run did
-    not pass (`failures`), or never (`none`)."""
+def _recorder(log: str, path: Path, metadata: dict, attachments: dict, live: tuple[str, int] | None) -> Recorder:
+    """`stream`: written as the run goes, by a writer process (a killed run keeps what it recorded), which
+    serves it `live` too when given. The others keep the frames in memory and write the log after the
+    verdict: always (`all`), if the run did not pass (`failures`), or never (`none`)."""
     if log not in (STREAM, ALL, FAILURES, NONE):
         raise ValueError(f"log must be one of stream, all, failures, none, not {log!r}")
     if log == STREAM:
-        return RecorderProcess(path, metadata, attachments)
+        return RecorderProcess(path, metadata, attachments, live=live)
+    if live is not None:
+        raise ValueError("a live view is served from a streamed log")
     from hil.log.memory import MemoryRecorder  # the MCAP and foxglove libraries, only where this process writes
 
     return MemoryRecorder(metadata, attachments)
@@ -101,13 +103,15 @@ def _recorder(log: str, path: Path, metadata: dict, attachments: dict) -> Record
 
 def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None, external: bool = False,
                  progress: Callable[[int, int], None] | None = None, fmu: Path | bytes | None = None,
-                 source: Path | None = None, log: str = STREAM, log_path: Path | None = None) -> RunResult:
+                 source: Path | None = None, log: str = STREAM, log_path: Path | None = None,
+                 live: tuple[str, int] | None = None, speed: float = 1.0) -> RunResult:
     """Run `s` through the bench, recording it to out_dir/run.mcap. `bus`: where the frames go (default the
     scenario's bus.mode); `external`: the flight computer is whatever answers on that bus (`hil rig`);
     `fmu`: the plant (default: built from the sources); `source`: the scenario file, attached to the log;
     `log`: stream (default), all, failures or none (see _recorder); only `stream` needs an out_dir, the
     others write run.mcap there if they have one, and hand the log back in the result; `log_path`: where
-    a streamed log goes (default out_dir/run.mcap)."""
+    a streamed log goes (default out_dir/run.mcap); `live`: (host, port) to serve the log on as it is
+    written (hil.log.live), a lock-step run then paced to `speed` times real time, to be watched."""
     where = str(source or s.name)
     check_run_length(s, where)
     check_flyable(s, where)
@@ -126,14 +130,15 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
         plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
         recorder = _recorder(log, log_path or (out_dir or Path()) / "run.mcap",
-                             _metadata(s, plant_fmu, choice, epoch, plant), _attachments(s, source, plant_fmu))
+                             _metadata(s, plant_fmu, choice, epoch, plant), _attachments(s, source, plant_fmu), live)
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
         rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), _faults(s))
         history = History()
         observe = _observer(history, recorder, s, epoch, rig)
-        schedule = Schedule(rig, host, Pacing(None if lockstep else s.period), observe,
+        paced = s.period / speed if lockstep and live is not None else None if lockstep else s.period
+        schedule = Schedule(rig, host, Pacing(paced, scored=not lockstep), observe,
                             lambda: drain(recorder_bus, recorder.on_message_received), s.faults.autopilot_crash_at,
                             stop_after_hold=s.stop_after_hold_s)
         recorder.wait_ready()

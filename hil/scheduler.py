@@ -22,6 +22,7 @@ class Pacing:
     taken up to 70 % into the period, and a cycle that starts over half a period late is a deadline miss."""
 
     period: float | None = None
+    scored: bool = True  # False: a lock-step run paced only to be watched (--live), its timing not the run's
     jitter: list[float] = field(default_factory=list)  # s, each cycle's start minus its due time
     deadline_misses: int = 0
     _start: float = 0.0
@@ -37,8 +38,9 @@ class Pacing:
         if pause > 0:
             time.sleep(pause)
         late = time.perf_counter() - due
-        self.jitter.append(late)
-        self.deadline_misses += late > 0.5 * self.period
+        if self.scored:
+            self.jitter.append(late)
+            self.deadline_misses += late > 0.5 * self.period
         return due + 0.7 * self.period
 
 

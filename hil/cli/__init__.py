@@ -14,6 +14,7 @@ import logging
 import signal
 import sys
 import tempfile
+import time
 import traceback
 import typing
 from pathlib import Path
@@ -23,6 +24,8 @@ import can.cli
 from hil import errors
 from hil.cli.progress import progress_display
 from hil.icd.bus import BusChoice, choice_from_options, parse_bus, python_can_default
+from hil.log.live import DEFAULT as LIVE_DEFAULT
+from hil.log.live import SUBSCRIBE_SETTLE_S
 
 log = logging.getLogger("hil")
 
@@ -137,6 +140,7 @@ def _run(args: argparse.Namespace) -> int:
         from hil.runner import run_scenario
 
         scenario, path = _scenario(args)
+        live = _live(args, scenario.bus.pacing)
         out = Path(args.out or Path("runs") / scenario.name)
         args.error_dir = out
         with claimed(out) as run_dir:
@@ -145,7 +149,8 @@ def _run(args: argparse.Namespace) -> int:
                 task = bar.add_task(scenario.name, total=scenario.cycles)
                 result = run_scenario(scenario, run_dir.staging, bus=_bus(args, fallback=args.external),
                                       external=args.external, source=path, log_path=run_dir.partial_log,
-                                      progress=lambda k, n: bar.update(task, completed=k))
+                                      progress=lambda k, n: bar.update(task, completed=k), live=live,
+                                      speed=args.speed or 1.0)
             write_report(result, scenario, run_dir.staging, plotter=plotter)
             _print_run(result, scenario.name)  # while the plots are drawn
             plotter.finish()
@@ -154,6 +159,25 @@ def _run(args: argparse.Namespace) -> int:
         plotter.close()
     print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
     return errors.PASSED if result.summary["passed"] else errors.FAILED
+
+
+def _live(args: argparse.Namespace, pacing: str) -> tuple[str, int] | None:
+    """--live's address, checked free before anything starts, and --speed's place beside it."""
+    from hil.log.live import address, check_free
+
+    if args.live is None:
+        if args.speed is not None:
+            raise errors.BadInputError("--speed paces a lock-step run served --live; without --live it flies as "
+                                       "fast as it can")
+        return None
+    if args.speed is not None and pacing != "lockstep":
+        raise errors.BadInputError("--speed paces a lock-step run; a real-time run keeps real time")
+    host, port = address(args.live)
+    check_free(host, port)
+    pace = "real time" if pacing != "lockstep" else f"{args.speed or 1.0:g} x real time"
+    print(f"live view on ws://{host}:{port} (Foxglove: Open connection, Foxglove WebSocket), paced at {pace}",
+          file=sys.stderr)
+    return host, port
 
 
 def _print_run(result, name: str) -> None:
@@ -401,6 +425,8 @@ def _replay(args: argparse.Namespace) -> int:
     from hil.log.replay import play
     from hil.topology import bus_config
 
+    if args.live is not None:
+        return _replay_live(args)
     log = _read_log(args.log)
     if args.check_firmware:
         from hil.flight.regression import check_firmware
@@ -426,6 +452,34 @@ def _replay(args: argparse.Namespace) -> int:
         finally:
             close_bus(bus)
     print(f"replayed {sent} frames onto {choice}")
+    return _damaged(log)
+
+
+def _replay_live(args: argparse.Namespace) -> int:
+    from hil.log.live import LiveServer, address, channels_of, check_free, recorded, serve_log
+
+    if args.check_firmware or args.sender or args.as_fast_as_possible:
+        raise errors.BadInputError("--live serves the whole log at its pace (--speed): not with --check-firmware, "
+                                   "--sender or --as-fast-as-possible")
+    log = _read_log(args.log, keep_frames=False)  # refused here if it is not a log
+    host, port = address(args.live)
+    check_free(host, port)
+    server = LiveServer(host, port)
+    print(f"live view on ws://{host}:{port} (Foxglove: Open connection, Foxglove WebSocket), {args.speed:g} x "
+          "the recorded pace, from the moment a client subscribes", file=sys.stderr)
+    try:
+        for channel in channels_of(Path(args.log)):
+            server.advertise(*channel)
+        while not server.subscribed.wait(0.2):  # a replay waits for its viewer (Ctrl-C stops the wait)
+            pass
+        time.sleep(SUBSCRIBE_SETTLE_S)  # the client's subscriptions to the rest of the channels
+        with progress_display() as bar:
+            task = bar.add_task("serving", total=None)
+            sent = serve_log(recorded(Path(args.log)), server, args.speed,
+                             progress=lambda n: bar.update(task, completed=n))
+    finally:
+        server.stop()
+    print(f"served {sent} messages of {args.log} on ws://{host}:{port}")
     return _damaged(log)
 
 
@@ -527,6 +581,10 @@ def parser() -> argparse.ArgumentParser:
                               "configuration)")
         command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
         command.add_argument("--duration", type=_number(1e-6, 1e7), help="seconds to run (overrides the scenario)")
+        command.add_argument("--live", nargs="?", const=LIVE_DEFAULT, metavar="HOST:PORT",
+                             help=f"serve the run's log as it is written to Foxglove (default {LIVE_DEFAULT})")
+        command.add_argument("--speed", type=_number(1e-3, 1e3), help="with --live, a lock-step run paced to this "
+                                                                      "many times real time (default 1)")
     suite = commands.add_parser("suite", help="run scenario files (a directory: its *.toml) one after another; "
                                               "a verdict table and JUnit XML")
     suite.add_argument("paths", nargs="*", default=[str(_library_dir())],
@@ -564,6 +622,8 @@ def parser() -> argparse.ArgumentParser:
     pace.add_argument("--speed", type=_number(1e-3, 1e6), default=1.0, help="time scale (2 = twice as fast)")
     pace.add_argument("--as-fast-as-possible", action="store_true")
     replay.add_argument("--sender", choices=["RIG", "AUTOPILOT", "unknown"], help="only this node's frames")
+    replay.add_argument("--live", nargs="?", const=LIVE_DEFAULT, metavar="HOST:PORT",
+                        help=f"serve the whole log to Foxglove at its recorded pace instead (default {LIVE_DEFAULT})")
     replay.add_argument("--check-firmware", action="store_true",
                         help="feed the recorded inputs to a fresh autopilot; compare its frames bit for bit")
     replay.set_defaults(run=_replay)

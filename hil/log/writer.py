@@ -5,7 +5,8 @@ and to /can/rejected with the reason when they do not. The bench adds plant trut
 attitude as a foxglove.FrameTransform (/plant/attitude) and events as foxglove.Log (/events).
 
 JSON with JSON schemas for the bench's own types; the foxglove-sdk's protobuf schemas for the
-well-known ones, so Foxglove plots, lists and draws them. Chunks are small and each is flushed to the
+well-known ones, so Foxglove plots, lists and draws them; with a live server (hil.log.live) each
+message is served as it is written, the same bytes on the same topic. Chunks are small and each is flushed to the
 file as soon as it is complete: a killed writer loses at most the chunk being filled.
 
 Append mode: MCAP cannot be appended to in place (its summary and footer end the file), so an append
@@ -33,6 +34,7 @@ from mcap.writer import CompressionType, Writer
 from hil.icd.codec import Codec, Decoded
 from hil.icd.database import database
 from hil.log import record
+from hil.log.live import LiveServer
 from hil.log.reader import Records
 from hil.log.record import ATTITUDE, EVENTS, FRAMES, REJECTED, TRUTH, log_time
 
@@ -86,9 +88,11 @@ def _signal_schema(message: Any) -> dict:
 class McapWriter(BinaryIOMessageWriter):
     def __init__(self, file: str | os.PathLike | BinaryIO, append: bool = False,
                  metadata: Mapping[str, Mapping[str, str]] | None = None,
-                 attachments: Mapping[str, bytes] | None = None,
+                 attachments: Mapping[str, bytes] | None = None, live: LiveServer | None = None,
                  **_python_can_options: object) -> None:
         self._target: Path | None = None
+        self._live = live  # served every message as it is written, when given (hil.log.live)
+        self._topics: dict[int, tuple[str, str, str, bytes]] = {}  # a channel's topic, schema name, encoding, schema
         if append and isinstance(file, str | os.PathLike) and Path(file).exists() and Path(file).stat().st_size:
             self._target = Path(file)
             file = self._target.with_name(f".{self._target.name}.appending")
@@ -104,6 +108,8 @@ class McapWriter(BinaryIOMessageWriter):
         self.frames = 0
         if self._target is not None:
             self._copy(self._target)
+        if live is not None:  # a run's events come at its end, too late for a client to subscribe then
+            self._foxglove_channel(EVENTS, Log)
         for name, values in (metadata or {"run": {"source": "python-can logger"}}).items():
             self._writer.add_metadata(name, dict(values))
         for name, data in (attachments or {}).items():
@@ -116,6 +122,9 @@ class McapWriter(BinaryIOMessageWriter):
             schema_id = self._writer.register_schema(schema_name, "jsonschema" if encoding == "json" else encoding,
                                                      schema)
             self._channels[topic] = self._writer.register_channel(topic, encoding, schema_id)
+            self._topics[self._channels[topic]] = (topic, schema_name, encoding, schema)
+            if self._live is not None:
+                self._live.advertise(topic, schema_name, encoding, schema)
         return self._channels[topic]
 
     def _json_channel(self, topic: str, schema: Callable[[], dict]) -> int:
@@ -128,6 +137,8 @@ class McapWriter(BinaryIOMessageWriter):
         self._writer.add_message(channel, log_time=stamp, publish_time=time.time_ns() if published is None
                                  else published, data=data)
         self.file.flush()  # a chunk the writer just completed reaches the disk now, not at the next 8 KB
+        if self._live is not None:
+            self._live.publish(*self._topics[channel], stamp, data)
 
     def on_message_received(self, msg: can.Message) -> None:
         self.write_frame(record.values(msg))

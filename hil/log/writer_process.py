@@ -33,12 +33,22 @@ class RecorderError(BenchError):
 
 
 def _serve(pipe: Connection) -> None:
+    from hil.log.live import LiveServer
     from hil.log.writer import McapWriter  # the bench side need not import the MCAP and foxglove libraries
 
-    path, metadata, attachments = pipe.recv()
+    path, metadata, attachments, live_at = pipe.recv()
+    live = None
+    if live_at is not None:
+        try:
+            live = LiveServer(*live_at)
+        except Exception as error:  # the SDK's own error type: the address it could not serve
+            pipe.send(f"cannot serve the live view on {live_at[0]}:{live_at[1]}: {error}")
+            return
     try:
-        writer = McapWriter(path, metadata=metadata, attachments=attachments)
+        writer = McapWriter(path, metadata=metadata, attachments=attachments, live=live)
     except OSError as error:
+        if live is not None:
+            live.stop()
         pipe.send(f"cannot write {path}: {error.strerror or error}")
         return
     pipe.send(READY)
@@ -57,6 +67,8 @@ def _serve(pipe: Connection) -> None:
                 writer.write_item(kind, *item)
     finally:
         writer.stop()
+        if live is not None:
+            live.stop()  # the port is free before the bench hears the count
     with contextlib.suppress(OSError):  # nobody left to tell
         pipe.send(writer.frames)
 
@@ -66,7 +78,8 @@ class RecorderProcess(can.Listener):
     to an MCAP writer in a child process, one batch per plant-truth record (once per cycle)."""
 
     def __init__(self, file: str | Path, metadata: dict[str, dict[str, str]] | None = None,
-                 attachments: dict[str, bytes] | None = None, timeout: float = 30.0) -> None:
+                 attachments: dict[str, bytes] | None = None, timeout: float = 30.0,
+                 live: tuple[str, int] | None = None) -> None:
         self.path = Path(file)
         self.frames = 0
         self.by_sender: Counter = Counter()
@@ -78,7 +91,7 @@ class RecorderProcess(can.Listener):
             self._process = child_process.start("hil.log.writer_process", [str(theirs.fileno())],
                                                 pass_fds=[theirs.fileno()])
         self._pipe = Connection(ours.detach())
-        self._pipe.send((str(self.path), metadata, attachments or {}))
+        self._pipe.send((str(self.path), metadata, attachments or {}, live))  # live: serve it there too
         self._ready = False
 
     def wait_ready(self) -> None:

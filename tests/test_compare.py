@@ -38,6 +38,22 @@ def test_a_log_file_is_compared_too(runs):
     assert result.returncode == 0 and "AGREE" in result.stdout
 
 
+def test_a_run_and_its_firmware_check_agree(runs, tmp_path):
+    """The firmware check's log (the recorded rig side, the fresh autopilot's answers) beside the run."""
+    checked = hil("replay", runs / "a" / "run.mcap", "--check-firmware", "--out", tmp_path / "check", timeout=120)
+    assert checked.returncode == 0 and "PASS" in checked.stdout, checked.stdout + checked.stderr
+    result = hil("compare", runs / "a", tmp_path / "check" / "run.mcap", timeout=120)
+    assert result.returncode == 0 and "frames: the same" in result.stdout and "AGREE" in result.stdout, result.stdout
+    against_delay = hil("compare", runs / "delayed", tmp_path / "check" / "run.mcap", timeout=120)
+    assert against_delay.returncode == 1 and "the first that differs is number 22" in against_delay.stdout
+
+
+def test_out_without_the_firmware_check_is_refused(runs, tmp_path):
+    result = hil("replay", runs / "a" / "run.mcap", "--out", tmp_path / "check")
+    assert result.returncode == 2 and "--out keeps the log of a --check-firmware replay" in result.stderr
+    assert not (tmp_path / "check").exists()
+
+
 @pytest.mark.parametrize("args, said", [
     (["--atol", "terminal_attitude=1e-6"], "is not a summary key compared between runs (valid: "),
     (["--atol", "terminal_attitude_error_rad=big"], "wanted KEY=NUMBER, in the key's unit (rad)"),

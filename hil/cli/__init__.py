@@ -405,10 +405,10 @@ def _autopilot(args: argparse.Namespace) -> int:
     return errors.PASSED
 
 
-def _read_log(path: str, keep_frames: bool = True):
+def _read_log(path: str, keep_frames: bool = True, keep_truth: bool = False):
     from hil.log.reader import read_run
 
-    return read_run(path, keep_frames=keep_frames)
+    return read_run(path, keep_frames=keep_frames, keep_truth=keep_truth)
 
 
 def _damaged(log) -> int:
@@ -427,11 +427,21 @@ def _replay(args: argparse.Namespace) -> int:
 
     if args.live is not None:
         return _replay_live(args)
-    log = _read_log(args.log)
+    if args.out and not args.check_firmware:
+        raise errors.BadInputError("--out keeps the log of a --check-firmware replay; a replay onto a bus writes "
+                                   "nothing")
+    log = _read_log(args.log, keep_truth=bool(args.out))
     if args.check_firmware:
-        from hil.flight.regression import check_firmware
+        from hil.flight.regression import check_firmware, replayed_log
+        from hil.report import write_atomically
 
-        compared, difference = check_firmware(log)
+        on_bus: list | None = [] if args.out else None
+        compared, difference = check_firmware(log, on_bus)
+        if on_bus is not None:
+            out = Path(args.out) / "run.mcap"
+            out.parent.mkdir(parents=True, exist_ok=True)
+            write_atomically(out, replayed_log(log, on_bus))
+            print(f"wrote the check's frames to {out} (`hil compare {args.log} {out}`)")
         if difference:
             print(f"FAIL: {difference} ({compared} autopilot frames matched before it)")
             return errors.FAILED
@@ -626,6 +636,8 @@ def parser() -> argparse.ArgumentParser:
                         help=f"serve the whole log to Foxglove at its recorded pace instead (default {LIVE_DEFAULT})")
     replay.add_argument("--check-firmware", action="store_true",
                         help="feed the recorded inputs to a fresh autopilot; compare its frames bit for bit")
+    replay.add_argument("--out", metavar="DIR", help="with --check-firmware: write the check's frames to "
+                                                     "DIR/run.mcap, for `hil compare`")
     replay.set_defaults(run=_replay)
     inspect = commands.add_parser("inspect", help="topics, counts, durations, rejected frames, bus load of a log")
     inspect.add_argument("log")

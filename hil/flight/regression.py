@@ -87,9 +87,12 @@ def _check_icd(log: RunLog) -> None:
                        "this bench's); check it with the bench version that recorded it")
 
 
-def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
+def check_firmware(log: RunLog, on_bus: list[can.Message] | None = None) -> tuple[int, Difference | None]:
     """Returns (autopilot frames compared, first difference or None). Stops where the recorded autopilot did.
-    A log with no autopilot frames is refused: there is nothing to compare."""
+    A log with no autopilot frames is refused: there is nothing to compare. `on_bus`, when given, gets
+    every frame of the check as the bus carried it: each recorded input, then the fresh autopilot's
+    answers, stamped with the time of the recorded frame each stands for (its execution-time frames with
+    the input's)."""
     scenario = recorded_scenario(log)
     _check_icd(log)
     autopilot, machine = frame_ids(AUTOPILOT), machine_frame_ids()
@@ -103,15 +106,23 @@ def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
     t0 = log.frames[0].timestamp
     compared = 0
     try:
-        for frame in inputs:
+        for fed, frame in enumerate(inputs):
             if compared >= len(recorded):
+                if on_bus is not None:  # the rig's side after the recorded autopilot's last frame, as recorded
+                    on_bus.extend(inputs[fed:])
                 break
             feeder.send(frame)
+            if on_bus is not None:
+                on_bus.append(frame)
             drain(node_bus, node.handle)
             while compared < len(recorded) and (reply := feeder.recv(timeout=0)) is not None:
                 if reply.arbitration_id in machine:
+                    if on_bus is not None:
+                        on_bus.append(_stamped(reply, frame.timestamp))
                     continue
                 want = recorded[compared]
+                if on_bus is not None:
+                    on_bus.append(_stamped(reply, want.timestamp))
                 if (reply.arbitration_id, bytes(reply.data)) != (want.arbitration_id, bytes(want.data)):
                     name = database().get_message_by_frame_id(want.arbitration_id).name
                     signal, a, b = _describe(want, reply)
@@ -124,3 +135,23 @@ def check_firmware(log: RunLog) -> tuple[int, Difference | None]:
         signal, a, b = _describe(recorded[compared], None)
         return compared, Difference(compared, recorded[compared].timestamp - t0, "?", signal, a, b)
     return compared, None
+
+
+def _stamped(frame: can.Message, timestamp: float) -> can.Message:
+    return can.Message(timestamp=timestamp, arbitration_id=frame.arbitration_id, is_extended_id=frame.is_extended_id,
+                       dlc=frame.dlc, data=bytes(frame.data), channel=frame.channel)
+
+
+def replayed_log(log: RunLog, on_bus: list[can.Message]) -> bytes:
+    """The check as a log `hil compare` reads beside the recording: the frames of the check as the bus
+    carried them, the recording's plant truth (the rig's side is the recording's), metadata and
+    attachments."""
+    from hil.log.memory import MemoryRecorder
+
+    recorder = MemoryRecorder(log.records, log.attachments)
+    for frame in on_bus:
+        recorder.on_message_received(frame)
+    epoch = int(log.metadata.get("epoch_ns", "0")) / 1e9
+    for payload in log.truth:
+        recorder.write_truth(epoch + payload["time"], payload)
+    return recorder.log()

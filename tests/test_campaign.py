@@ -229,6 +229,11 @@ def test_every_dispersion_is_what_the_plant_and_the_firmware_used(tmp_path):
         held = [float(plant[n]) for n in ("beta0_init", "beta_init[1]", "beta_init[2]", "beta_init[3]")]
         assert held == pytest.approx(drawn, rel=0, abs=1e-15)
     assert len({row["spacecraft.I0[1,1]"] for row in result.rows}) == len(result.rows)  # drawn, not the base
+    case = result.rows[1]  # a case's kept log and its rerun, side by side: frame for frame the same
+    rerun = hil("campaign", "rerun", tmp_path / "out", case["case"], "--out", tmp_path / "rerun")
+    assert rerun.returncode in (0, 1), rerun.stderr
+    compared = hil("compare", tmp_path / "out" / case["log"], tmp_path / "rerun", timeout=120)
+    assert compared.returncode == 0 and "frames: the same" in compared.stdout, compared.stdout + compared.stderr
 
 
 def test_a_case_that_errors_is_a_row_with_its_reason_and_the_campaign_goes_on(tmp_path):

@@ -16,6 +16,7 @@ from firmware_model.attitude import inertial_momentum, reduced_attitude, relativ
 from firmware_model.config import AutopilotConfig, Guidance
 from firmware_model.detumble import braking_torque
 from firmware_model.estimator import AttitudeEstimator, Estimate, Measurement
+from firmware_model.hold import HoldFilter
 from firmware_model.linearization import to_physical, to_transformed, u_to_torque
 from firmware_model.planner import TORQUE_MARGIN, Flight, Leg, Plan, Planner, StorageExceededError
 from firmware_model.regulator import correction, regulator_gain
@@ -99,6 +100,9 @@ class Autopilot:
         self._margin = TORQUE_MARGIN  # of the wheels' torque the plans use; lowered when they gave less
         self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
         self._hold = regulator_gain(config.period, config.hold_bandwidth)
+        self._hold_filter = None if config.hold_acceleration_density <= 0 else HoldFilter(
+            config.period, config.belief.gyro_noise_density, config.belief.st_noise, config.hold_acceleration_density)
+        self._fix: np.ndarray | None = None  # this cycle's star-tracker fix, if the filter accepted it
         self._kept: tuple[Plan, SampledTerminalPlan] | None = None  # the plan being re-solved, and as it was kept
         self._unstorable: np.ndarray | None = None  # the momentum a storage refusal was for: no retry while it holds
         self.planning: Planning | None = None
@@ -113,6 +117,8 @@ class Autopilot:
     def _transition(self, mode: Mode, time: float, reason: str) -> None:
         self.events.append(f"t={time:.3f} s {self.mode.name} -> {mode.name}: {reason}")
         self.mode = mode
+        if self._hold_filter is not None and mode != Mode.HOLD:
+            self._hold_filter.stop()
 
     def _note(self, time: float, message: str) -> None:
         self.events.append(f"t={time:.3f} s {message}")
@@ -136,6 +142,7 @@ class Autopilot:
         self.planning_units = 0
         estimate = self.estimator.update(m)
         fix = self.estimator.fix
+        self._fix = m.attitude if fix is not None and fix.accepted else None
         if fix is not None and not fix.accepted:
             self._note(m.time, f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
                                f"{self.config.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
@@ -280,14 +287,30 @@ class Autopilot:
             return self._safe(e.time, f"gamma0 = {scalar_part(gamma):.3g}: the attitude is at the feedback "
                                       "singularity (Eq. 11)")
         x1, x2 = to_transformed(gamma, e.omega)
+        omega, held = e.omega, self._hold_filter if self.mode == Mode.HOLD else None
+        if held is not None:
+            x1, x2, omega = self._held_state(held, x1, x2)
         u_nom, x1_nom, x2_nom, du = self._guidance(e.time, leg.plan, x1, x2)
-        tau = self._torque(x1, x2, e.omega, u_nom + du, h)
+        tau = self._torque(x1, x2, omega, u_nom + du, h)
+        if held is not None:
+            held.predict(u_nom + du)
         volts, clamped = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
         if not math.isfinite(float(volts.sum())):
             return self._safe(e.time, "the control law produced a non-finite voltage")
         self._saturation(e, clamped)
         return self._command(voltages=volts, torque=tau, x1=x1, x2=x2, x1_nominal=x1_nom, x2_nominal=x2_nom,
                              u_nominal=u_nom, u_correction=du)
+
+    def _held_state(self, held: HoldFilter, x1: np.ndarray,
+                    x2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The LQG hold's state (firmware_model.hold), started from the gyro-stellar estimate as HOLD
+        begins, then corrected by the gyro's x2 and each accepted fix: x1, x2 and the body rate."""
+        if held.x is None:
+            held.start(x1, x2)
+        else:
+            fix = None if self._fix is None else reduced_attitude(relative_to_target(self._fix, self.config.target))
+            x1, x2 = held.correct(x2, fix)
+        return x1, x2, to_physical(x1, x2)[1]
 
     def _arrived(self, e: Estimate) -> bool:
         cfg = self.config

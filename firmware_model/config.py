@@ -45,6 +45,9 @@ class AutopilotConfig:
     regulator: bool = False
     regulator_bandwidth: float = 0.3  # rad/s
     hold_bandwidth: float = 1.0  # rad/s
+    # rad/s^2/sqrt(Hz): the unmodelled angular acceleration the LQG hold believes in (firmware_model.hold); 0: the
+    # hold is fed the gyro-stellar estimate as it is
+    hold_acceleration_density: float = 0.0
     terminal_horizon: float = 3.0  # s: the last stretch of a plan flown as it stands, with the hold's gains
     saturation_reset: bool = True
     reset_interval: float = 1.0  # s: while a wheel stays saturated, a re-plan at most this often

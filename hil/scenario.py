@@ -211,6 +211,9 @@ class Estimator(Section):
     st_noise: Annotated[Real, Field(gt=0, le=3600)] = 0.012
     bias_sigma: Annotated[Real, Field(gt=0, le=1)] = 1e-7
     gate: Annotated[Real, Field(gt=0, le=1e6)] = 21.1075
+    # rad/s^2/sqrt(Hz): the LQG hold's belief of the unmodelled acceleration; 0 (the default) feeds the hold the
+    # filter's estimate as it is
+    hold_acceleration_density: Annotated[Real, Field(ge=0, le=10)] = 0.0
 
 
 class Disturbance(Section):

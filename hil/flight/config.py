@@ -24,7 +24,7 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
     belief = SensorBelief(gyro_noise_density=e.gyro_noise_density, gyro_bias_random_walk=e.gyro_bias_random_walk,
                           st_noise=e.st_noise * ARCSEC, bias_sigma=e.bias_sigma, gate=e.gate)
     return AutopilotConfig(I0=np.asarray(s.autopilot.I0 or s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
-                           belief=belief,
+                           belief=belief, hold_acceleration_density=e.hold_acceleration_density,
                            period=s.period, target=s.target, t_final=s.manoeuvre.t_final,
                            waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
                            guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
@@ -59,4 +59,5 @@ def firmware_record(s: Scenario) -> dict[str, str]:
                   regulator=str(c.regulator), saturation_reset=str(c.saturation_reset), fallback=str(c.fallback),
                   min_gamma0=repr(c.min_gamma0), waypoints=str(len(c.waypoints)))
     record.update({f"estimator.{name}": repr(float(value)) for name, value in vars(c.belief).items()})
+    record["estimator.hold_acceleration_density"] = repr(float(c.hold_acceleration_density))
     return record

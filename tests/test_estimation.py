@@ -68,10 +68,13 @@ def wheel_commands(log):
     return [m for m in topic(log, "/can/WHEEL_CMD")]
 
 
-def test_a_wrong_fix_is_refused_and_never_reaches_the_wheels(tmp_path):
+@pytest.mark.parametrize("lqg", [0.0, 1e-6])
+def test_a_wrong_fix_is_refused_and_never_reaches_the_wheels(tmp_path, lqg):
     """The library's outlier case against the same run with that one fix simply missing: the gate refuses
-    the wrong fix, and the wheel commands of the two runs are the same, cycle for cycle."""
-    s = load_scenario(library()["st_outlier"]).with_values({"duration": 55.0})
+    the wrong fix, and the wheel commands of the two runs are the same, cycle for cycle; with the LQG
+    hold too, which takes only the fixes the filter accepted."""
+    s = load_scenario(library()["st_outlier"]).with_values({"duration": 55.0,
+                                                            "estimator.hold_acceleration_density": lqg})
     wrong = run_scenario(s, tmp_path / "wrong", log="all")
     one_missing = {"faults.st_outlier": None, "faults.st_outage": {"start": 50.0, "duration": 0.1}}
     missing = run_scenario(s.with_values(one_missing), tmp_path / "missing", log="all")
@@ -102,3 +105,25 @@ def test_with_ideal_sensors_the_default_belief_takes_every_fix_of_a_fast_tumble(
     result = run_scenario(case(campaign, base, 274)[0].with_values({"duration": 3.0}), None, log="none")
     assert result.summary["fixes_rejected"] == 0
     assert max(r["attitude_norm"] for r in result.history.estimation) < 1e-6
+
+
+def test_an_lqg_hold_points_and_rates_better_than_the_gyro_fed_one():
+    """paper_dispersed's first case (tactical gyro, 10 arcsec tracker, 5 % inertia error, a late driver)
+    with the hold fed the gyro-stellar estimate, and with the LQG hold it ships with: the true attitude
+    and rate errors over the last 15 s of the hold, RMS."""
+    from hil.campaign.cases import case
+    from hil.campaign.spec import load_campaign
+
+    campaign, base, _ = load_campaign("paper_dispersed")
+    s = case(campaign, base, 0)[0]
+    assert s.estimator.hold_acceleration_density == 1e-6
+    rms = {}
+    for lqg in (0.0, 1e-6):
+        result = run_scenario(s.with_values({"estimator.hold_acceleration_density": lqg}), None, log="none")
+        assert result.summary["final_mode"] == "HOLD"
+        history, last = result.history, np.array(result.history.time) >= s.duration - 15.0
+        attitude = history.attitude_errors(s.target)[last]
+        rate = np.linalg.norm(np.array(history.omega)[last], axis=1)
+        rms[lqg] = float(np.sqrt(np.mean(attitude ** 2))), float(np.sqrt(np.mean(rate ** 2)))
+    assert rms[1e-6][0] < rms[0.0][0] / 2 and rms[1e-6][1] < rms[0.0][1] / 5, rms
+    assert rms[1e-6][0] <= 5e-5 and rms[1e-6][1] <= 1.5e-5, rms

@@ -12,6 +12,7 @@ from scipy.stats import chi2
 from firmware_model.attitude import compose, rotation_angle
 from firmware_model.config import ARCSEC, DEFAULT_BELIEF
 from firmware_model.estimator import AttitudeEstimator, Measurement
+from firmware_model.hold import HoldFilter
 from firmware_model.mekf import GyroStellarFilter, SensorBelief, attitude_error, rotation
 
 PERIOD = 0.1
@@ -129,3 +130,17 @@ def test_a_scenario_without_an_estimator_section_loads_the_firmwares_default_bel
     from hil.scenario import library, load_scenario
 
     assert autopilot_config(load_scenario(library()["rest_to_rest"])).belief == DEFAULT_BELIEF
+
+
+def test_the_lqg_holds_steady_state_covariance_is_the_discrete_riccati_solution():
+    """The hold's filter with a fix and a gyro sample every cycle: its covariance before each update
+    settles where scipy's discrete Riccati solution puts it (the tactical gyro and 10 arcsec tracker of
+    paper_dispersed, the LQG hold's belief of 1e-6 rad/s^2/sqrt(Hz))."""
+    held = HoldFilter(0.1, 4.4e-5, 10 * ARCSEC, 1e-6)
+    held.start(np.zeros(3), np.zeros(3))
+    for _ in range(5000):
+        held.correct(np.zeros(3), np.zeros(3))
+        held.predict(np.zeros(3))
+    prior = solve_discrete_are(held.A.T, np.eye(2), held.Q, np.diag([held.r_fix, held.r_rate]))
+    assert held.P == pytest.approx(prior, rel=0.01)
+    assert math.sqrt(prior[1, 1]) < 0.1 * math.sqrt(held.r_rate)  # its rate: ten times better than a gyro sample

@@ -296,6 +296,7 @@ FIELD_UNITS = {  # the unit of every number a scenario holds, by dotted field (a
     "sensors.tach_resolution": "rad/s", "sensors.st_noise": "arcsec", "sensors.st_rate": "Hz",
     "estimator.gyro_noise_density": "rad/s/sqrt(Hz)", "estimator.gyro_bias_random_walk": "rad/s/sqrt(s)",
     "estimator.st_noise": "arcsec", "estimator.bias_sigma": "rad/s", "estimator.gate": "1",
+    "estimator.hold_acceleration_density": "rad/s^2/sqrt(Hz)",
     "disturbance.torque": "N m",
     "faults.frame_loss": "1", "faults.corrupt_every": "cycles", "faults.autopilot_crash_at": "s",
     "faults.command_delay_cycles": "cycles", "faults.driver_current": "1",

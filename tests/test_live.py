@@ -157,6 +157,22 @@ def test_an_interrupted_live_run_frees_its_port(tmp_path):
     assert not heard.is_alive() and port not in listening()
 
 
+def test_a_replay_waiting_for_its_viewer_stops_on_ctrl_c(tmp_path):
+    """A replay serves no message until a client subscribes; Ctrl-C while it waits: one line, exit 130,
+    the port free."""
+    assert hil("run", "rest_to_rest", "--duration", "2", "--out", tmp_path / "run").returncode in (0, 1)
+    port = free_port()
+    replay = subprocess.Popen([sys.executable, "-m", "hil", "replay", str(tmp_path / "run" / "run.mcap"), "--live",
+                               f"127.0.0.1:{port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True, preexec_fn=interruptible)
+    assert wait_until(lambda: port in listening(), timeout=60)
+    os.killpg(replay.pid, signal.SIGINT)
+    _, err = replay.communicate(timeout=30)
+    assert replay.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "hil: interrupted" and "Traceback" not in err
+    assert port not in listening()
+
+
 def test_a_live_address_in_use_is_refused_before_anything_starts(tmp_path):
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))

@@ -480,8 +480,7 @@ def _replay_live(args: argparse.Namespace) -> int:
     try:
         for channel in channels_of(Path(args.log)):
             server.advertise(*channel)
-        while not server.subscribed.wait(0.2):  # a replay waits for its viewer (Ctrl-C stops the wait)
-            pass
+        server.subscribed.wait()  # a replay waits for its viewer (Ctrl-C stops the wait)
         time.sleep(SUBSCRIBE_SETTLE_S)  # the client's subscriptions to the rest of the channels
         with progress_display() as bar:
             task = bar.add_task("serving", total=None)

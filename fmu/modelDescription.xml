@@ -6,6 +6,7 @@
     <SourceFiles>
       <File name="model.c"/>
       <File name="sensors.c"/>
+      <File name="glue.c"/>
       <File name="fmi2.c"/>
     </SourceFiles>
   </CoSimulation>

@@ -44,5 +44,5 @@ def test_the_wheel_runs_a_scenario_from_an_empty_directory(tmp_path):
                          text=True, cwd=elsewhere, env=env, timeout=600)
     assert run.returncode == 1, run.stderr  # 2 s of an 80 s slew: it ran, and has not arrived
     assert (elsewhere / "out" / "run.mcap").stat().st_size > 10_000 and (elsewhere / "out" / "summary.json").exists()
-    assert list((tmp_path / "cache").glob("fmu-*/Spacecraft.fmu"))  # built from the package data, into the cache
+    assert list((tmp_path / "cache").glob("fmu-*/fmi2/Spacecraft.fmu"))  # built from the package data, into the cache
     assert Path(elsewhere / "out" / "fig_d1_gamma.png").exists()

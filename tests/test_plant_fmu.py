@@ -198,10 +198,11 @@ def test_the_c_defaults_are_the_start_values_the_fmu_declares(fmu_path):
         assert dict(zip(declared, plant.read(list(declared)))) == declared
 
 
-def test_fmu_manipulation_toolbox_finds_it_conform(fmu_path):
-    """A second, independent checker of the FMI standard (fmutool -check)."""
-    run = subprocess.run([str(Path(sys.executable).with_name("fmutool")), "-input", str(fmu_path), "-check"],
-                         capture_output=True, text=True, timeout=120)
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmu_manipulation_toolbox_finds_it_conform(fmi):
+    """A second, independent checker of the FMI standard (fmutool -check), on either build."""
+    run = subprocess.run([str(Path(sys.executable).with_name("fmutool")), "-input", str(build_fmu(fmi=fmi)),
+                          "-check"], capture_output=True, text=True, timeout=120)
     said = run.stdout + run.stderr
-    assert run.returncode == 0 and "seems to be compliant with FMI-2.0" in said, said
-    assert "No semantic error" in said and "ERROR" not in said
+    assert run.returncode == 0 and f"seems to be compliant with FMI-{fmi}.0" in said, said
+    assert f"No semantic error against the FMI-{fmi} standard" in said and "ERROR" not in said

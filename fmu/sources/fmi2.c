@@ -5,19 +5,14 @@
  * every message. Freed instances are forgotten, so a second free, or a call
  * on a freed instance, is refused rather than crashing the importer. */
 #include <math.h>
-#include <stdarg.h>
-#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "glue.h"
 #include "guid.h"
-#include "model.h"
 
-typedef enum { INSTANTIATED = 1, INIT_MODE = 2, STEP_MODE = 4, TERMINATED = 8, FAILED = 16 } Phase;
-
-#define ANY (INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED)
 /* The states in which each function may be called. */
 #define MASK_fmi2SetDebugLogging ANY
 #define MASK_fmi2SetupExperiment INSTANTIATED
@@ -37,76 +32,19 @@ typedef enum { INSTANTIATED = 1, INIT_MODE = 2, STEP_MODE = 4, TERMINATED = 8, F
 #define MASK_fmi2GetStatus (STEP_MODE | TERMINATED | FAILED)
 
 typedef struct {
-    Model model;
-    Phase phase;
-    double time;
-    double start_time;
-    bool logging;
+    Glue g;
     fmi2String name;
     fmi2CallbackFunctions cb;
 } Instance;
 
-/* The live instances. A spin lock guards the table: instances may live in several threads. */
-#define MAX_INSTANCES 256
-static Instance *live[MAX_INSTANCES];
-static atomic_flag table_lock = ATOMIC_FLAG_INIT;
-
-static void lock_table(void) {
-    while (atomic_flag_test_and_set_explicit(&table_lock, memory_order_acquire)) {
-    }
-}
-static void unlock_table(void) { atomic_flag_clear_explicit(&table_lock, memory_order_release); }
-
-/* Adds (add) or removes an instance; true if it was done. */
-static bool registry(Instance *c, bool add) {
-    bool done = false;
-    lock_table();
-    for (int k = 0; k < MAX_INSTANCES && !done; k++)
-        if (live[k] == (add ? NULL : c)) {
-            live[k] = add ? c : NULL;
-            done = true;
-        }
-    unlock_table();
-    return done;
+static void say(Glue *g, const char *message) {
+    Instance *c = (Instance *)g;
+    if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Error, "logStatusError", "%s", message);
 }
 
-static bool is_live(Instance *c) {
-    bool found = false;
-    lock_table();
-    for (int k = 0; k < MAX_INSTANCES && !found; k++) found = live[k] == c;
-    unlock_table();
-    return found;
-}
-
-static void log_message(Instance *c, fmi2Status status, const char *fmt, ...) {
-    if (!c->cb.logger || (!c->logging && status == fmi2OK)) return;
-    char buf[512];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof(buf), fmt, ap);
-    va_end(ap);
-    c->cb.logger(c->cb.componentEnvironment, c->name, status, status == fmi2OK ? "logAll" : "logStatusError", "%s",
-                 buf);
-}
-
-static fmi2Status refuse(Instance *c, const char *call, const char *fmt, ...) {
-    char buf[400];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof(buf), fmt, ap);
-    va_end(ap);
-    log_message(c, fmi2Error, "%s: %s", call, buf);
-    return fmi2Error;
-}
-
-/* Is `call` legal for this instance in its current state? */
-static bool allowed(Instance *c, const char *call, int phases) {
-    if (!c || !is_live(c)) return false;  /* nothing to log to: the instance is gone */
-    if (c->phase & phases) return true;
-    refuse(c, call, "illegal call sequence (not allowed in the current state)");
-    c->phase = FAILED;
-    return false;
-}
+/* Refused, said to the importer's logger: fmi2Error. */
+#define refuse(c, call, ...) (glue_refuse(&(c)->g, call, __VA_ARGS__), fmi2Error)
+#define allowed(c, call, phases) glue_allowed(c, call, phases)
 
 #define ASSERT_STATE(F) \
     Instance *inst = (Instance *)c; \
@@ -119,8 +57,6 @@ static const char *name_of(fmi2ValueReference vr, char *out, int n) {
     return out;
 }
 
-static bool is_input(fmi2ValueReference vr) { return vr >= VR_V && vr < VR_T_EXT + 3; }
-static bool is_parameter(fmi2ValueReference vr) { return vr >= VR_BETA0_INIT && vr <= VR_H_STEP; }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -131,7 +67,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
     for (size_t k = 0; k < n; k++)
         if (!categories[k] || (strcmp(categories[k], "logAll") != 0 && strcmp(categories[k], "logStatusError") != 0))
             return refuse(inst, "fmi2SetDebugLogging", "unknown log category %s", categories[k] ? categories[k] : "NULL");
-    inst->logging = loggingOn;
+    inst->g.logging = loggingOn;
     return fmi2OK;
 }
 
@@ -144,7 +80,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     Instance *c = functions->allocateMemory(1, sizeof(Instance));
     if (!c) return NULL;
     c->cb = *functions;
-    c->logging = loggingOn;
+    c->g.say = say;
+    c->g.logging = loggingOn;
     char *copy = functions->allocateMemory(strlen(name) + 1, 1);
     if (!copy) {
         functions->freeMemory(c);
@@ -153,14 +90,13 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strcpy(copy, name);
     c->name = copy;
     if (type != fmi2CoSimulation) {
-        refuse(c, "fmi2Instantiate", "only co-simulation is supported");
+        glue_refuse(&c->g, "fmi2Instantiate", "only co-simulation is supported");
     } else if (!guid || strcmp(guid, MODEL_GUID) != 0) {
-        refuse(c, "fmi2Instantiate", "GUID %s does not match %s", guid ? guid : "(null)", MODEL_GUID);
-    } else if (!registry(c, true)) {
-        refuse(c, "fmi2Instantiate", "more than %d live instances", MAX_INSTANCES);
+        glue_refuse(&c->g, "fmi2Instantiate", "GUID %s does not match %s", guid ? guid : "(null)", MODEL_GUID);
+    } else if (!instance_register(c)) {
+        glue_refuse(&c->g, "fmi2Instantiate", "more than %d live instances", MAX_INSTANCES);
     } else {
-        model_set_defaults(&c->model);
-        c->phase = INSTANTIATED;
+        glue_start(&c->g);
         return c;
     }
     functions->freeMemory(copy);
@@ -170,7 +106,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 
 void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
-    if (!inst || !registry(inst, false)) return;  /* NULL, or freed already: nothing to do */
+    if (!inst || !instance_forget(inst)) return;  /* NULL, or freed already: nothing to do */
     inst->cb.freeMemory((void *)inst->name);
     inst->cb.freeMemory(inst);
 }
@@ -183,100 +119,69 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)stopTime;
     ASSERT_STATE(fmi2SetupExperiment);
     if (!isfinite(startTime)) return refuse(inst, "fmi2SetupExperiment", "startTime must be finite, got %g", startTime);
-    inst->start_time = inst->time = startTime;
+    inst->g.start_time = inst->g.time = startTime;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     ASSERT_STATE(fmi2EnterInitializationMode);
-    inst->phase = INIT_MODE;
+    inst->g.phase = INIT_MODE;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ASSERT_STATE(fmi2ExitInitializationMode);
     char why[256];
-    const char *bad = model_initialize(&inst->model, inst->time, why, sizeof(why));
-    if (bad) {
-        inst->phase = FAILED;
-        return refuse(inst, "fmi2ExitInitializationMode", "%s %s", bad, why);
-    }
-    inst->phase = STEP_MODE;
+    if (glue_exit_initialization(&inst->g, why, sizeof(why))) return refuse(inst, "fmi2ExitInitializationMode", "%s", why);
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     ASSERT_STATE(fmi2Terminate);
-    inst->phase = TERMINATED;
+    inst->g.phase = TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
     ASSERT_STATE(fmi2Reset);
-    model_set_defaults(&inst->model);
-    inst->time = inst->start_time = 0.0;
-    inst->phase = INSTANTIATED;
+    glue_start(&inst->g);
     return fmi2OK;
 }
 
-static bool known(Instance *inst, const char *call, fmi2ValueReference vr, unsigned first, unsigned end) {
-    if (vr >= first && vr < end) return true;
-    refuse(inst, call, "unknown value reference %u", vr);
-    return false;
-}
+#define EACH(F, access) GLUE_EACH(nvr, F, access, fmi2OK)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     ASSERT_STATE(fmi2GetReal);
     ASSERT_ARRAYS(fmi2GetReal, vr, value);
-    for (size_t k = 0; k < nvr; k++) {
-        if (!known(inst, "fmi2GetReal", vr[k], 1, VR_REAL_END)) return fmi2Error;
-        value[k] = inst->model.real[vr[k]];
-    }
-    return fmi2OK;
+    EACH(fmi2GetReal, glue_get_real(&inst->g, vr[k], &value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     ASSERT_STATE(fmi2SetReal);
     ASSERT_ARRAYS(fmi2SetReal, vr, value);
-    for (size_t k = 0; k < nvr; k++) {
-        char name[48];
-        name_of(vr[k], name, sizeof(name));
-        if (!is_input(vr[k]) && !(is_parameter(vr[k]) && inst->phase != STEP_MODE))
-            return refuse(inst, "fmi2SetReal", "%s cannot be set %s", name,
-                          is_parameter(vr[k]) ? "after initialization" : "(not an input or parameter)");
-        if (!isfinite(value[k])) return refuse(inst, "fmi2SetReal", "%s must be finite, got %g", name, value[k]);
-        inst->model.real[vr[k]] = value[k];
-    }
-    return fmi2OK;
+    EACH(fmi2SetReal, glue_set_real(&inst->g, vr[k], value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     ASSERT_STATE(fmi2GetInteger);
     ASSERT_ARRAYS(fmi2GetInteger, vr, value);
-    for (size_t k = 0; k < nvr; k++) {
-        if (!known(inst, "fmi2GetInteger", vr[k], VR_SEED, VR_SEED + 1)) return fmi2Error;
-        value[k] = inst->model.seed;
-    }
-    return fmi2OK;
+    EACH(fmi2GetInteger, glue_get_seed(&inst->g, vr[k], &value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     ASSERT_STATE(fmi2SetInteger);
     ASSERT_ARRAYS(fmi2SetInteger, vr, value);
-    for (size_t k = 0; k < nvr; k++) {
-        if (!known(inst, "fmi2SetInteger", vr[k], VR_SEED, VR_SEED + 1)) return fmi2Error;
-        if (value[k] < 0) return refuse(inst, "fmi2SetInteger", "seed must not be negative, got %d", value[k]);
-        inst->model.seed = value[k];
-    }
-    return fmi2OK;
+    EACH(fmi2SetInteger, glue_set_seed(&inst->g, vr[k], value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     ASSERT_STATE(fmi2GetBoolean);
     ASSERT_ARRAYS(fmi2GetBoolean, vr, value);
     for (size_t k = 0; k < nvr; k++) {
-        if (!known(inst, "fmi2GetBoolean", vr[k], VR_SATURATED, VR_ST_VALID + 1)) return fmi2Error;
-        value[k] = vr[k] == VR_ST_VALID ? inst->model.st_valid : inst->model.saturated[vr[k] - VR_SATURATED];
+        bool b = false;
+        char why[200];
+        if (glue_get_boolean(&inst->g, vr[k], &b, why, sizeof(why))) return refuse(inst, "fmi2GetBoolean", "%s", why);
+        value[k] = b;
     }
     return fmi2OK;
 }
@@ -306,7 +211,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 static fmi2Status unsupported(fmi2Component c, const char *call) {
     Instance *inst = (Instance *)c;
-    if (inst && is_live(inst)) refuse(inst, call, "not supported by this FMU");
+    if (inst && instance_is_live(inst)) glue_refuse(&inst->g, call, "not supported by this FMU");
     return fmi2Error;
 }
 
@@ -369,15 +274,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real H, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
     ASSERT_STATE(fmi2DoStep);
-    if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time)))
-        return refuse(inst, "fmi2DoStep", "currentCommunicationPoint %.17g is not the expected %.17g", t, inst->time);
     char why[256];
-    const char *bad = model_do_step(&inst->model, t, H, why, sizeof(why));
-    if (bad) {
-        if (strcmp(bad, "communicationStepSize") != 0) inst->phase = FAILED;  /* the state is lost */
-        return refuse(inst, "fmi2DoStep", "%s %s", bad, why);
-    }
-    inst->time = t + H;
+    if (glue_do_step(&inst->g, t, H, why, sizeof(why))) return refuse(inst, "fmi2DoStep", "%s", why);
     return fmi2OK;
 }
 
@@ -385,7 +283,7 @@ fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelSt
 
 static fmi2Status no_status(fmi2Component c, const char *call) {
     Instance *inst = (Instance *)c;
-    if (inst && is_live(inst)) refuse(inst, call, "doStep never runs asynchronously");
+    if (inst && instance_is_live(inst)) glue_refuse(&inst->g, call, "doStep never runs asynchronously");
     return fmi2Discard;
 }
 
@@ -397,7 +295,7 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v)
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
     ASSERT_STATE(fmi2GetStatus);
     if (s == fmi2LastSuccessfulTime && v) {
-        *v = inst->time;
+        *v = inst->g.time;
         return fmi2OK;
     }
     return no_status(c, "fmi2GetRealStatus");

@@ -92,8 +92,8 @@ def _shown(value: object, digits: int = 6) -> str:
 def _fmu_build(args: argparse.Namespace) -> int:
     from hil.plant.build import build_fmu
 
-    print("building Spacecraft.fmu (cached by source hash)", file=sys.stderr)
-    print(build_fmu(force=args.force))
+    print(f"building Spacecraft.fmu, FMI {args.fmi}.0 co-simulation (cached by source hash)", file=sys.stderr)
+    print(build_fmu(force=args.force, fmi=args.fmi))
     return errors.PASSED
 
 
@@ -136,6 +136,7 @@ def _run(args: argparse.Namespace) -> int:
     plotter = Plotter()  # first: it imports matplotlib on the other core while this process imports the bench
     try:
         from hil.outdir import claimed
+        from hil.plant.build import build_fmu
         from hil.plots import write_report
         from hil.runner import run_scenario
 
@@ -150,7 +151,7 @@ def _run(args: argparse.Namespace) -> int:
                 result = run_scenario(scenario, run_dir.staging, bus=_bus(args, fallback=args.external),
                                       external=args.external, source=path, log_path=run_dir.partial_log,
                                       progress=lambda k, n: bar.update(task, completed=k), live=live,
-                                      speed=args.speed or 1.0)
+                                      speed=args.speed or 1.0, fmu=build_fmu(fmi=args.fmi))
             write_report(result, scenario, run_dir.staging, plotter=plotter)
             _print_run(result, scenario.name)  # while the plots are drawn
             plotter.finish()
@@ -574,6 +575,7 @@ def parser() -> argparse.ArgumentParser:
     fmu = commands.add_parser("fmu", help="the plant FMU").add_subparsers(dest="fmu_command", required=True)
     build = fmu.add_parser("build", help="build Spacecraft.fmu (cached) and print its path")
     build.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
+    build.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the FMI version (default 2)")
     build.set_defaults(run=_fmu_build)
     run = commands.add_parser("run", help="run a scenario through the whole bench")
     run.add_argument("scenario", nargs="?", help="scenario TOML file, or the name of one in the library")
@@ -590,6 +592,9 @@ def parser() -> argparse.ArgumentParser:
                               "configuration)")
         command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
         command.add_argument("--duration", type=_number(1e-6, 1e7), help="seconds to run (overrides the scenario)")
+        command.add_argument("--fmi", type=int, choices=[2, 3], default=2,
+                             help="the plant FMU's FMI version, flown through fmpy's FMU2Slave or FMU3Slave "
+                                  "(default 2)")
         command.add_argument("--live", nargs="?", const=LIVE_DEFAULT, metavar="HOST:PORT",
                              help=f"serve the run's log as it is written to Foxglove (default {LIVE_DEFAULT})")
         command.add_argument("--speed", type=_number(1e-3, 1e3), help="with --live, a lock-step run paced to this "

@@ -25,6 +25,7 @@ from hil.errors import BenchError
 
 FMU_SOURCE_DIR = Path(str(files("hil.plant.fmu")))
 MODEL_IDENTIFIER = "Spacecraft"
+FMI_VERSIONS = {2: "fmi2", 3: "fmi3"}  # an FMI version's folder in the cache
 CACHE_DIR = "HIL_CACHE_DIR"  # environment variable: where built and unpacked FMUs are kept
 CMAKE_OPTIONS = {
     # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`
@@ -87,9 +88,12 @@ def source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
-def build_fmu(force: bool = False) -> Path:
-    """Return the path of an FMU built from the current sources, building it only if the sources changed."""
-    target = cache_dir() / f"fmu-{source_hash()}" / f"{MODEL_IDENTIFIER}.fmu"
+def build_fmu(force: bool = False, fmi: int = 2) -> Path:
+    """Return the path of an FMU built from the current sources, building it only if the sources changed:
+    FMI 2.0 co-simulation (`fmi` 2, fmi2.c) or FMI 3.0 (`fmi` 3, fmi3.c), the one model either way."""
+    if fmi not in FMI_VERSIONS:
+        raise ValueError(f"fmi must be one of {sorted(FMI_VERSIONS)}, not {fmi!r}")
+    target = cache_dir() / f"fmu-{source_hash()}" / FMI_VERSIONS[fmi] / f"{MODEL_IDENTIFIER}.fmu"
     if target.exists() and not force:
         return target
     from fmpy.build import build_platform_binary
@@ -98,7 +102,7 @@ def build_fmu(force: bool = False) -> Path:
     with tempfile.TemporaryDirectory(dir=target.parent) as work:
         unzipdir = Path(work).resolve() / "unzipped"
         (unzipdir / "sources").mkdir(parents=True)
-        _stamped_sources(unzipdir)
+        _stamped_sources(unzipdir, fmi)
         build_dir = Path(work) / "cmake"
         build_dir.mkdir()
         log = Path(work) / "build.log"
@@ -121,14 +125,20 @@ def guid() -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"spacecraft-hil/fmu/{source_hash()}")) + "}"
 
 
-def _stamped_sources(unzipdir: Path) -> None:
-    """The sources as the FMU ships them: modelDescription.xml with its GUID, tool and date filled in, and
-    guid.h, which gives fmi2.c the same GUID (any importer rebuilding from these sources gets it too)."""
+def _stamped_sources(unzipdir: Path, fmi: int) -> None:
+    """The sources as the FMU ships them: modelDescription.xml with its GUID, tool and date filled in (for
+    FMI 3.0 written from it, with sources/buildDescription.xml), and guid.h, which gives the glue the same
+    GUID (any importer rebuilding from these sources gets it too)."""
     stamp = {"@GUID@": guid(), "@VERSION@": version("spacecraft-hil"),
              "@DATE@": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
     text = (FMU_SOURCE_DIR / "modelDescription.xml").read_text()
     for key, value in stamp.items():
         text = text.replace(key, value)
+    if fmi == 3:
+        from hil.plant.fmi3 import build_description, model_description
+
+        (unzipdir / "sources" / "buildDescription.xml").write_text(build_description(text))
+        text = model_description(text)
     (unzipdir / "modelDescription.xml").write_text(text)
     for path in source_files()[1:]:
         shutil.copy(path, unzipdir / "sources")

@@ -1,4 +1,5 @@
-"""The plant FMU stepped through fmpy's FMU2Slave, with value references resolved once."""
+"""The plant FMU stepped through fmpy's FMU2Slave or FMU3Slave (whichever FMI version the FMU is), with
+value references resolved once."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.logging import addLoggerProxy
 from fmpy.model_description import ModelDescription
 
@@ -82,10 +84,8 @@ class Plant:
         description = _model_description(unzipdir)
         self.vr = {v.name: v.valueReference for v in description.modelVariables}
         self.messages: list[str] = []
-        self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(unzipdir),
-                              modelIdentifier=description.coSimulation.modelIdentifier, instanceName="spacecraft")
-        self._callbacks = logging_callbacks(self.messages.append)
-        self._fmu.instantiate(loggingOn=False, callbacks=self._callbacks)
+        self.fmi_version = description.fmiVersion
+        self._fmu = _Slave.of(description, unzipdir, self.messages.append)
         self.step_size = step
         self.time = start_time
         self._steps = 0
@@ -98,14 +98,13 @@ class Plant:
         self._bool_vr = [self.vr[n] for n in BOOLEAN_OUTPUTS]
         self._failed = False  # a refused step leaves the instance to be freed, not terminated
         try:
-            self._call(self._fmu.setupExperiment, startTime=start_time)
-            self._call(self._fmu.enterInitializationMode)
-            self._call(self._fmu.setInteger, [self.vr["seed"]], [int(seed)])
+            self._call(self._fmu.enter_initialization, start_time)
+            self._call(self._fmu.set_integer, [self.vr["seed"]], [int(seed)])
             for name, value in (parameters or {}).items():
                 self.set_real(name, value)
-            self._call(self._fmu.exitInitializationMode)
+            self._call(self._fmu.fmu.exitInitializationMode)
         except PlantError:
-            self._fmu.freeInstance()
+            self._fmu.fmu.freeInstance()
             raise
 
     def _call(self, function: Callable, *args: object, **kwargs: object) -> object:
@@ -120,28 +119,28 @@ class Plant:
     def set_real(self, name: str, value: float) -> None:
         if name not in self.vr:
             raise PlantError(f"the FMU has no variable {name!r}")
-        self._call(self._fmu.setReal, [self.vr[name]], [float(value)])
+        self._call(self._fmu.set_real, [self.vr[name]], [float(value)])
 
     def read(self, names: list[str]) -> list[float]:
         """Real variables by name, as the FMU holds them now (parameters included)."""
         unknown = [n for n in names if n not in self.vr]
         if unknown:
             raise PlantError(f"the FMU has no variable {unknown[0]!r}")
-        return list(self._call(self._fmu.getReal, [self.vr[n] for n in names]))  # type: ignore[call-overload]
+        return list(self._call(self._fmu.get_real, [self.vr[n] for n in names]))  # type: ignore[call-overload]
 
     def step(self, voltages: np.ndarray, external_torque: np.ndarray | None = None) -> PlantSample:
         """Apply V[1..3] (and T_ext) for one communication step and return the outputs at its end."""
         self._inputs[:3] = voltages
         self._inputs[3:] = 0.0 if external_torque is None else external_torque
-        self._call(self._fmu.setReal, self._in_vr, list(self._inputs))
-        self._call(self._fmu.doStep, currentCommunicationPoint=self.time, communicationStepSize=self.step_size)
+        self._call(self._fmu.set_real, self._in_vr, list(self._inputs))
+        self._call(self._fmu.fmu.doStep, currentCommunicationPoint=self.time, communicationStepSize=self.step_size)
         self._steps += 1
         self.time = self._start + self._steps * self.step_size
         return self.sample()
 
     def sample(self) -> PlantSample:
-        r = np.asarray(self._fmu.getReal(self._real_vr))
-        *saturated, st_valid = (bool(b) for b in self._fmu.getBoolean(self._bool_vr))
+        r = np.asarray(self._fmu.get_real(self._real_vr))
+        *saturated, st_valid = (bool(b) for b in self._fmu.fmu.getBoolean(self._bool_vr))
         fields = {name: r[s] for name, s in self._slices.items()}
         energy = dict(zip(ENERGIES, fields.pop("energy").tolist()))
         return PlantSample(time=self.time, st_valid=st_valid, saturated=tuple(saturated),  # type: ignore[arg-type]
@@ -150,15 +149,50 @@ class Plant:
     def close(self) -> None:
         try:
             if not self._failed:
-                self._fmu.terminate()
+                self._fmu.fmu.terminate()
         finally:
-            self._fmu.freeInstance()
+            self._fmu.fmu.freeInstance()
 
     def __enter__(self) -> Plant:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class _Slave:
+    """fmpy's slave of either FMI version, with the calls whose names or arguments differ between FMI 2.0
+    and 3.0 under one name; `fmu` for the rest (exitInitializationMode, doStep, getBoolean, terminate,
+    freeInstance), which are the same."""
+
+    def __init__(self, fmu: FMU2Slave | FMU3Slave, keep: Callable[[str], None]) -> None:
+        self.fmu = fmu
+        self.fmi3 = isinstance(fmu, FMU3Slave)
+        if self.fmi3:
+            self._logger = fmi3LogMessageCallback(lambda _env, _status, _category, message: keep(
+                message.decode("utf-8", "replace")))
+            fmu.instantiate(loggingOn=False, logMessage=self._logger)
+        else:
+            self._callbacks = logging_callbacks(keep)
+            fmu.instantiate(loggingOn=False, callbacks=self._callbacks)
+        self.set_real = fmu.setFloat64 if self.fmi3 else fmu.setReal
+        self.get_real = fmu.getFloat64 if self.fmi3 else fmu.getReal
+        self.set_integer = fmu.setInt32 if self.fmi3 else fmu.setInteger
+
+    @classmethod
+    def of(cls, description: ModelDescription, unzipdir: Path, keep: Callable[[str], None]) -> _Slave:
+        common = {"unzipDirectory": str(unzipdir), "modelIdentifier": description.coSimulation.modelIdentifier,
+                  "instanceName": "spacecraft"}
+        if description.fmiVersion.startswith("3."):
+            return cls(FMU3Slave(guid=description.instantiationToken, **common), keep)
+        return cls(FMU2Slave(guid=description.guid, **common), keep)
+
+    def enter_initialization(self, start_time: float) -> None:
+        if self.fmi3:
+            self.fmu.enterInitializationMode(startTime=start_time)
+        else:
+            self.fmu.setupExperiment(startTime=start_time)
+            self.fmu.enterInitializationMode()
 
 
 def logging_callbacks(keep: Callable[[str], None]) -> fmi2CallbackFunctions:

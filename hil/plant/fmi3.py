@@ -1,0 +1,66 @@
+"""The FMI 3.0 model description, written from the FMI 2.0 one (fmu/modelDescription.xml stays the one
+list of the model's variables): typed variables (Real as Float64, Integer as Int32, Boolean), the
+independent variable `time` at value reference 0, the instantiation token where FMI 2.0 has its GUID,
+the model structure by value reference instead of by index; and the build description fmpy and other
+tools build an FMI 3.0 source FMU from."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+COPIED = ("name", "valueReference", "description", "causality", "variability", "initial")
+GLUE = {"fmi2.c": "fmi3.c"}  # the FMI 2.0 build's sources, with its glue swapped for FMI 3.0's
+
+
+def model_description(fmi2: str) -> str:
+    """The FMI 3.0 co-simulation description of the model an FMI 2.0 description gives."""
+    old = ET.fromstring(fmi2)
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "instantiationToken": old.attrib["guid"],
+        **{k: v for k, v in old.attrib.items() if k not in ("fmiVersion", "guid", "numberOfEventIndicators")}})
+    cs = old.find("CoSimulation")
+    assert cs is not None
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": cs.attrib["modelIdentifier"], "canHandleVariableCommunicationStepSize": "true",
+        "hasEventMode": "false", "canGetAndSetFMUState": "false", "canSerializeFMUState": "false",
+        "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false"})
+    for section in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
+        element = old.find(section)
+        if element is not None:
+            root.append(element)
+    variables = ET.SubElement(root, "ModelVariables")
+    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": "0", "causality": "independent",
+                                         "variability": "continuous", "description": "simulation time"})
+    references = []  # FMI 2.0's indices (from 1) into ModelVariables, as value references
+    for scalar in old.iter("ScalarVariable"):
+        typed = next(iter(scalar))
+        attributes = {k: scalar.attrib[k] for k in COPIED if k in scalar.attrib}
+        attributes.update(typed.attrib)
+        ET.SubElement(variables, TYPES[typed.tag], attributes)
+        references.append(scalar.attrib["valueReference"])
+    structure = ET.SubElement(root, "ModelStructure")
+    for kind, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+        for unknown in old.iterfind(f"ModelStructure/{kind}/Unknown"):
+            attributes = {"valueReference": references[int(unknown.attrib["index"]) - 1]}
+            if "dependencies" in unknown.attrib:
+                attributes["dependencies"] = " ".join(references[int(i) - 1]
+                                                      for i in unknown.attrib["dependencies"].split())
+            ET.SubElement(structure, tag, attributes)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def build_description(fmi2: str) -> str:
+    """sources/buildDescription.xml for the FMI 3.0 build of the model an FMI 2.0 description gives: its
+    source files, with fmi3.c for fmi2.c."""
+    old = ET.fromstring(fmi2)
+    cs = old.find("CoSimulation")
+    assert cs is not None
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": cs.attrib["modelIdentifier"]}),
+                          "SourceFileSet", {"language": "C11"})
+    for listed in cs.iterfind("SourceFiles/File"):
+        ET.SubElement(files, "SourceFile", {"name": GLUE.get(listed.attrib["name"], listed.attrib["name"])})
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -108,10 +108,14 @@ def test_ideal_sensors_equal_truth(fmu_path):
     assert np.array_equal(sample.st_beta, sample.beta) and sample.st_valid
 
 
-def test_fmpy_validates_the_fmu(fmu_path):
-    assert validate_fmu(str(fmu_path)) == []
-    names = zipfile.ZipFile(fmu_path).namelist()
-    assert {"sources/model.c", "sources/sensors.c", "sources/fmi2.c", "sources/model.h", "sources/guid.h"} <= set(names)
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmpy_validates_the_fmu(fmi):
+    fmu = build_fmu(fmi=fmi)
+    assert validate_fmu(str(fmu)) == []
+    names = set(zipfile.ZipFile(fmu).namelist())
+    assert {"sources/model.c", "sources/sensors.c", "sources/glue.c", f"sources/fmi{fmi}.c", "sources/model.h",
+            "sources/guid.h"} <= names
+    assert fmi == 2 or "sources/buildDescription.xml" in names
 
 
 def test_the_fmu_describes_itself(fmu_path):

@@ -162,7 +162,8 @@ def test_a_tumbles_first_plan_costs_the_same_work_at_100_hz_as_at_10_hz():
         planned = next((text for _, _, text in result.events if "the manoeuvre planned in" in text), "")
         assert planned, f"no plan made by 1.5 s at {rate:g} Hz"
         units[rate] = int(planned.split("(")[1].split()[0])
-        assert result.summary["firmware_overruns"] == 0, rate
+        # made by its deadline (a count of units, the same on any machine; a step's CPU time is not)
+        assert not any("late: not made" in text for _, _, text in result.events), rate
     assert abs(units[100.0] - units[10.0]) <= 0.1 * units[10.0]
 
 

@@ -22,6 +22,7 @@ from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
 from hil.log.record import ESTIMATE, ESTIMATION_ERROR
 from hil.log.writer_process import RecorderProcess
+from hil.plant.bridge import BusBridge, NetworkPlant, check_bridgeable, is_network_fmu
 from hil.plant.build import build_fmu, unpacked
 from hil.plant.faults import FaultInjector
 from hil.plant.parameters import plant_parameters
@@ -128,13 +129,20 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         stack.callback(close_bus, rig_bus)
         stack.callback(close_bus, recorder_bus)
         plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
-        plant = stack.enter_context(Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
+        network = is_network_fmu(plant_fmu)
+        if network:
+            check_bridgeable(s, where)
+        plant = stack.enter_context(NetworkPlant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period,
+                                                 watchdog_cycles=s.bus.watchdog_cycles) if network else
+                                    Plant(plant_fmu, plant_parameters(s), seed=s.sensors.seed, step=s.period))
         recorder = _recorder(log, log_path or (out_dir or Path()) / "run.mcap",
                              _metadata(s, plant_fmu, choice, epoch, plant), _attachments(s, source, plant_fmu), live)
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
-        rig = Rig(rig_bus, plant, _rig_settings(s, epoch, spacing), _faults(s))
+        settings = _rig_settings(s, epoch, spacing)
+        rig = BusBridge(rig_bus, plant, settings) if isinstance(plant, NetworkPlant) else \
+            Rig(rig_bus, plant, settings, _faults(s))
         history = History()
         observe = _observer(history, recorder, s, epoch, rig)
         paced = s.period / speed if lockstep and live is not None else None if lockstep else s.period

@@ -150,14 +150,20 @@ def test_only_the_fmi_functions_are_exported(fmu_path):
     assert exported and all(s.startswith("fmi2") for s in exported), sorted(exported - {"fmi2"})
 
 
-def test_the_sources_compile_warning_free(tmp_path):
+@pytest.mark.parametrize("network", [0, 1])
+def test_the_sources_compile_warning_free(tmp_path, network):
+    """Every source, with the ICD's table the build writes, pedantic C11, plain and as the network FMU."""
     import fmpy
 
+    from hil.plant.network_fmu import icd_sources
+
     (tmp_path / "guid.h").write_text(f'#define MODEL_GUID "{guid()}"\n')
-    sources = sorted((FMU_SOURCE_DIR / "sources").glob("*.c"))
+    for name, text in zip(("icd.h", "icd.c"), icd_sources()):
+        (tmp_path / name).write_text(text)
+    sources = [*sorted((FMU_SOURCE_DIR / "sources").glob("*.c")), tmp_path / "icd.c"]
     subprocess.run(["cc", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fsyntax-only",
-                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-I", str(tmp_path), *map(str, sources)],
-                   check=True)
+                    f"-DSPACECRAFT_NETWORK={network}", "-I", str(Path(fmpy.__file__).parent / "c-code"),
+                    "-I", str(tmp_path), "-I", str(FMU_SOURCE_DIR / "sources"), *map(str, sources)], check=True)
 
 
 def test_build_is_cached(fmu_path):

@@ -80,8 +80,10 @@ const char *glue_exit_initialization(Glue *g, char *why, int why_size) {
     return NULL;
 }
 
+bool glue_at(const Glue *g, double t) { return isfinite(t) && fabs(t - g->time) <= 1e-9 * fmax(1.0, fabs(g->time)); }
+
 const char *glue_do_step(Glue *g, double t, double H, char *why, int why_size) {
-    if (!isfinite(t) || fabs(t - g->time) > 1e-9 * fmax(1.0, fabs(g->time))) {
+    if (!glue_at(g, t)) {
         snprintf(why, (size_t)why_size, "currentCommunicationPoint %.17g is not the expected %.17g", t, g->time);
         return why;
     }

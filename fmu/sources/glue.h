@@ -10,8 +10,8 @@
 
 #define MAX_INSTANCES 256
 
-typedef enum { INSTANTIATED = 1, INIT_MODE = 2, STEP_MODE = 4, TERMINATED = 8, FAILED = 16 } Phase;
-#define ANY (INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED)
+typedef enum { INSTANTIATED = 1, INIT_MODE = 2, STEP_MODE = 4, TERMINATED = 8, FAILED = 16, EVENT_MODE = 32 } Phase;
+#define ANY (INSTANTIATED | INIT_MODE | STEP_MODE | TERMINATED | FAILED | EVENT_MODE)
 
 /* The state of an instance either glue keeps beside its own callbacks: the first member of each glue's
  * instance, so that a live instance's pointer is its Glue's. `say` hands a refusal to the importer's
@@ -39,6 +39,8 @@ bool instance_is_live(const void *instance);
 
 void glue_start(Glue *g);  /* instantiated: defaults, time 0 */
 const char *glue_exit_initialization(Glue *g, char *why, int why_size);
+/* Is t where the last communication step ended? */
+bool glue_at(const Glue *g, double t);
 /* One communication step from t (which must be where the last one ended). */
 const char *glue_do_step(Glue *g, double t, double H, char *why, int why_size);
 

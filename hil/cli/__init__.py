@@ -89,11 +89,22 @@ def _shown(value: object, digits: int = 6) -> str:
     return str(value)
 
 
+def _plant_fmu(args: argparse.Namespace) -> tuple[int, bool]:
+    """--fmi and --plant as the FMI version and whether the plant is the network FMU (FMI 3.0 only)."""
+    network = args.plant == "lsbus"
+    if network and args.fmi == 2:
+        raise errors.BadInputError("--plant lsbus is an FMI 3.0 network FMU (FMI-LS-BUS needs clocks): drop --fmi 2")
+    return args.fmi or (3 if network else 2), network
+
+
 def _fmu_build(args: argparse.Namespace) -> int:
     from hil.plant.build import build_fmu
 
-    print(f"building Spacecraft.fmu, FMI {args.fmi}.0 co-simulation (cached by source hash)", file=sys.stderr)
-    print(build_fmu(force=args.force, fmi=args.fmi))
+    fmi, network = _plant_fmu(args)
+    what = "SpacecraftCAN.fmu, FMI 3.0 co-simulation with an FMI-LS-BUS CAN terminal" if network else \
+        f"Spacecraft.fmu, FMI {fmi}.0 co-simulation"
+    print(f"building {what} (cached by source hash)", file=sys.stderr)
+    print(build_fmu(force=args.force, fmi=fmi, network=network))
     return errors.PASSED
 
 
@@ -141,6 +152,7 @@ def _run(args: argparse.Namespace) -> int:
         from hil.runner import run_scenario
 
         scenario, path = _scenario(args)
+        fmi, network = _plant_fmu(args)
         live = _live(args, scenario.bus.pacing)
         out = Path(args.out or Path("runs") / scenario.name)
         args.error_dir = out
@@ -151,7 +163,7 @@ def _run(args: argparse.Namespace) -> int:
                 result = run_scenario(scenario, run_dir.staging, bus=_bus(args, fallback=args.external),
                                       external=args.external, source=path, log_path=run_dir.partial_log,
                                       progress=lambda k, n: bar.update(task, completed=k), live=live,
-                                      speed=args.speed or 1.0, fmu=build_fmu(fmi=args.fmi))
+                                      speed=args.speed or 1.0, fmu=build_fmu(fmi=fmi, network=network))
             write_report(result, scenario, run_dir.staging, plotter=plotter)
             _print_run(result, scenario.name)  # while the plots are drawn
             plotter.finish()
@@ -575,7 +587,10 @@ def parser() -> argparse.ArgumentParser:
     fmu = commands.add_parser("fmu", help="the plant FMU").add_subparsers(dest="fmu_command", required=True)
     build = fmu.add_parser("build", help="build Spacecraft.fmu (cached) and print its path")
     build.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
-    build.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the FMI version (default 2)")
+    build.add_argument("--fmi", type=int, choices=[2, 3], help="the FMI version (default 2; 3 for --plant lsbus)")
+    build.add_argument("--plant", choices=["fmu", "lsbus"], default="fmu",
+                       help="fmu: Spacecraft.fmu (default); lsbus: SpacecraftCAN.fmu, the plant as an FMI-LS-BUS "
+                            "CAN network FMU")
     build.set_defaults(run=_fmu_build)
     run = commands.add_parser("run", help="run a scenario through the whole bench")
     run.add_argument("scenario", nargs="?", help="scenario TOML file, or the name of one in the library")
@@ -592,9 +607,12 @@ def parser() -> argparse.ArgumentParser:
                               "configuration)")
         command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
         command.add_argument("--duration", type=_number(1e-6, 1e7), help="seconds to run (overrides the scenario)")
-        command.add_argument("--fmi", type=int, choices=[2, 3], default=2,
+        command.add_argument("--fmi", type=int, choices=[2, 3],
                              help="the plant FMU's FMI version, flown through fmpy's FMU2Slave or FMU3Slave "
-                                  "(default 2)")
+                                  "(default 2; 3 for --plant lsbus)")
+        command.add_argument("--plant", choices=["fmu", "lsbus"], default="fmu",
+                             help="fmu: the plain FMU and the Python rig (default); lsbus: the network FMU "
+                                  "SpacecraftCAN.fmu, which packs, checks and drives itself, bridged to the bus")
         command.add_argument("--live", nargs="?", const=LIVE_DEFAULT, metavar="HOST:PORT",
                              help=f"serve the run's log as it is written to Foxglove (default {LIVE_DEFAULT})")
         command.add_argument("--speed", type=_number(1e-3, 1e3), help="with --live, a lock-step run paced to this "

@@ -1,4 +1,5 @@
-"""Build `Spacecraft.fmu` from its sources (package data `hil.plant.fmu`, the checkout's fmu/) with fmpy's
+"""Build `Spacecraft.fmu` (FMI 2.0 or 3.0) or `SpacecraftCAN.fmu` (FMI 3.0 with an FMI-LS-BUS CAN terminal)
+from their sources (package data `hil.plant.fmu`, the checkout's fmu/, and the ICD's DBC) with fmpy's
 source-FMU build, cached by a hash of the sources in the user cache directory; and unpack an FMU once
 per content into the same cache, where every plant instance loads it from."""
 
@@ -82,18 +83,27 @@ def source_files() -> list[Path]:
 
 
 def source_hash() -> str:
+    from hil.icd.database import DBC_PATH  # the network FMU's frames are compiled from it
+
+    writers = [Path(__file__).with_name(name) for name in ("fmi3.py", "network_fmu.py")]  # they write what ships
     digest = hashlib.sha256()
-    for path in source_files():
+    for path in [*source_files(), DBC_PATH, *writers]:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
 
 
-def build_fmu(force: bool = False, fmi: int = 2) -> Path:
+def build_fmu(force: bool = False, fmi: int = 2, network: bool = False) -> Path:
     """Return the path of an FMU built from the current sources, building it only if the sources changed:
-    FMI 2.0 co-simulation (`fmi` 2, fmi2.c) or FMI 3.0 (`fmi` 3, fmi3.c), the one model either way."""
+    FMI 2.0 co-simulation (`fmi` 2, fmi2.c) or FMI 3.0 (`fmi` 3, fmi3.c), the one model either way; with
+    `network`, SpacecraftCAN.fmu, the FMI 3.0 network FMU (hil.plant.network_fmu)."""
     if fmi not in FMI_VERSIONS:
         raise ValueError(f"fmi must be one of {sorted(FMI_VERSIONS)}, not {fmi!r}")
-    target = cache_dir() / f"fmu-{source_hash()}" / FMI_VERSIONS[fmi] / f"{MODEL_IDENTIFIER}.fmu"
+    if network and fmi != 3:
+        raise ValueError("the network FMU is an FMI 3.0 FMU (FMI-LS-BUS needs clocks)")
+    from hil.plant.network_fmu import MODEL_IDENTIFIER as NETWORK_IDENTIFIER
+
+    folder, identifier = ("lsbus", NETWORK_IDENTIFIER) if network else (FMI_VERSIONS[fmi], MODEL_IDENTIFIER)
+    target = cache_dir() / f"fmu-{source_hash()}" / folder / f"{identifier}.fmu"
     if target.exists() and not force:
         return target
     from fmpy.build import build_platform_binary
@@ -102,7 +112,7 @@ def build_fmu(force: bool = False, fmi: int = 2) -> Path:
     with tempfile.TemporaryDirectory(dir=target.parent) as work:
         unzipdir = Path(work).resolve() / "unzipped"
         (unzipdir / "sources").mkdir(parents=True)
-        _stamped_sources(unzipdir, fmi)
+        _stamped_sources(unzipdir, fmi, network)
         build_dir = Path(work) / "cmake"
         build_dir.mkdir()
         log = Path(work) / "build.log"
@@ -110,7 +120,7 @@ def build_fmu(force: bool = False, fmi: int = 2) -> Path:
             with _output_to(log), _cmake_on_path():
                 build_platform_binary(unzipdir, build_dir=build_dir, cmake_options=dict(CMAKE_OPTIONS))
         except (subprocess.CalledProcessError, OSError) as error:
-            raise FmuBuildError(f"building {MODEL_IDENTIFIER}.fmu failed ({error}):\n{log.read_text()}") from error
+            raise FmuBuildError(f"building {identifier}.fmu failed ({error}):\n{log.read_text()}") from error
         partial = target.with_suffix(".partial")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
             for path in sorted(unzipdir.rglob("*")):
@@ -120,30 +130,44 @@ def build_fmu(force: bool = False, fmi: int = 2) -> Path:
     return target
 
 
-def guid() -> str:
-    """The FMU's GUID, derived from its sources: a rebuild of the same sources is the same FMU."""
-    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"spacecraft-hil/fmu/{source_hash()}")) + "}"
+def guid(network: bool = False) -> str:
+    """The FMU's GUID, derived from its sources: a rebuild of the same sources is the same FMU (the network
+    FMU, another model, has its own)."""
+    kind = "fmu-lsbus" if network else "fmu"
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"spacecraft-hil/{kind}/{source_hash()}")) + "}"
 
 
-def _stamped_sources(unzipdir: Path, fmi: int) -> None:
+def _stamped_sources(unzipdir: Path, fmi: int, network: bool = False) -> None:
     """The sources as the FMU ships them: modelDescription.xml with its GUID, tool and date filled in (for
-    FMI 3.0 written from it, with sources/buildDescription.xml), and guid.h, which gives the glue the same
-    GUID (any importer rebuilding from these sources gets it too)."""
+    FMI 3.0 written from it, with sources/buildDescription.xml and the ICD's frame table in C; for the
+    network FMU also its terminal and manifest), and guid.h, which gives the glue the same GUID (any
+    importer rebuilding from these sources gets it too)."""
+    token = guid(network)
     stamp = {"@GUID@": guid(), "@VERSION@": version("spacecraft-hil"),
              "@DATE@": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
     text = (FMU_SOURCE_DIR / "modelDescription.xml").read_text()
     for key, value in stamp.items():
         text = text.replace(key, value)
     if fmi == 3:
+        from hil.plant import network_fmu
         from hil.plant.fmi3 import build_description, model_description
 
-        (unzipdir / "sources" / "buildDescription.xml").write_text(build_description(text))
+        identifier = network_fmu.MODEL_IDENTIFIER if network else None
+        (unzipdir / "sources" / "buildDescription.xml").write_text(build_description(text, identifier))
         text = model_description(text)
+        for name, content in zip(("icd.h", "icd.c"), network_fmu.icd_sources()):
+            (unzipdir / "sources" / name).write_text(content)
+        if network:
+            text = network_fmu.model_description(text, token)
+            for name, content in ((network_fmu.TERMINALS, network_fmu.terminals()),
+                                  (network_fmu.MANIFEST, network_fmu.manifest())):
+                (unzipdir / name).parent.mkdir(parents=True, exist_ok=True)
+                (unzipdir / name).write_text(content)
     (unzipdir / "modelDescription.xml").write_text(text)
     for path in source_files()[1:]:
         shutil.copy(path, unzipdir / "sources")
     (unzipdir / "sources" / "guid.h").write_text("/* Written by the build from a hash of the sources. */\n"
-                                                 f'#define MODEL_GUID "{stamp["@GUID@"]}"\n')
+                                                 f'#define MODEL_GUID "{token}"\n')
 
 
 def unpacked(fmu: Path | bytes) -> Path:

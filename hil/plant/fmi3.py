@@ -51,16 +51,24 @@ def model_description(fmi2: str) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def build_description(fmi2: str) -> str:
+def build_description(fmi2: str, network: str | None = None) -> str:
     """sources/buildDescription.xml for the FMI 3.0 build of the model an FMI 2.0 description gives: its
-    source files, with fmi3.c for fmi2.c."""
+    source files, with fmi3.c for fmi2.c, and the plant's CAN node's (idle in the plain build); `network`:
+    the model identifier of the network build (SPACECRAFT_NETWORK defined), instead of the plain one."""
+    from hil.plant.network_fmu import NETWORK_SOURCES
+
     old = ET.fromstring(fmi2)
     cs = old.find("CoSimulation")
     assert cs is not None
     root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
-    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": cs.attrib["modelIdentifier"]}),
+    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration",
+                                        {"modelIdentifier": network or cs.attrib["modelIdentifier"]}),
                           "SourceFileSet", {"language": "C11"})
     for listed in cs.iterfind("SourceFiles/File"):
         ET.SubElement(files, "SourceFile", {"name": GLUE.get(listed.attrib["name"], listed.attrib["name"])})
+    for name in NETWORK_SOURCES:
+        ET.SubElement(files, "SourceFile", {"name": name})
+    if network:
+        ET.SubElement(files, "PreprocessorDefinition", {"name": "SPACECRAFT_NETWORK", "value": "1"})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -79,7 +79,7 @@ class Plant:
     """One instance of Spacecraft.fmu: set parameters, initialise, then step with voltages."""
 
     def __init__(self, fmu: Path | bytes, parameters: Mapping[str, float] | None = None, seed: int = 1,
-                 step: float = 0.1, start_time: float = 0.0) -> None:
+                 step: float = 0.1, start_time: float = 0.0, integers: Mapping[str, int] | None = None) -> None:
         unzipdir = unpacked(fmu)
         description = _model_description(unzipdir)
         self.vr = {v.name: v.valueReference for v in description.modelVariables}
@@ -99,7 +99,8 @@ class Plant:
         self._failed = False  # a refused step leaves the instance to be freed, not terminated
         try:
             self._call(self._fmu.enter_initialization, start_time)
-            self._call(self._fmu.set_integer, [self.vr["seed"]], [int(seed)])
+            for name, number in {"seed": seed, **(integers or {})}.items():
+                self._call(self._fmu.set_integer, [self.vr[name]], [int(number)])
             for name, value in (parameters or {}).items():
                 self.set_real(name, value)
             self._call(self._fmu.fmu.exitInitializationMode)
@@ -165,13 +166,13 @@ class _Slave:
     and 3.0 under one name; `fmu` for the rest (exitInitializationMode, doStep, getBoolean, terminate,
     freeInstance), which are the same."""
 
-    def __init__(self, fmu: FMU2Slave | FMU3Slave, keep: Callable[[str], None]) -> None:
+    def __init__(self, fmu: FMU2Slave | FMU3Slave, keep: Callable[[str], None], event_mode: bool = False) -> None:
         self.fmu = fmu
         self.fmi3 = isinstance(fmu, FMU3Slave)
         if self.fmi3:
             self._logger = fmi3LogMessageCallback(lambda _env, _status, _category, message: keep(
                 message.decode("utf-8", "replace")))
-            fmu.instantiate(loggingOn=False, logMessage=self._logger)
+            fmu.instantiate(loggingOn=False, logMessage=self._logger, eventModeUsed=event_mode)
         else:
             self._callbacks = logging_callbacks(keep)
             fmu.instantiate(loggingOn=False, callbacks=self._callbacks)
@@ -183,8 +184,9 @@ class _Slave:
     def of(cls, description: ModelDescription, unzipdir: Path, keep: Callable[[str], None]) -> _Slave:
         common = {"unzipDirectory": str(unzipdir), "modelIdentifier": description.coSimulation.modelIdentifier,
                   "instanceName": "spacecraft"}
-        if description.fmiVersion.startswith("3."):
-            return cls(FMU3Slave(guid=description.instantiationToken, **common), keep)
+        if description.fmiVersion.startswith("3."):  # a network FMU (event mode) is instantiated to use it
+            return cls(FMU3Slave(guid=description.instantiationToken, **common), keep,
+                       description.coSimulation is not None and description.coSimulation.hasEventMode)
         return cls(FMU2Slave(guid=description.guid, **common), keep)
 
     def enter_initialization(self, start_time: float) -> None:

@@ -110,6 +110,9 @@ class Rig:
         self.bus.send(message)
         self.report.frames_sent += 1
 
+    def _heard(self, message: can.Message) -> None:
+        """A frame from the flight side, as it arrives (the plant's own CAN node takes it too, where it has one)."""
+
     def send_sensors(self, cycle: int) -> None:
         """Sensor frames, then SYNC; a reading beyond the ICD's range goes out at the limit, as a sensor
         saturates."""
@@ -157,6 +160,7 @@ class Rig:
                 continue  # our own frame, echoed by an interface that loops sent frames back (udp_multicast)
             self.report.frames_received += 1
             self._slot += 1
+            self._heard(message)
             decoded = self.codec.decode(message)
             if decoded is None:
                 continue
@@ -203,22 +207,28 @@ class Rig:
         if self.settings.command_delay_cycles:
             self._in_transit.append(command)
             command = self._in_transit.popleft()
-        t = self.sample.time
         if command is not None:
             self.voltages, self._missed = command, 0
-            if self._state == WATCHDOG:
-                self._state = RUNNING
-                self.report.events.append((t, "valid commands again: watchdog released"))
+            self._driver(RUNNING)
         else:
             self._missed += 1
-            if self._missed >= self.settings.watchdog_cycles and self._state == RUNNING:
-                self._state = WATCHDOG
-                self.report.watchdog_trips += 1
-                self.report.events.append((t, f"no valid command for {self._missed} cycles: wheel voltages zeroed"))
+            if self._missed >= self.settings.watchdog_cycles:
+                self._driver(WATCHDOG)
         if self._state == WATCHDOG:
             self.voltages = np.zeros(3)
         self._send(RIG_STATUS, {"state": self._state, "missed_commands": min(self._missed, 255),
                                 "rig_rejected": min(self.codec.rejected.total, 65535)})
+
+    def _driver(self, state: int) -> None:
+        """The wheel driver's state this cycle, its changes reported."""
+        if state == self._state:
+            return
+        t, self._state = self.sample.time, state
+        if state == WATCHDOG:
+            self.report.watchdog_trips += 1
+            self.report.events.append((t, f"no valid command for {self._missed} cycles: wheel voltages zeroed"))
+        else:
+            self.report.events.append((t, "valid commands again: watchdog released"))
 
     def step(self) -> PlantSample:
         self.sample = self.plant.step(self.voltages, self.external_torque)

@@ -1,0 +1,121 @@
+"""What the build writes for `SpacecraftCAN.fmu`, the plant as an FMI-LS-BUS CAN network FMU (FMI 3.0
+co-simulation, network abstraction): the ICD's frame table in C (icd.h, icd.c) from the one DBC, the model
+description with its bus terminal's four variables, the terminals file and the layered standard's manifest.
+The C side (can_node.c, lsbus.c, canframe.c) is the plant's own CAN node; fmi3.c serves it when built with
+SPACECRAFT_NETWORK."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from hil.icd.database import E2E_SUFFIXES, RIG, database, frame_ids
+
+MODEL_IDENTIFIER = "SpacecraftCAN"
+TERMINAL = "ACS"  # the attitude control system's CAN network
+MIME_TYPE = 'application/org.fmi-standard.fmi-ls-bus.can; version="1.0.0"'
+LS_BUS = "org.fmi-standard.fmi-ls-bus"
+MANIFEST = f"extra/{LS_BUS}/fmi-ls-manifest.xml"
+TERMINALS = "terminalsAndIcons/terminalsAndIcons.xml"
+NETWORK_SOURCES = ("icd.c", "canframe.c", "lsbus.c", "can_node.c")  # beside the model and fmi3.c, in both FMI 3 builds
+COUNTER_START, CRC_START = 52, 56  # where every frame of the ICD keeps its E2E counter and CRC
+# The bus terminal's variables (can_node.h's value references): (member, type, causality, clocks)
+TERMINAL_VARIABLES = (("Rx_Data", 1001, "Binary", "input", "1002"), ("Rx_Clock", 1002, "Clock", "input", None),
+                      ("Tx_Data", 1003, "Binary", "output", "1004"), ("Tx_Clock", 1004, "Clock", "output", None))
+HEADER = "/* Written by the build from hil/icd/spacecraft.dbc (the one ICD): do not edit. */\n"
+
+
+def icd_sources() -> tuple[str, str]:
+    """icd.h (frame indices, signal positions within their frame) and icd.c (the table canframe.c reads)."""
+    rig = frame_ids(RIG)
+    enums: list[str] = []
+    frames: list[str] = []
+    rows: list[str] = []
+    for index, m in enumerate(database().messages):
+        e2e = {s.name[len(m.name) + 1:]: s.start for s in m.signals if s.name.endswith(E2E_SUFFIXES)}
+        if e2e != {"counter": COUNTER_START, "crc": CRC_START}:
+            raise ValueError(f"{m.name}: the network FMU expects its counter at bit 52 and its CRC at bit 56")
+        payload = [s for s in m.signals if not s.name.endswith(E2E_SUFFIXES)]
+        if any(s.byte_order != "little_endian" for s in payload):
+            raise ValueError(f"{m.name}: the network FMU packs little-endian signals only")
+        enums.append(f"    ICD_{m.name} = {index},")
+        enums += [f"    ICD_{m.name}__{s.name} = {k}," for k, s in enumerate(payload)]
+        frames.append(f"    {{0x{m.frame_id:03X}, {len(rows)}, {len(payload)}, {str(m.frame_id in rig).lower()}}},"
+                      f"  /* {m.name} */")
+        rows += [f"    {{{s.start}, {s.length}, {str(s.is_signed).lower()}, {float(s.scale)!r}, {float(s.offset)!r}, "
+                 f"{float(s.minimum or 0)!r}, {float(s.maximum or 0)!r}}},  /* {m.name}.{s.name} */" for s in payload]
+    header = (HEADER + "#ifndef SPACECRAFT_ICD_H\n#define SPACECRAFT_ICD_H\n\n#include \"canframe.h\"\n\n"
+              f"#define ICD_N_FRAMES {len(frames)}\n\nenum {{\n" + "\n".join(enums) + "\n};\n\n"
+              "extern const IcdFrame ICD_FRAMES[ICD_N_FRAMES];\nextern const IcdSignal ICD_SIGNALS[];\n\n#endif\n")
+    source = (HEADER + "#include \"icd.h\"\n\nconst IcdFrame ICD_FRAMES[ICD_N_FRAMES] = {\n" + "\n".join(frames)
+              + "\n};\n\nconst IcdSignal ICD_SIGNALS[] = {\n" + "\n".join(rows) + "\n};\n")
+    return header, source
+
+
+def model_description(fmi3: str, token: str) -> str:
+    """The network FMU's description from the plain FMI 3.0 one: event mode, its own token and identifier,
+    the voltages no longer inputs (the wheel driver sets them from WHEEL_CMD), the node's parameters, and
+    the bus terminal's variables."""
+    root = ET.fromstring(fmi3)
+    root.set("modelName", MODEL_IDENTIFIER)
+    root.set("instantiationToken", token)
+    root.set("description", root.get("description", "") + ", as a CAN network FMU (FMI-LS-BUS, low cut)")
+    cs = root.find("CoSimulation")
+    assert cs is not None
+    cs.set("modelIdentifier", MODEL_IDENTIFIER)
+    cs.set("hasEventMode", "true")
+    cs.set("canHandleVariableCommunicationStepSize", "false")  # one step is one control cycle
+    variables = root.find("ModelVariables")
+    assert variables is not None
+    for v in variables:
+        if v.get("name", "").startswith("V["):
+            v.set("causality", "local")
+            v.set("initial", "exact")
+            v.set("description", "wheel motor voltage the driver applies (from WHEEL_CMD, or zero on watchdog)")
+    ET.SubElement(variables, "Float64", {
+        "name": "control_period", "valueReference": "400", "causality": "parameter", "variability": "fixed",
+        "unit": "s", "start": "0.1", "description": "one control cycle: SYNC's period, and every communication step"})
+    ET.SubElement(variables, "Int32", {
+        "name": "watchdog_cycles", "valueReference": "401", "causality": "parameter", "variability": "fixed",
+        "start": "3", "description": "cycles without a valid command after which the wheels are held at zero volts"})
+    for member, vr, kind, causality, clocks in TERMINAL_VARIABLES:
+        attributes = {"name": f"{TERMINAL}.{member}", "valueReference": str(vr), "causality": causality,
+                      "variability": "discrete"}
+        if kind == "Clock":
+            attributes["intervalVariability"] = "triggered"
+        else:
+            attributes.update(mimeType=MIME_TYPE, clocks=str(clocks))
+            if causality == "output":
+                attributes["initial"] = "calculated"
+        variable = ET.SubElement(variables, kind, attributes)
+        if kind == "Binary" and causality == "input":
+            ET.SubElement(variable, "Start", {"value": ""})  # nothing received
+    structure = root.find("ModelStructure")
+    assert structure is not None
+    first_unknown = next((i for i, e in enumerate(structure) if e.tag != "Output"), len(structure))
+    for offset, reference in enumerate(("1003", "1004")):
+        structure.insert(first_unknown + offset, ET.Element("Output", {"valueReference": reference}))
+    ET.SubElement(structure, "InitialUnknown", {"valueReference": "1004"})  # the output clock (Tx_Data is clocked)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def terminals() -> str:
+    """terminalsAndIcons.xml: the one bus terminal."""
+    root = ET.Element("fmiTerminalsAndIcons", {"fmiVersion": "3.0"})
+    terminal = ET.SubElement(ET.SubElement(root, "Terminals"), "Terminal", {
+        "terminalKind": "org.fmi-ls-bus.network-terminal", "matchingRule": "org.fmi-ls-bus.transceiver",
+        "name": TERMINAL, "description": "the attitude control system's CAN bus: sensor frames out, WHEEL_CMD in"})
+    for member, *_ in TERMINAL_VARIABLES:
+        ET.SubElement(terminal, "TerminalMemberVariable", {
+            "variableName": f"{TERMINAL}.{member}", "memberName": member, "variableKind": "signal"})
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def manifest() -> str:
+    """The layered standard's manifest: a network FMU, not a bus simulation."""
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiLayeredStandardManifest\n'
+            '    xmlns:fmi-ls="http://fmi-standard.org/fmi-ls-manifest"\n'
+            f'    fmi-ls:fmi-ls-name="{LS_BUS}"\n    fmi-ls:fmi-ls-version="1.0.0"\n'
+            '    fmi-ls:fmi-ls-description="Layered Standard for the simulation of bus communication on a Physical '
+            'Signal Abstraction or Network Abstraction based level."\n    isBusSimulationFMU="false"/>\n')

@@ -296,6 +296,7 @@ def test_a_ctrl_c_handled_inside_a_collector_callback_still_stops_the_wait():
 
     from hil.campaign.cluster import finished
 
+    before = signal.getsignal(signal.SIGINT)  # Python's default, or ignored where the runner was started so
     sent = []
 
     def interrupt_in_the_collector(phase: str, info: dict) -> None:
@@ -319,7 +320,7 @@ def test_a_ctrl_c_handled_inside_a_collector_callback_still_stops_the_wait():
         finally:
             done.close()
             _RELEASE.set()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the wait put back what it found
 
 
 def test_worst_lists_the_largest_cases_with_their_rerun_commands(local):

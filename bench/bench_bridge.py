@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
+from hil.icd import lsbus
 from hil.icd.codec import Codec
 from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
-from hil.plant import lsbus
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
 from hil.plant.plant import Plant

@@ -17,9 +17,9 @@ import can
 import numpy as np
 from fmpy import read_model_description
 
+from hil.icd import lsbus
 from hil.icd.database import RIG_STATUS, message
 from hil.icd.database import signals as signals_of
-from hil.plant import lsbus
 from hil.plant.build import unpacked
 from hil.plant.network_fmu import TERMINAL
 from hil.plant.plant import Plant, PlantError, PlantSample, vector

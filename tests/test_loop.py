@@ -16,6 +16,8 @@ from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
 from hil.icd.database import machine_frame_ids
 from hil.log.reader import read_run
+from hil.plant.bridge import BusBridge, NetworkPlant
+from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant
 from hil.plant.rig import Rig, RigSettings
@@ -124,12 +126,16 @@ def test_command_delay_applies_each_command_that_many_cycles_late(paper, fmu_pat
     assert np.allclose(applied[2:], commands[:-2], rtol=0, atol=1e-12)
 
 
-def test_frames_an_interface_echoes_back_are_not_taken_for_the_other_nodes(paper, fmu_path):
-    """Some interfaces (udp_multicast) hand a node its own frames back: neither side counts or uses them."""
+@pytest.mark.parametrize("network", [False, True], ids=["rig", "lsbus-bridge"])
+def test_frames_an_interface_echoes_back_are_not_taken_for_the_other_nodes(paper, fmu_path, network):
+    """Some interfaces (udp_multicast) hand a node its own frames back: neither side counts or uses them (nor,
+    behind the LS-BUS bridge, the network FMU's own node)."""
     rig_bus, node_bus = (can.Bus(interface="virtual", channel="echoing", receive_own_messages=True) for _ in range(2))
     node = AutopilotNode(node_bus, autopilot_config(paper))
-    with Plant(fmu_path, plant_parameters(paper), step=paper.period) as plant:
-        rig = Rig(rig_bus, plant, RigSettings(period=paper.period))
+    plant_type, rig_type = (NetworkPlant, BusBridge) if network else (Plant, Rig)
+    fmu = build_fmu(fmi=3, network=True) if network else fmu_path
+    with plant_type(fmu, plant_parameters(paper), step=paper.period) as plant:
+        rig = rig_type(rig_bus, plant, RigSettings(period=paper.period))
         for k in range(20):
             rig.send_sensors(k)
             drain(node_bus, node.handle)
@@ -141,6 +147,7 @@ def test_frames_an_interface_echoes_back_are_not_taken_for_the_other_nodes(paper
     assert rig.report.frames_received == node.sent == autopilot_frames(20)
     assert node.received == rig.report.frames_sent == rig_frames(20)
     assert rig.codec.rejected.total == node.codec.rejected.total == 0 and rig.report.watchdog_trips == 0
+    assert not network or plant.refused == []
 
 
 def test_flight_side_imports_nothing_of_the_plant():

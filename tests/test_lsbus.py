@@ -22,20 +22,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hil.comparison import MACHINE_KEYS, first_frame_difference
-from hil.flight.config import autopilot_config
-from hil.flight.node import AutopilotNode
 from hil.icd import lsbus
-from hil.icd.bus import drain
 from hil.icd.codec import Codec
 from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
 from hil.log.reader import read_run
-from hil.plant.bridge import BusBridge, NetworkPlant
+from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
 from hil.plant.network_fmu import MANIFEST, MIME_TYPE, TERMINALS
-from hil.plant.parameters import plant_parameters
-from hil.plant.rig import RigSettings
 from hil.runner import run_scenario
-from tests.conftest import autopilot_frames, hil, rig_frames, short
+from tests.conftest import hil, short
 
 VOLTS = (1.0, -0.5, 0.25)
 
@@ -274,27 +269,6 @@ def test_the_watchdog_of_a_bridged_run_is_reported_as_the_rigs(paper, tmp_path, 
     result = run_scenario(s, tmp_path, fmu=network_fmu, log="none")
     assert result.rig.watchdog_trips == 1
     assert any("wheel voltages zeroed" in text for _, text in result.rig.events)
-
-
-def test_the_bridge_ignores_frames_an_interface_echoes_back(network_fmu, paper):
-    """udp_multicast hands a node its own frames back: the bridge and the FMU's node take none of them."""
-    rig_bus, node_bus = (can.Bus(interface="virtual", channel="echoing-lsbus", receive_own_messages=True)
-                         for _ in range(2))
-    node = AutopilotNode(node_bus, autopilot_config(paper))
-    with NetworkPlant(network_fmu, plant_parameters(paper), step=paper.period) as plant:
-        bridge = BusBridge(rig_bus, plant, RigSettings(period=paper.period))
-        for k in range(20):
-            bridge.send_sensors(k)
-            drain(node_bus, node.handle)
-            bridge.apply(bridge.await_command(k))
-            bridge.step()
-    drain(node_bus, node.handle)
-    rig_bus.shutdown()
-    node_bus.shutdown()
-    assert bridge.report.frames_received == node.sent == autopilot_frames(20)
-    assert node.received == bridge.report.frames_sent == rig_frames(20)
-    assert node.codec.rejected.total == 0 and bridge.report.watchdog_trips == 0
-    assert bridge.codec.rejected.total == 0 and plant.refused == []
 
 
 def test_a_bridged_run_across_processes_sends_the_frames_of_a_plain_run(tmp_path):

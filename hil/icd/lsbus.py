@@ -1,6 +1,6 @@
-"""FMI-LS-BUS 1.0 CAN operations, the ICD carried in a co-simulation (network abstraction): python-can frames as CAN
-Transmit operations for a network FMU's Rx_Data, and the operations its Tx_Data holds read back. Little
-endian; an operation is its op code (u32), its total length (u32, header included), then its arguments."""
+"""FMI-LS-BUS 1.0 CAN operations, the ICD carried in a co-simulation (network abstraction): python-can
+frames as CAN Transmit operations for a network FMU's Rx_Data, and the operations its Tx_Data holds read
+back. Little endian; an operation is its op code (u32), its total length (u32, header included), then its arguments."""
 
 from __future__ import annotations
 

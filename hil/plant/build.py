@@ -5,13 +5,9 @@ per content into the same cache, where every plant instance loads it from."""
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
-import os
 import shutil
-import subprocess
-import sys
 import tempfile
 import uuid
 import zipfile
@@ -20,62 +16,11 @@ from importlib.metadata import version
 from importlib.resources import files
 from pathlib import Path
 
-import platformdirs
-
-from hil.errors import BenchError
+from hil.source_fmu import cache_dir, compile_and_pack
 
 FMU_SOURCE_DIR = Path(str(files("hil.plant.fmu")))
 MODEL_IDENTIFIER = "Spacecraft"
 FMI_VERSIONS = {2: "fmi2", 3: "fmi3"}  # an FMI version's folder in the cache
-CACHE_DIR = "HIL_CACHE_DIR"  # environment variable: where built and unpacked FMUs are kept
-CMAKE_OPTIONS = {
-    # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`
-    "CMAKE_SHARED_LINKER_FLAGS:STRING": "-Wl,--no-as-needed -lm",
-    # warnings are errors; only the FMI functions (FMI2_Export) leave the library
-    "CMAKE_C_FLAGS:STRING": "-Wall -Wextra -Werror -fvisibility=hidden",
-}
-
-
-class FmuBuildError(BenchError):
-    """CMake or the C compiler failed; the message carries their output."""
-
-
-@contextlib.contextmanager
-def _output_to(log: Path):
-    """Send this process's stdout and stderr (and so CMake's) to `log` while building."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    with open(log, "wb") as sink:
-        saved = [os.dup(1), os.dup(2)]
-        try:
-            for fd in (1, 2):
-                os.dup2(sink.fileno(), fd)
-            yield
-        finally:
-            for fd, copy in zip((1, 2), saved):
-                os.dup2(copy, fd)
-                os.close(copy)
-
-
-@contextlib.contextmanager
-def _cmake_on_path():
-    """fmpy runs `cmake` from PATH; where the machine has none, the `cmake` package this one depends on
-    does (its bin directory is on PATH only in an activated environment)."""
-    if shutil.which("cmake"):
-        yield
-        return
-    import cmake
-
-    saved = os.environ.get("PATH", "")
-    os.environ["PATH"] = os.pathsep.join([cmake.CMAKE_BIN_DIR, saved])
-    try:
-        yield
-    finally:
-        os.environ["PATH"] = saved
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get(CACHE_DIR) or platformdirs.user_cache_path("spacecraft-hil"))
 
 
 def source_files() -> list[Path]:
@@ -106,27 +51,12 @@ def build_fmu(force: bool = False, fmi: int = 2, network: bool = False) -> Path:
     target = cache_dir() / f"fmu-{source_hash()}" / folder / f"{identifier}.fmu"
     if target.exists() and not force:
         return target
-    from fmpy.build import build_platform_binary
-
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as work:
         unzipdir = Path(work).resolve() / "unzipped"
         (unzipdir / "sources").mkdir(parents=True)
         _stamped_sources(unzipdir, fmi, network)
-        build_dir = Path(work) / "cmake"
-        build_dir.mkdir()
-        log = Path(work) / "build.log"
-        try:
-            with _output_to(log), _cmake_on_path():
-                build_platform_binary(unzipdir, build_dir=build_dir, cmake_options=dict(CMAKE_OPTIONS))
-        except (subprocess.CalledProcessError, OSError) as error:
-            raise FmuBuildError(f"building {identifier}.fmu failed ({error}):\n{log.read_text()}") from error
-        partial = target.with_suffix(".partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            for path in sorted(unzipdir.rglob("*")):
-                if path.is_file():
-                    archive.write(path, path.relative_to(unzipdir).as_posix())
-        partial.replace(target)
+        compile_and_pack(unzipdir, Path(work), target, f"{identifier}.fmu")
     return target
 
 

@@ -1,0 +1,89 @@
+"""Source FMUs built into binaries with fmpy's CMake build, and the cache they are kept in: what the plant
+FMUs (hil.plant.build) and the flight computer's FMU (hil.flight.fmu) share."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import platformdirs
+
+from hil.errors import BenchError
+
+CACHE_DIR = "HIL_CACHE_DIR"  # environment variable: where built and unpacked FMUs are kept
+CMAKE_OPTIONS = {
+    # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`
+    "CMAKE_SHARED_LINKER_FLAGS:STRING": "-Wl,--no-as-needed -lm",
+    # warnings are errors; only the FMI functions (FMI2_Export, FMI3_Export) leave the library
+    "CMAKE_C_FLAGS:STRING": "-Wall -Wextra -Werror -fvisibility=hidden",
+}
+
+
+class FmuBuildError(BenchError):
+    """CMake or the C compiler failed; the message carries their output."""
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get(CACHE_DIR) or platformdirs.user_cache_path("spacecraft-hil"))
+
+
+@contextlib.contextmanager
+def _output_to(log: Path):
+    """Send this process's stdout and stderr (and so CMake's) to `log` while building."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    with open(log, "wb") as sink:
+        saved = [os.dup(1), os.dup(2)]
+        try:
+            for fd in (1, 2):
+                os.dup2(sink.fileno(), fd)
+            yield
+        finally:
+            for fd, copy in zip((1, 2), saved):
+                os.dup2(copy, fd)
+                os.close(copy)
+
+
+@contextlib.contextmanager
+def _cmake_on_path():
+    """fmpy runs `cmake` from PATH; where the machine has none, the `cmake` package this one depends on
+    does (its bin directory is on PATH only in an activated environment)."""
+    if shutil.which("cmake"):
+        yield
+        return
+    import cmake
+
+    saved = os.environ.get("PATH", "")
+    os.environ["PATH"] = os.pathsep.join([cmake.CMAKE_BIN_DIR, saved])
+    try:
+        yield
+    finally:
+        os.environ["PATH"] = saved
+
+
+def compile_and_pack(unzipdir: Path, work: Path, target: Path, name: str, c_flags: str = "") -> None:
+    """The binary built into `unzipdir` (its sources and descriptions in place) and the whole packed into
+    `target`, which appears whole or not at all; `c_flags` beside the warnings-are-errors ones."""
+    from fmpy.build import build_platform_binary
+
+    build_dir = work / "cmake"
+    build_dir.mkdir()
+    log = work / "build.log"
+    options = dict(CMAKE_OPTIONS)
+    options["CMAKE_C_FLAGS:STRING"] += f" {c_flags}" if c_flags else ""
+    try:
+        with _output_to(log), _cmake_on_path():
+            build_platform_binary(unzipdir, build_dir=build_dir, cmake_options=options)
+    except (subprocess.CalledProcessError, OSError) as error:
+        raise FmuBuildError(f"building {name} failed ({error}):\n{log.read_text()}") from error
+    partial = target.with_suffix(".partial")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(unzipdir.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(unzipdir).as_posix())
+    partial.replace(target)

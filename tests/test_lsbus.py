@@ -25,10 +25,10 @@ from hil.comparison import MACHINE_KEYS, first_frame_difference
 from hil.icd import lsbus
 from hil.icd.codec import Codec
 from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
+from hil.icd.lsbus import MANIFEST, MIME_TYPE, TERMINALS
 from hil.log.reader import read_run
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
-from hil.plant.network_fmu import MANIFEST, MIME_TYPE, TERMINALS
 from hil.runner import run_scenario
 from tests.conftest import hil, short
 

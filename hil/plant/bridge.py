@@ -20,8 +20,8 @@ from fmpy import read_model_description
 from hil.icd import lsbus
 from hil.icd.database import RIG_STATUS, message
 from hil.icd.database import signals as signals_of
+from hil.icd.lsbus import TERMINAL
 from hil.plant.build import unpacked
-from hil.plant.network_fmu import TERMINAL
 from hil.plant.plant import Plant, PlantError, PlantSample, vector
 from hil.plant.rig import Rig, RigSettings
 from hil.scenario import Scenario, ScenarioError

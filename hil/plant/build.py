@@ -30,7 +30,10 @@ def source_files() -> list[Path]:
 def source_hash() -> str:
     from hil.icd.database import DBC_PATH  # the network FMU's frames are compiled from it
 
-    writers = [Path(__file__).with_name(name) for name in ("fmi3.py", "network_fmu.py")]  # they write what ships
+    from hil.icd import lsbus
+
+    writers = [*(Path(__file__).with_name(name) for name in ("fmi3.py", "network_fmu.py")),
+               Path(lsbus.__file__)]  # they write what ships
     digest = hashlib.sha256()
     for path in [*source_files(), DBC_PATH, *writers]:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
@@ -79,6 +82,7 @@ def _stamped_sources(unzipdir: Path, fmi: int, network: bool = False) -> None:
     for key, value in stamp.items():
         text = text.replace(key, value)
     if fmi == 3:
+        from hil.icd import lsbus
         from hil.plant import network_fmu
         from hil.plant.fmi3 import build_description, model_description
 
@@ -89,10 +93,7 @@ def _stamped_sources(unzipdir: Path, fmi: int, network: bool = False) -> None:
             (unzipdir / "sources" / name).write_text(content)
         if network:
             text = network_fmu.model_description(text, token)
-            for name, content in ((network_fmu.TERMINALS, network_fmu.terminals()),
-                                  (network_fmu.MANIFEST, network_fmu.manifest())):
-                (unzipdir / name).parent.mkdir(parents=True, exist_ok=True)
-                (unzipdir / name).write_text(content)
+            lsbus.write_terminal(unzipdir)
     (unzipdir / "modelDescription.xml").write_text(text)
     for path in source_files()[1:]:
         shutil.copy(path, unzipdir / "sources")

@@ -1,7 +1,7 @@
 """What the build writes for `SpacecraftCAN.fmu`, the plant as an FMI-LS-BUS CAN network FMU (FMI 3.0
-co-simulation, network abstraction): the ICD's frame table in C (icd.h, icd.c) from the one DBC, the model
-description with its bus terminal's four variables, the terminals file and the layered standard's manifest.
-The C side (can_node.c, lsbus.c, canframe.c) is the plant's own CAN node; fmi3.c serves it when built with
+co-simulation, network abstraction): the ICD's frame table in C (icd.h, icd.c) from the one DBC, and the
+model description with its node's parameters (hil.icd.lsbus writes the bus terminal, its terminals file and
+the layered standard's manifest, as for every network FMU here). The C side (can_node.c, lsbus.c, canframe.c) is the plant's own CAN node; fmi3.c serves it when built with
 SPACECRAFT_NETWORK."""
 
 from __future__ import annotations
@@ -9,18 +9,11 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from hil.icd.database import E2E_SUFFIXES, RIG, database, frame_ids
+from hil.icd.lsbus import terminal_variables
 
 MODEL_IDENTIFIER = "SpacecraftCAN"
-TERMINAL = "ACS"  # the attitude control system's CAN network
-MIME_TYPE = 'application/org.fmi-standard.fmi-ls-bus.can; version="1.0.0"'
-LS_BUS = "org.fmi-standard.fmi-ls-bus"
-MANIFEST = f"extra/{LS_BUS}/fmi-ls-manifest.xml"
-TERMINALS = "terminalsAndIcons/terminalsAndIcons.xml"
 NETWORK_SOURCES = ("icd.c", "canframe.c", "lsbus.c", "can_node.c")  # beside the model and fmi3.c, in both FMI 3 builds
 COUNTER_START, CRC_START = 52, 56  # where every frame of the ICD keeps its E2E counter and CRC
-# The bus terminal's variables (can_node.h's value references): (member, type, causality, clocks)
-TERMINAL_VARIABLES = (("Rx_Data", 1001, "Binary", "input", "1002"), ("Rx_Clock", 1002, "Clock", "input", None),
-                      ("Tx_Data", 1003, "Binary", "output", "1004"), ("Tx_Clock", 1004, "Clock", "output", None))
 HEADER = "/* Written by the build from hil/icd/spacecraft.dbc (the one ICD): do not edit. */\n"
 
 
@@ -77,45 +70,8 @@ def model_description(fmi3: str, token: str) -> str:
     ET.SubElement(variables, "Int32", {
         "name": "watchdog_cycles", "valueReference": "401", "causality": "parameter", "variability": "fixed",
         "start": "3", "description": "cycles without a valid command after which the wheels are held at zero volts"})
-    for member, vr, kind, causality, clocks in TERMINAL_VARIABLES:
-        attributes = {"name": f"{TERMINAL}.{member}", "valueReference": str(vr), "causality": causality,
-                      "variability": "discrete"}
-        if kind == "Clock":
-            attributes["intervalVariability"] = "triggered"
-        else:
-            attributes.update(mimeType=MIME_TYPE, clocks=str(clocks))
-            if causality == "output":
-                attributes["initial"] = "calculated"
-        variable = ET.SubElement(variables, kind, attributes)
-        if kind == "Binary" and causality == "input":
-            ET.SubElement(variable, "Start", {"value": ""})  # nothing received
     structure = root.find("ModelStructure")
     assert structure is not None
-    first_unknown = next((i for i, e in enumerate(structure) if e.tag != "Output"), len(structure))
-    for offset, reference in enumerate(("1003", "1004")):
-        structure.insert(first_unknown + offset, ET.Element("Output", {"valueReference": reference}))
-    ET.SubElement(structure, "InitialUnknown", {"valueReference": "1004"})  # the output clock (Tx_Data is clocked)
+    terminal_variables(variables, structure)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
-def terminals() -> str:
-    """terminalsAndIcons.xml: the one bus terminal."""
-    root = ET.Element("fmiTerminalsAndIcons", {"fmiVersion": "3.0"})
-    terminal = ET.SubElement(ET.SubElement(root, "Terminals"), "Terminal", {
-        "terminalKind": "org.fmi-ls-bus.network-terminal", "matchingRule": "org.fmi-ls-bus.transceiver",
-        "name": TERMINAL, "description": "the attitude control system's CAN bus: sensor frames out, WHEEL_CMD in"})
-    for member, *_ in TERMINAL_VARIABLES:
-        ET.SubElement(terminal, "TerminalMemberVariable", {
-            "variableName": f"{TERMINAL}.{member}", "memberName": member, "variableKind": "signal"})
-    ET.indent(root)
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
-def manifest() -> str:
-    """The layered standard's manifest: a network FMU, not a bus simulation."""
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiLayeredStandardManifest\n'
-            '    xmlns:fmi-ls="http://fmi-standard.org/fmi-ls-manifest"\n'
-            f'    fmi-ls:fmi-ls-name="{LS_BUS}"\n    fmi-ls:fmi-ls-version="1.0.0"\n'
-            '    fmi-ls:fmi-ls-description="Layered Standard for the simulation of bus communication on a Physical '
-            'Signal Abstraction or Network Abstraction based level."\n    isBusSimulationFMU="false"/>\n')

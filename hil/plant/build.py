@@ -28,9 +28,8 @@ def source_files() -> list[Path]:
 
 
 def source_hash() -> str:
-    from hil.icd.database import DBC_PATH  # the network FMU's frames are compiled from it
-
     from hil.icd import lsbus
+    from hil.icd.database import DBC_PATH  # the network FMU's frames are compiled from it
 
     writers = [*(Path(__file__).with_name(name) for name in ("fmi3.py", "network_fmu.py")),
                Path(lsbus.__file__)]  # they write what ships

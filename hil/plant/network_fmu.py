@@ -1,8 +1,8 @@
 """What the build writes for `SpacecraftCAN.fmu`, the plant as an FMI-LS-BUS CAN network FMU (FMI 3.0
 co-simulation, network abstraction): the ICD's frame table in C (icd.h, icd.c) from the one DBC, and the
-model description with its node's parameters (hil.icd.lsbus writes the bus terminal, its terminals file and
-the layered standard's manifest, as for every network FMU here). The C side (can_node.c, lsbus.c, canframe.c) is the plant's own CAN node; fmi3.c serves it when built with
-SPACECRAFT_NETWORK."""
+model description with its node's parameters (hil.icd.lsbus writes the bus terminal, its terminals file
+and the layered standard's manifest, as for every network FMU here). The C side (can_node.c, lsbus.c,
+canframe.c) is the plant's own CAN node; fmi3.c serves it when built with SPACECRAFT_NETWORK."""
 
 from __future__ import annotations
 

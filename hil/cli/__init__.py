@@ -98,6 +98,16 @@ def _plant_fmu(args: argparse.Namespace) -> tuple[int, bool]:
 
 
 def _fmu_build(args: argparse.Namespace) -> int:
+    if args.flight:
+        from hil.flight.fmu import build_flight_fmu
+        from hil.scenario import find_scenario, load_scenario
+
+        path = find_scenario(args.flight)
+        load_scenario(path)  # refused here, with the field, rather than when the FMU is instantiated
+        print(f"building SpacecraftFlight.fmu for {path}: the flight computer as an FMI-LS-BUS CAN network FMU "
+              "(cached)", file=sys.stderr)
+        print(build_flight_fmu(path, force=args.force))
+        return errors.PASSED
     from hil.plant.build import build_fmu
 
     fmi, network = _plant_fmu(args)
@@ -591,6 +601,10 @@ def parser() -> argparse.ArgumentParser:
     build.add_argument("--plant", choices=["fmu", "lsbus"], default="fmu",
                        help="fmu: Spacecraft.fmu (default); lsbus: SpacecraftCAN.fmu, the plant as an FMI-LS-BUS "
                             "CAN network FMU")
+    build.add_argument("--flight", metavar="SCENARIO",
+                       help="build SpacecraftFlight.fmu instead: the flight computer as an FMI-LS-BUS CAN network FMU, "
+                            "configured for this scenario (file or library name); it runs the bench's Python flight "
+                            "software in the importing Python process")
     build.set_defaults(run=_fmu_build)
     run = commands.add_parser("run", help="run a scenario through the whole bench")
     run.add_argument("scenario", nargs="?", help="scenario TOML file, or the name of one in the library")

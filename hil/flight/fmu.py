@@ -1,0 +1,76 @@
+"""Build `SpacecraftFlight.fmu`, the flight computer as an FMI-LS-BUS CAN network FMU (FMI 3.0
+co-simulation): the C glue `fmu/flight.c` around the bench's Python flight software, configured for one
+scenario (shipped in its resources), with the same bus terminal as the plant's network FMU. Cached by a
+hash of what it is made of."""
+
+from __future__ import annotations
+
+import hashlib
+import sysconfig
+import tempfile
+import uuid
+import xml.etree.ElementTree as ET
+from importlib.metadata import version
+from pathlib import Path
+
+from hil.flight.network_node import SCENARIO
+from hil.icd import lsbus
+from hil.source_fmu import cache_dir, compile_and_pack
+
+MODEL_IDENTIFIER = "SpacecraftFlight"
+GLUE = Path(__file__).with_name("fmu") / "flight.c"
+
+
+def build_flight_fmu(scenario: Path, force: bool = False) -> Path:
+    """The flight computer's network FMU for the scenario file, built unless the same one is cached."""
+    text = scenario.read_text()
+    digest = hashlib.sha256()
+    for part in (GLUE.read_bytes(), Path(__file__).read_bytes(), Path(lsbus.__file__).read_bytes(), text.encode()):
+        digest.update(part + b"\0")
+    key = digest.hexdigest()[:16]
+    target = cache_dir() / f"flight-{key}" / f"{MODEL_IDENTIFIER}.fmu"
+    if target.exists() and not force:
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"spacecraft-hil/flight/{key}")) + "}"
+    with tempfile.TemporaryDirectory(dir=target.parent) as work:
+        unzipdir = Path(work).resolve() / "unzipped"
+        for folder in ("sources", "resources"):
+            (unzipdir / folder).mkdir(parents=True)
+        (unzipdir / "modelDescription.xml").write_text(model_description(token))
+        (unzipdir / "sources" / "buildDescription.xml").write_text(build_description())
+        (unzipdir / "sources" / GLUE.name).write_bytes(GLUE.read_bytes())
+        (unzipdir / "sources" / "guid.h").write_text(f'/* Written by the build. */\n#define MODEL_GUID "{token}"\n')
+        (unzipdir / "resources" / SCENARIO).write_text(text)
+        lsbus.write_terminal(unzipdir)
+        # Python's headers; its symbols come from the importing process, as an extension module's do
+        compile_and_pack(unzipdir, Path(work), target, f"{MODEL_IDENTIFIER}.fmu",
+                         c_flags=f"-I{sysconfig.get_paths()['include']} -Wno-missing-field-initializers")
+    return target
+
+
+def model_description(token: str) -> str:
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": MODEL_IDENTIFIER, "instantiationToken": token,
+        "description": "The attitude control flight computer (the bench's flight software) as a CAN network FMU "
+                       "(FMI-LS-BUS, low cut)",
+        "generationTool": f"spacecraft-hil {version('spacecraft-hil')}", "variableNamingConvention": "structured"})
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER, "canHandleVariableCommunicationStepSize": "true", "hasEventMode": "true",
+        "canGetAndSetFMUState": "false", "canSerializeFMUState": "false", "providesIntermediateUpdate": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "needsExecutionTool": "true"})
+    variables = ET.SubElement(root, "ModelVariables")
+    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": "0", "causality": "independent",
+                                         "variability": "continuous", "description": "simulation time"})
+    lsbus.terminal_variables(variables, ET.SubElement(root, "ModelStructure"))
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def build_description() -> str:
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": MODEL_IDENTIFIER}),
+                          "SourceFileSet", {"language": "C11"})
+    ET.SubElement(files, "SourceFile", {"name": GLUE.name})
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

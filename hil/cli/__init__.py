@@ -14,7 +14,6 @@ import logging
 import signal
 import sys
 import tempfile
-import time
 import traceback
 import typing
 from pathlib import Path
@@ -25,7 +24,6 @@ from hil import errors
 from hil.cli.progress import progress_display
 from hil.icd.bus import BusChoice, choice_from_options, parse_bus, python_can_default
 from hil.log.live import DEFAULT as LIVE_DEFAULT
-from hil.log.live import SUBSCRIBE_SETTLE_S
 
 log = logging.getLogger("hil")
 
@@ -503,8 +501,7 @@ def _replay_live(args: argparse.Namespace) -> int:
     try:
         for channel in channels_of(Path(args.log)):
             server.advertise(*channel)
-        server.subscribed.wait()  # a replay waits for its viewer (Ctrl-C stops the wait)
-        time.sleep(SUBSCRIBE_SETTLE_S)  # the client's subscriptions to the rest of the channels
+        server.wait_for_viewer()  # a replay waits for its viewer (Ctrl-C stops the wait)
         with progress_display() as bar:
             task = bar.add_task("serving", total=None)
             sent = serve_log(recorded(Path(args.log)), server, args.speed,

@@ -19,7 +19,8 @@ from pathlib import Path
 from hil.errors import BadInputError
 
 DEFAULT = "127.0.0.1:8765"
-SUBSCRIBE_SETTLE_S = 0.5  # a replay starts this long after a client's first subscription: its others come
+SUBSCRIBE_SETTLE_S = 0.5  # a replay starts once a client's subscriptions have paused this long...
+SUBSCRIBE_WAIT_S = 5.0  # ...or this long after its first one, whichever comes first
 SCHEMA_ENCODINGS = {"json": "jsonschema", "protobuf": "protobuf"}  # a message encoding's schema encoding
 
 
@@ -58,9 +59,13 @@ class LiveServer:
         import foxglove
 
         subscribed = self.subscribed = threading.Event()  # set when a client first subscribes to a channel
+        self.last_subscription = 0.0  # time.monotonic() of the latest subscription
+
+        server = self
 
         class Subscriptions(foxglove.ServerListener):
             def on_subscribe(self, client: object, channel: object) -> None:
+                server.last_subscription = time.monotonic()
                 subscribed.set()
 
         self._foxglove = foxglove
@@ -73,6 +78,18 @@ class LiveServer:
     @property
     def port(self) -> int:
         return self._server.port
+
+    def wait_for_viewer(self) -> None:
+        """Until a client has subscribed, and its subscriptions to the other channels have paused for
+        SUBSCRIBE_SETTLE_S (a loaded machine spreads them out), at most SUBSCRIBE_WAIT_S after the first."""
+        self.subscribed.wait()
+        first = self.last_subscription
+        while True:
+            now = time.monotonic()
+            quiet, latest = self.last_subscription + SUBSCRIBE_SETTLE_S, first + SUBSCRIBE_WAIT_S
+            if now >= min(quiet, latest):
+                return
+            time.sleep(min(quiet, latest) - now)
 
     def advertise(self, topic: str, schema_name: str, message_encoding: str, schema: bytes) -> None:
         """A channel for `topic`, advertised to clients before its first message (a client subscribes

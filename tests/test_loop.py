@@ -108,9 +108,10 @@ def test_a_crashed_autopilot_trips_the_watchdog_and_is_no_failure_of_honesty(fmu
     assert any("wheel voltages zeroed" in text for _, _, text in result.events)
 
 
-def test_a_rate_beyond_the_gyro_range_goes_out_at_the_limit_and_is_reported(paper, fmu_path, tmp_path):
+@pytest.mark.parametrize("network", [False, True], ids=["rig", "lsbus-bridge"])
+def test_a_rate_beyond_the_gyro_range_goes_out_at_the_limit_and_is_reported(paper, fmu_path, tmp_path, network):
     tumbling = short(paper, 1.0, initial__omega=[1.0, 0.0, 0.0])
-    result = run_scenario(tumbling, tmp_path)
+    result = run_scenario(tumbling, tmp_path, fmu=build_fmu(fmi=3, network=True) if network else fmu_path)
     assert result.summary["sensor_saturated_cycles"] == 10  # every cycle of the run
     assert any("beyond the ICD range" in text and "rate_x" in text for _, _, text in result.events)
     gyro_x = [int.from_bytes(d[:3], "little", signed=True) for i, d in frames(tmp_path / "run.mcap") if i == 0x020]

@@ -116,6 +116,8 @@ class BusBridge(Rig):
             raise ValueError("the network FMU's wheel driver has no command delay line")
         super().__init__(bus, plant, settings)
         self._rig_status = message(RIG_STATUS)
+        # the sensor frames the node sends at the limit when a reading is beyond the ICD's range
+        self._limited = {m.frame_id: m for m in map(message, ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2"))}
 
     def _transmit(self, frame: can.Message) -> None:
         frame.timestamp = self._stamp()
@@ -129,6 +131,19 @@ class BusBridge(Rig):
             self._transmit(frame)
         self._sync_time = time.perf_counter()
         self._transmit(frames[-1])  # SYNC
+        at_limit = sorted(name for frame in frames for name in self._at_limit(frame))
+        if at_limit:
+            self._saturated(at_limit)
+
+    def _at_limit(self, frame: can.Message) -> list[str]:
+        """The readings of a sensor frame at the ICD's range limits: what the node clamped (a reading exactly
+        at a limit is as good as beyond it)."""
+        definition = self._limited.get(frame.arbitration_id)
+        if definition is None:
+            return []
+        values = signals_of(definition, bytes(frame.data))
+        return [s.name for s in definition.signals if s.minimum is not None and s.maximum is not None
+                and not s.minimum < values[s.name] < s.maximum]
 
     def _heard(self, message: can.Message) -> None:
         self.plant.deliver(lsbus.transmit(message))

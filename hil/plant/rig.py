@@ -130,10 +130,7 @@ class Rig:
             self._send("ATTITUDE_1", {"q0": fix[0], "q1": fix[1]})
             self._send("ATTITUDE_2", {"q2": fix[2], "q3": fix[3]})
         if self.codec.clamped.total() > clamped_before:
-            if not self.report.sensor_saturated_cycles:
-                self.report.events.append((s.time, "sensor reading beyond the ICD range, sent at the limit: "
-                                                   f"{', '.join(sorted(self.codec.clamped))}"))
-            self.report.sensor_saturated_cycles += 1
+            self._saturated(sorted(self.codec.clamped))
         if self.faults:
             for message in self.faults.bad_frames(cycle, self.codec):
                 message.timestamp = self._stamp()
@@ -141,6 +138,13 @@ class Rig:
                 self.report.frames_sent += 1
         self._sync_time = time.perf_counter()
         self._send(SYNC, {"cycle": cycle, "period_us": self._period_us})
+
+    def _saturated(self, signals: list[str]) -> None:
+        """A cycle whose sensor readings went out at the ICD's limits: counted, and said the first time."""
+        if not self.report.sensor_saturated_cycles:
+            self.report.events.append((self.sample.time, "sensor reading beyond the ICD range, sent at the limit: "
+                                                         f"{', '.join(signals)}"))
+        self.report.sensor_saturated_cycles += 1
 
     def await_command(self, cycle: int, deadline: float | None = None) -> np.ndarray | None:
         """The command answering this cycle's SYNC. Lock-step waits for it (up to the timeout; not at all

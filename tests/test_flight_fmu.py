@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import sysconfig
 import tempfile
 from pathlib import Path
 
@@ -30,6 +31,8 @@ RX_DATA, RX_CLOCK, TX_DATA, TX_CLOCK = 1001, 1002, 1003, 1004
 
 @pytest.fixture(scope="module")
 def flight_fmu() -> Path:
+    if not (Path(sysconfig.get_paths()["include"]) / "Python.h").exists():
+        pytest.skip("no Python C headers on this machine: the flight computer's FMU cannot be built")
     return build_flight_fmu(PAPER_FILE)
 
 

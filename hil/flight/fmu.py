@@ -15,7 +15,7 @@ from pathlib import Path
 
 from hil.flight.network_node import SCENARIO
 from hil.icd import lsbus
-from hil.source_fmu import cache_dir, compile_and_pack
+from hil.source_fmu import FmuBuildError, cache_dir, compile_and_pack
 
 MODEL_IDENTIFIER = "SpacecraftFlight"
 GLUE = Path(__file__).with_name("fmu") / "flight.c"
@@ -31,6 +31,10 @@ def build_flight_fmu(scenario: Path, force: bool = False) -> Path:
     target = cache_dir() / f"flight-{key}" / f"{MODEL_IDENTIFIER}.fmu"
     if target.exists() and not force:
         return target
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").exists():
+        raise FmuBuildError(f"building {MODEL_IDENTIFIER}.fmu needs Python's C headers, and {include} has no "
+                            "Python.h: install them (python3-dev, or the interpreter's own build)")
     target.parent.mkdir(parents=True, exist_ok=True)
     token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"spacecraft-hil/flight/{key}")) + "}"
     with tempfile.TemporaryDirectory(dir=target.parent) as work:
@@ -45,7 +49,7 @@ def build_flight_fmu(scenario: Path, force: bool = False) -> Path:
         lsbus.write_terminal(unzipdir)
         # Python's headers; its symbols come from the importing process, as an extension module's do
         compile_and_pack(unzipdir, Path(work), target, f"{MODEL_IDENTIFIER}.fmu",
-                         c_flags=f"-I{sysconfig.get_paths()['include']} -Wno-missing-field-initializers")
+                         c_flags=f"-I{include} -Wno-missing-field-initializers")
     return target
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from hil.icd import lsbus
-from hil.icd.database import RIG_STATUS, message
+from hil.icd.database import RIG_STATUS, message, payload_signals
 from hil.icd.database import signals as signals_of
 from hil.icd.lsbus import TERMINAL
 from hil.plant.build import unpacked
@@ -116,8 +116,9 @@ class BusBridge(Rig):
             raise ValueError("the network FMU's wheel driver has no command delay line")
         super().__init__(bus, plant, settings)
         self._rig_status = message(RIG_STATUS)
-        # the sensor frames the node sends at the limit when a reading is beyond the ICD's range
-        self._limited = {m.frame_id: m for m in map(message, ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2"))}
+        # the sensor frames the node sends at the limit when a reading is beyond the ICD's range: their readings
+        self._limited = {m.frame_id: (m, [s for s in m.signals if s.name in payload_signals(m)])
+                         for m in map(message, ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2"))}
 
     def _transmit(self, frame: can.Message) -> None:
         frame.timestamp = self._stamp()
@@ -138,11 +139,11 @@ class BusBridge(Rig):
     def _at_limit(self, frame: can.Message) -> list[str]:
         """The readings of a sensor frame at the ICD's range limits: what the node clamped (a reading exactly
         at a limit is as good as beyond it)."""
-        definition = self._limited.get(frame.arbitration_id)
-        if definition is None:
+        if frame.arbitration_id not in self._limited:
             return []
+        definition, readings = self._limited[frame.arbitration_id]
         values = signals_of(definition, bytes(frame.data))
-        return [s.name for s in definition.signals if s.minimum is not None and s.maximum is not None
+        return [s.name for s in readings if s.minimum is not None and s.maximum is not None
                 and not s.minimum < values[s.name] < s.maximum]
 
     def _heard(self, message: can.Message) -> None:

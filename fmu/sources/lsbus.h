@@ -35,27 +35,25 @@ typedef struct {
     size_t queued_size;
     uint8_t handed[LSBUS_TX_CAPACITY];
     size_t handed_size;
-    unsigned long dropped;  /* operations that did not fit */
-} LsBusTx;
+} LsBusTx;  /* an operation that would not fit is dropped (LSBUS_TX_CAPACITY holds over 30 cycles' frames) */
 
-/* What the reader found, handed to the receiver as it goes. */
+/* Where the reader hands each frame it finds: a well-formed CAN Transmit, or a CAN FD / XL Transmit (fd
+ * true: the frame is not classic CAN). Confirms, Format Errors heard and a bus simulation's operations are
+ * read past. */
 typedef struct {
     void *receiver;
-    /* a well-formed CAN Transmit, or a CAN FD / XL Transmit (fd true: the frame is not classic CAN) */
     void (*frame)(void *receiver, uint32_t id, bool extended, bool remote, bool fd, const uint8_t *data,
                   size_t length);
-    unsigned long confirms, format_errors_heard, ignored;
 } LsBusReader;
 
 void lsbus_tx_start(LsBusTx *tx);
-bool lsbus_put_transmit(LsBusTx *tx, uint32_t id, const uint8_t *data, uint16_t length);
-bool lsbus_put_format_error(LsBusTx *tx, const uint8_t *operation, size_t length);
+void lsbus_put_transmit(LsBusTx *tx, uint32_t id, const uint8_t *data, uint16_t length);
+void lsbus_put_format_error(LsBusTx *tx, const uint8_t *operation, size_t length);
 /* The queued operations moved to the handed-out binary: what fmi3GetBinary(Tx_Data) returns. */
 void lsbus_hand_out(LsBusTx *tx, const uint8_t **data, size_t *size);
 /* Reads every operation of an Rx_Data binary. A malformed one (length shorter than its header or beyond
  * the binary, a field out of its range, an unknown op code) is answered with a Format Error in `tx`;
- * a length that cannot be trusted ends the reading there (nothing past the binary is ever read). Returns
- * the number of Format Errors sent. */
-unsigned lsbus_read(LsBusReader *reader, LsBusTx *tx, const uint8_t *data, size_t size);
+ * a length that cannot be trusted ends the reading there (nothing past the binary is ever read). */
+void lsbus_read(const LsBusReader *reader, LsBusTx *tx, const uint8_t *data, size_t size);
 
 #endif

@@ -11,10 +11,9 @@ from pathlib import Path
 
 import can
 
-FORMAT_ERROR, CAN_TRANSMIT, CONFIRM = 0x01, 0x10, 0x20
+FORMAT_ERROR, CAN_TRANSMIT = 0x01, 0x10
 HEADER = struct.Struct("<II")  # op code, total length
 TRANSMIT = struct.Struct("<IIIBBH")  # + id, ide, rtr, data length, then the data
-FORMAT_ERROR_HEADER = struct.Struct("<IIH")  # + data length, then the refused operation's bytes
 
 TERMINAL = "ACS"  # the attitude control system's CAN network: the bus terminal of every network FMU here
 MIME_TYPE = 'application/org.fmi-standard.fmi-ls-bus.can; version="1.0.0"'
@@ -42,11 +41,6 @@ def transmit(message: can.Message) -> bytes:
     data = bytes(message.data)
     return TRANSMIT.pack(CAN_TRANSMIT, TRANSMIT.size + len(data), message.arbitration_id, message.is_extended_id,
                          message.is_remote_frame, len(data)) + data
-
-
-def confirm(frame_id: int) -> bytes:
-    """A Confirm operation: the frame with this id went out on the bus."""
-    return struct.pack("<III", CONFIRM, 12, frame_id)
 
 
 def operations(data: bytes) -> list[Operation]:

@@ -15,21 +15,20 @@ from pathlib import Path
 
 import can
 import numpy as np
-from fmpy import read_model_description
 
 from hil.icd import lsbus
 from hil.icd.database import RIG_STATUS, message, payload_signals
 from hil.icd.database import signals as signals_of
 from hil.icd.lsbus import TERMINAL
 from hil.plant.build import unpacked
-from hil.plant.plant import Plant, PlantError, PlantSample, vector
+from hil.plant.plant import Plant, PlantError, PlantSample, _model_description, vector
 from hil.plant.rig import Rig, RigSettings
 from hil.scenario import Scenario, ScenarioError
 
 
 def is_network_fmu(fmu: Path | bytes) -> bool:
     """Does the FMU have event mode (SpacecraftCAN.fmu), so that it takes the bridge, not the plain rig?"""
-    description = read_model_description(str(unpacked(fmu)))
+    description = _model_description(unpacked(fmu))  # the plant's own cached read
     return description.coSimulation is not None and description.coSimulation.hasEventMode
 
 
@@ -96,9 +95,7 @@ class NetworkPlant(Plant):
     def cycle(self, external_torque: np.ndarray) -> PlantSample:
         """One step on the voltages latched, then the next event mode, its frames collected."""
         self._call(self._fmu.set_real, self._torque_vr, [float(x) for x in external_torque])
-        self._call(self._fmu.fmu.doStep, currentCommunicationPoint=self.time, communicationStepSize=self.step_size)
-        self._steps += 1
-        self.time = self._start + self._steps * self.step_size
+        self._do_step()
         self._call(self._fmu.fmu.enterEventMode)
         self._collect()
         return self.sample()

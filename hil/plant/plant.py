@@ -134,10 +134,14 @@ class Plant:
         self._inputs[:3] = voltages
         self._inputs[3:] = 0.0 if external_torque is None else external_torque
         self._call(self._fmu.set_real, self._in_vr, list(self._inputs))
+        self._do_step()
+        return self.sample()
+
+    def _do_step(self) -> None:
+        """One communication step of the FMU from where the last one ended."""
         self._call(self._fmu.fmu.doStep, currentCommunicationPoint=self.time, communicationStepSize=self.step_size)
         self._steps += 1
         self.time = self._start + self._steps * self.step_size
-        return self.sample()
 
     def sample(self) -> PlantSample:
         r = np.asarray(self._fmu.get_real(self._real_vr))

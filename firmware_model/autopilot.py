@@ -108,6 +108,7 @@ class Autopilot:
         self.planning: Planning | None = None
         self.planning_units = 0  # units of planning work done in the last step (at most config.planning_slice)
         self.late_plans = 0
+        self._brake_at = -np.inf  # a detumble coasts until then
 
     @property
     def _momentum(self) -> np.ndarray:
@@ -178,13 +179,18 @@ class Autopilot:
         def acquired(e: Estimate, flight: Flight) -> None:
             h = np.round(self._momentum, 5)
             first = "braking the tumble, then " if flight.detumble else ""
+            if flight.brake_at is not None:
+                self._brake_at = flight.brake_at
+                first = f"coasting until t = {flight.brake_at:.2f} s, braking the tumble, then "
             self._transition(Mode.DETUMBLE if flight.detumble else Mode.SLEW, e.time,
                              f"h^I = {h.tolist()} N m s measured; {first}slewing to arrive at {self.t_final:.2f} s"
                              + extended)
 
         tumbling = bool(np.linalg.norm(e.omega) > cfg.detumbled_rate)  # braking is what a plan for it starts with
-        self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self._margin), requested,
-                   "the manoeuvre", acquired, BRAKE if tumbling else COAST)
+        # a retry brakes from further along the tumble, the stop a detumble from here led to having been refused
+        brake_at = e.time + cfg.coast_lead if tumbling and self.mode == Mode.SAFE else None
+        self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self._margin, brake_at=brake_at),
+                   requested, "the manoeuvre", acquired, BRAKE if tumbling and brake_at is None else COAST)
         return self.planning is None and self.mode in (Mode.SLEW, Mode.DETUMBLE)
 
     def _plan(self, e: Estimate, work: Work[Flight], requested: float, why: str,
@@ -224,6 +230,11 @@ class Autopilot:
             raise task.error
         flight = task.result
         assert flight is not None
+        if flight.brake_at is not None and flight.brake_at < e.time - 1e-9:  # the stop it predicts is gone
+            self._enter_safe(e.time, f"guidance refused: the plan was made {e.time - flight.brake_at:.2f} s after "
+                                     "its detumble was to start braking")
+            self._next_attempt = e.time
+            return
         self._unstorable = None
         self.legs = flight.legs
         if flight.arrival > planning.requested + 1e-6:
@@ -254,6 +265,8 @@ class Autopilot:
 
     def _detumble(self, e: Estimate) -> Command:
         cfg = self.config
+        if e.time < self._brake_at - 1e-9:
+            return self._body_axes(e, ZERO)
         if np.linalg.norm(e.omega) <= cfg.detumbled_rate:
             def detumbled(e: Estimate, flight: Flight) -> None:
                 self._transition(Mode.SLEW, e.time, f"detumbled (|omega| = {np.linalg.norm(e.omega):.3g} rad/s); "

@@ -59,6 +59,9 @@ class AutopilotConfig:
     zoh_midpoint: bool = True  # evaluate Eq. 24 half-way through the sample it is held for
     sensor_timeout: int = 3  # cycles without gyro or tachometers before SAFE
     retry_period: float = 1.0  # s between planning attempts after guidance refused
+    # s: a retry from SAFE of a tumbling start coasts (zero wheel torque) this long, planning meanwhile, before its
+    # detumble brakes: each retry then brakes from another place along the tumble's precession
+    coast_lead: float = 10.0
     step_budget_share: float = 0.2  # of the period a control step may take (the execution-time monitor's budget)
     planning_unit_cost: float = 0.6e-3  # s a unit of background planning is taken to cost (measured: 0.1-1.0 ms)
     planning_time: float = 4e-3  # s of a step planning may take, and at most half the step's budget

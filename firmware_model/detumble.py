@@ -28,7 +28,8 @@ def braking_torque(omega: np.ndarray, Omega: np.ndarray, J: np.ndarray, wheels: 
 
 @dataclass(frozen=True)
 class Stop:
-    """Where a detumble predicts the body comes to rest."""
+    """A state of the body and its wheels in the firmware's model: where a detumble predicts the body
+    comes to rest, or where a prediction starts."""
 
     time: float
     attitude: np.ndarray
@@ -59,15 +60,54 @@ STEPS_PER_UNIT = 4  # RK4 steps of a predicted detumble per unit of background w
 PREDICTION_STEP = 0.1  # s: the prediction's step at least, whatever the control period (at 100 Hz, a tenth the work)
 
 
-def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np.ndarray, I0: np.ndarray,
-                 J: np.ndarray, wheels: WheelModel, period: float, margin: float, done_rate: float,
-                 limit: float) -> Work[Stop | None]:
-    """The detumble flown in the firmware's model, a step of the control period (at least PREDICTION_STEP)
-    at a time, the torque held over it, one RK4 step, until |omega| <= done_rate; None if it would not be
-    done by `limit`. Background work: a unit every STEPS_PER_UNIT steps."""
-    J_inv, inertia, IA, h = np.linalg.inv(J).tolist(), np.asarray(I0).tolist(), wheels.IA, max(period, PREDICTION_STEP)
-    y = [float(v) for v in (*attitude, *omega, *Omega)]
-    steps = 0
+class _Model:
+    """The firmware's model of the body and its wheels, stepped in plain floats (see _rates)."""
+
+    def __init__(self, I0: np.ndarray, J: np.ndarray, wheels: WheelModel) -> None:
+        self.J_inv, self.inertia, self.IA = np.linalg.inv(J).tolist(), np.asarray(I0).tolist(), wheels.IA
+
+    def step(self, y: list[float], tau: list[float], h: float) -> list[float]:
+        """One RK4 step of h seconds with the wheel torques held, the quaternion renormalised."""
+        args = (tau, self.inertia, self.J_inv, self.IA)
+        k1 = _rates(y, *args)
+        k2 = _rates([a + h / 2 * b for a, b in zip(y, k1)], *args)
+        k3 = _rates([a + h / 2 * b for a, b in zip(y, k2)], *args)
+        k4 = _rates([a + h * b for a, b in zip(y, k3)], *args)
+        y = [a + h / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
+        norm = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
+        y[:4] = [q / norm for q in y[:4]]
+        return y
+
+
+def _state(stop: Stop) -> list[float]:
+    return [float(v) for v in (*stop.attitude, *stop.omega, *stop.Omega)]
+
+
+def _stop(time: float, y: list[float]) -> Stop:
+    return Stop(time, np.array(y[:4]), np.array(y[4:7]), np.array(y[7:10]))
+
+
+def predict_coast(start: Stop, until: float, I0: np.ndarray, J: np.ndarray, wheels: WheelModel,
+                  period: float) -> Work[Stop]:
+    """The body and wheels at `until` with zero wheel torque from `start` (the torque-free motion, Eq. 4:
+    the momentum precesses through the body), in steps of the control period (at least PREDICTION_STEP)
+    and a last shorter one. Background work, as predict_stop's."""
+    model, y, time, h, steps = _Model(I0, J, wheels), _state(start), start.time, max(period, PREDICTION_STEP), 0
+    while time < until - 1e-9:
+        steps += 1
+        if steps % STEPS_PER_UNIT == 0:
+            yield
+        dt = min(h, until - time)
+        y, time = model.step(y, [0.0, 0.0, 0.0], dt), time + dt
+    return _stop(until, y)
+
+
+def predict_stop(start: Stop, I0: np.ndarray, J: np.ndarray, wheels: WheelModel, period: float, margin: float,
+                 done_rate: float, limit: float) -> Work[Stop | None]:
+    """The detumble flown in the firmware's model from `start`, a step of the control period (at least
+    PREDICTION_STEP) at a time, the torque held over it, one RK4 step, until |omega| <= done_rate; None if
+    it would not be done by `limit`. Background work: a unit every STEPS_PER_UNIT steps."""
+    model, y, time, h, steps = _Model(I0, J, wheels), _state(start), start.time, max(period, PREDICTION_STEP), 0
     while math.sqrt(y[4] * y[4] + y[5] * y[5] + y[6] * y[6]) > done_rate:
         if time > limit:
             return None
@@ -75,12 +115,5 @@ def predict_stop(time: float, attitude: np.ndarray, omega: np.ndarray, Omega: np
         if steps % STEPS_PER_UNIT == 0:
             yield
         tau = braking_torque(np.array(y[4:7]), np.array(y[7:10]), J, wheels, h, margin).tolist()
-        k1 = _rates(y, tau, inertia, J_inv, IA)
-        k2 = _rates([a + h / 2 * b for a, b in zip(y, k1)], tau, inertia, J_inv, IA)
-        k3 = _rates([a + h / 2 * b for a, b in zip(y, k2)], tau, inertia, J_inv, IA)
-        k4 = _rates([a + h * b for a, b in zip(y, k3)], tau, inertia, J_inv, IA)
-        y = [a + h / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
-        norm = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3])
-        y[:4] = [q / norm for q in y[:4]]
-        time += h
-    return Stop(time, np.array(y[:4]), np.array(y[4:7]), np.array(y[7:10]))
+        y, time = model.step(y, tau, h), time + h
+    return _stop(time, y)

@@ -22,7 +22,7 @@ from firmware_model.attitude import (
     rotation_angle,
 )
 from firmware_model.config import AutopilotConfig
-from firmware_model.detumble import Stop, predict_stop
+from firmware_model.detumble import Stop, predict_coast, predict_stop
 from firmware_model.estimator import Estimate
 from firmware_model.linearization import to_transformed, torque_to_u
 from firmware_model.path import path_trajectory
@@ -59,11 +59,13 @@ class Leg:
 
 @dataclass(frozen=True)
 class Flight:
-    """A planned manoeuvre: its legs and arrival; with `detumble` the tumble is braked first and the legs,
-    planned from the predicted stop, are planned again from the measured one."""
+    """A planned manoeuvre: its legs and arrival; with `detumble` the tumble is braked first (at once, or
+    from `brake_at`, the body coasting until then) and the legs, planned from the predicted stop, are
+    planned again from the measured one."""
 
     legs: tuple[Leg, ...]
     detumble: bool = False
+    brake_at: float | None = None
     why: str = ""  # what moved the arrival, when it moved
 
     @property
@@ -170,15 +172,17 @@ class Planner:
             return None
 
     def plan(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
-             margin: float = TORQUE_MARGIN, detumble: bool = True) -> Flight:
+             margin: float = TORQUE_MARGIN, detumble: bool = True, brake_at: float | None = None) -> Flight:
         """`planning`, done at once."""
         return finished(self.planning(estimate, h_target, requested, smooth=smooth, margin=margin,
-                                      detumble=detumble))
+                                      detumble=detumble, brake_at=brake_at))
 
     def planning(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
-                 margin: float = TORQUE_MARGIN, detumble: bool = True) -> Work[Flight]:
+                 margin: float = TORQUE_MARGIN, detumble: bool = True,
+                 brake_at: float | None = None) -> Work[Flight]:
         """The manoeuvre from the estimated state to rest at the target, arriving at `requested` or at
-        the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation).
+        the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation);
+        `brake_at`: a tumble's detumble starts then, the body coasting until then (default: at once).
         Background work (firmware_model.work): raises GuidanceRefusedError when no manoeuvre fits."""
         cfg = self.config
         self.check_storage(h_target)
@@ -194,7 +198,7 @@ class Planner:
             if not tumbling:
                 stop: Stop | None = Stop(estimate.time, estimate.attitude, estimate.omega, estimate.Omega)
             else:
-                stop = (yield from self._stop(estimate, margin)) if detumble else None
+                stop = (yield from self._stop(estimate, margin, brake_at)) if detumble else None
             reserve = DETUMBLE_RESERVE if tumbling else 1.0
             legs = (yield from self._from_rest(stop, h_target, requested, margin * reserve)) if stop is not None \
                 else ()
@@ -203,17 +207,22 @@ class Planner:
                     "arrival asks"
                 if len(legs) == 2:
                     why += "; through the attitude half-way to the target"
-                flights.append(Flight(legs, detumble=tumbling, why=why))
+                flights.append(Flight(legs, detumble=tumbling, why=why,
+                                      brake_at=brake_at if tumbling else None))
         if not flights:
             raise GuidanceRefusedError(f"no manoeuvre within the wheels' torque and speed limits reaches the target "
                                        f"by {cfg.latest_arrival:.0f} s" + ("" if cfg.fallback else
                                                                           " (the direct slew alone: no fallback)"))
         return min(flights, key=lambda f: f.arrival)
 
-    def _stop(self, e: Estimate, margin: float) -> Work[Stop | None]:
+    def _stop(self, e: Estimate, margin: float, brake_at: float | None) -> Work[Stop | None]:
+        """Where the detumble, started at once or after a coast to `brake_at`, brings the body to rest."""
         cfg = self.config
-        return predict_stop(e.time, e.attitude, e.omega, e.Omega, cfg.I0, cfg.J, cfg.wheels, cfg.period, margin,
-                            cfg.detumbled_rate, cfg.latest_arrival)
+        start = Stop(e.time, e.attitude, e.omega, e.Omega)
+        if brake_at is not None and brake_at > e.time:
+            start = yield from predict_coast(start, brake_at, cfg.I0, cfg.J, cfg.wheels, cfg.period)
+        return (yield from predict_stop(start, cfg.I0, cfg.J, cfg.wheels, cfg.period, margin, cfg.detumbled_rate,
+                                        cfg.latest_arrival))
 
     def _direct(self, e: Estimate, h: np.ndarray, requested: float, smooth: bool, margin: float) -> Work[Leg | None]:
         """Eq. 27 from the estimated state (Appendix C holds where every sample keeps gamma0 above its

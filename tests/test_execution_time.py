@@ -109,9 +109,10 @@ def test_safe_tries_again_in_silence_until_a_plan_fits():
     from hil.campaign.spec import load_campaign
 
     campaign, base, _ = load_campaign("envelope")
-    scenario = case(campaign, base, 9)[0]  # no manoeuvre within the wheels' limits reaches the target in time; a spin,
-    # its attitude fixed: a stream to drive the mode machine
-    autopilot = Autopilot(dataclasses.replace(autopilot_config(scenario), belief=FIX_TAKEN_AS_TRUE))
+    scenario = case(campaign, base, 9)[0]  # a spin, its attitude fixed: a stream to drive the mode machine; no
+    # manoeuvre within the wheels' limits reaches the target by 150 s, braking at once or after a coast
+    autopilot = Autopilot(dataclasses.replace(autopilot_config(scenario), belief=FIX_TAKEN_AS_TRUE,
+                                              latest_arrival=150.0))
     m = Measurement(0.0, np.asarray(scenario.initial.omega), np.asarray(scenario.initial.Omega),
                     scenario.initial.attitude)
     events = []

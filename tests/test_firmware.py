@@ -374,6 +374,44 @@ def test_braking_torque_is_bang_bang_within_the_envelope_and_takes_energy_out():
     assert np.allclose(braking_torque(slow, Omega, J, WHEELS, 0.1, TORQUE_MARGIN), np.diag(J) / 0.2 * slow)
 
 
+def test_a_predicted_coast_is_the_torque_free_motion_integrated_here():
+    """predict_coast against DOP853 on Eqs. 1-4 and 9 with no wheel torque: 30 s of a 0.35 rad/s tumble with
+    the wheels spinning, to the model's RK4 accuracy, and the inertial momentum kept (Eq. 13)."""
+    from firmware_model.detumble import Stop, predict_coast
+    from firmware_model.work import finished
+
+    start = Stop(2.0, PAPER_BETA, np.array([-0.14, -0.31, 0.06]), np.array([40.0, -120.0, 250.0]))
+    end = finished(predict_coast(start, 32.05, PAPER_I0, J, WHEELS, 0.1))
+    y = hold_step(np.concatenate([start.attitude, start.omega, start.Omega]), 2.0, 30.05, lambda W: np.zeros(3))
+    assert end.time == 32.05
+    assert np.allclose(end.omega, y[4:7], atol=1e-8) and np.allclose(end.Omega, y[7:10], atol=1e-6)
+    assert rotation_angle(compose(end.attitude, conjugate(y[:4]))) < 1e-7
+
+    def h_inertial(s: Stop) -> np.ndarray:
+        gamma = reduced_attitude(s.attitude)
+        return inertial_momentum(gamma, s.omega, s.Omega, PAPER_I0, IA * np.ones(3))
+    assert np.allclose(h_inertial(end), h_inertial(start), atol=1e-8)
+
+
+def test_a_planned_detumble_after_a_coast_is_the_detumble_from_the_coasted_state():
+    """A plan asked to brake later: the body coasts until then (predict_coast) and the detumble and slew
+    are what a plan asked at that state would be; the flight carries when its braking starts."""
+    from firmware_model.detumble import Stop, predict_coast
+    from firmware_model.work import finished
+
+    omega = PAPER_OMEGA / np.linalg.norm(PAPER_OMEGA) * 0.12
+    e = Estimate(0.0, PAPER_BETA, omega, np.zeros(3))
+    cfg = config(guidance=Guidance.DISCRETE)
+    planner = Planner(cfg)
+    later = planner.plan(e, h_target(e), 100.0, brake_at=10.0)
+    coasted = finished(predict_coast(Stop(0.0, PAPER_BETA, omega, np.zeros(3)), 10.0, cfg.I0, cfg.J, cfg.wheels,
+                                     cfg.period))
+    there = planner.plan(Estimate(10.0, coasted.attitude, coasted.omega, coasted.Omega), h_target(e), 100.0)
+    assert later.detumble and later.brake_at == 10.0 and there.brake_at is None
+    assert later.arrival == there.arrival and later.legs[0].plan.start == there.legs[0].plan.start
+    assert planner.plan(e, h_target(e), 100.0).brake_at is None
+
+
 @pytest.mark.slow
 def test_a_tumble_ten_times_the_papers_is_braked_then_slewed_to_the_target():
     """The user's case: |omega(0)| = 0.12 rad/s, a third of a wheel's storage: braked at once (not SAFE),

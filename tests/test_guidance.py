@@ -110,6 +110,26 @@ def test_the_hardest_envelope_cases_end_at_the_target_within_the_wheels(k):
 
 
 @pytest.mark.slow
+def test_a_tumble_whose_stop_cannot_be_slewed_from_is_braked_from_further_along_its_precession():
+    """The envelope's case 274 (0.35 rad/s, 69 % of the wheels' storage): braked at once, the body would
+    stop with its momentum nearly opposite where the target has it, and no slew from there fits (SAFE on
+    the release before). SAFE's retries coast, the momentum precessing through the body, and plan to brake
+    later; one fits, and the body is at the target at rest at the arrival that retry announced."""
+    campaign, base, _ = load_campaign(ENVELOPE)
+    result = run_scenario(case(campaign, base, 274)[0], None, log="none")
+    summary = result.summary
+    assert summary["passed"], summary["failures"]
+    assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
+    assert summary["final_mode"] == "HOLD" and summary["max_wheel_speed_rad_s"] <= 628.3
+    texts = [text for _, _, text in result.events]
+    refused = next(k for k, text in enumerate(texts) if "ACQUIRE -> SAFE: guidance refused" in text)
+    coasting = next(k for k, text in enumerate(texts) if "SAFE -> DETUMBLE" in text and "coasting until" in text)
+    assert refused < coasting
+    assert summary["arrival_time_s"] == pytest.approx(summary["planned_arrival_s"], abs=0.5)  # AP_STATUS's, from SAFE
+    assert summary["arrival_time_s"] < 1048.0
+
+
+@pytest.mark.slow
 def test_the_library_guidance_scenarios_keep_their_documented_figures():
     """docs/results.md: the saturation reset and the detumble scenarios, through the bench."""
     from hil.scenario import load_scenario

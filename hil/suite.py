@@ -50,9 +50,11 @@ def scenario_files(paths: list[Path]) -> list[Path]:
 
 def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
               started: Callable[[int, str, int], None] | None = None,
-              progress: Callable[[int, int], None] | None = None, pacing: str | None = None) -> list[Verdict]:
+              progress: Callable[[int, int], None] | None = None, pacing: str | None = None,
+              fmu: Path | None = None) -> list[Verdict]:
     """Run each file into out_dir/<scenario name>/; `started(index, name, cycles)` announces each run;
-    `pacing` (lockstep or realtime) overrides every scenario's bus.pacing."""
+    `pacing` (lockstep or realtime) overrides every scenario's bus.pacing; `fmu`: the plant (default:
+    built from the sources)."""
     verdicts = []
     for index, path in enumerate(files):
         begin = time.perf_counter()
@@ -66,7 +68,7 @@ def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
                 started(index, name, scenario.cycles)
             with claimed(out_dir / name) as run_dir:
                 result = run_scenario(scenario, run_dir.staging, bus=bus, progress=progress, source=path,
-                                      log_path=run_dir.partial_log)
+                                      log_path=run_dir.partial_log, fmu=fmu)
                 write_report(result, scenario, run_dir.staging)
                 run_dir.commit()
         except (BadInputError, BenchError) as error:

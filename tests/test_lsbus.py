@@ -30,7 +30,7 @@ from hil.log.reader import read_run
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
 from hil.runner import run_scenario
-from tests.conftest import hil, short
+from tests.conftest import LIBRARY, hil, short
 
 VOLTS = (1.0, -0.5, 0.25)
 
@@ -260,6 +260,24 @@ def test_hil_run_flies_the_network_fmu_and_refuses_what_it_cannot(tmp_path):
     assert not (tmp_path / "f").exists()
     wrong = hil("run", "rest_to_rest", "--plant", "lsbus", "--fmi", "2", "--out", str(tmp_path / "w"))
     assert wrong.returncode == 2 and "FMI 3.0" in wrong.stderr, wrong.stderr
+
+
+def test_a_suite_on_the_network_fmu_flies_what_it_can_and_gives_the_rest_their_reason(tmp_path):
+    """`hil suite --plant lsbus`: a scenario the bridge can fly flies; one with rig-side faults is that
+    scenario's error verdict, naming --plant fmu; the suite goes on and exits 1 (README's table)."""
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    slew = LIBRARY["rest_to_rest"].read_text()
+    (folder / "a_slew.toml").write_text(slew.replace("duration = 80.0", "duration = 2.0"))
+    (folder / "b_faults.toml").write_text(LIBRARY["faults"].read_text())
+    junit = tmp_path / "suite.xml"
+    run = hil("suite", folder, "--plant", "lsbus", "--out", tmp_path / "runs", "--junit", junit)
+    assert run.returncode == 1, run.stderr
+    cases = {c.get("name"): c for c in ET.parse(junit).getroot().iter("testcase")}
+    assert cases["a_slew"].find("error") is None and (tmp_path / "runs" / "a_slew" / "run.mcap").exists()
+    assert "--plant fmu" in cases["b_faults"].find("error").get("message")
+    summary = json.loads((tmp_path / "runs" / "a_slew" / "summary.json").read_text())
+    assert summary["frames_sent"] > 0 and summary["cycles"] == 20
 
 
 def test_the_watchdog_of_a_bridged_run_is_reported_as_the_rigs(paper, tmp_path, network_fmu):

@@ -87,6 +87,15 @@ def _shown(value: object, digits: int = 6) -> str:
     return str(value)
 
 
+def _plant_options(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--fmi", type=int, choices=[2, 3],
+                         help="the plant FMU's FMI version, flown through fmpy's FMU2Slave or FMU3Slave "
+                              "(default 2; 3 for --plant lsbus)")
+    command.add_argument("--plant", choices=["fmu", "lsbus"], default="fmu",
+                         help="fmu: the plain FMU and the Python rig (default); lsbus: the network FMU "
+                              "SpacecraftCAN.fmu, which packs, checks and drives itself, bridged to the bus")
+
+
 def _plant_fmu(args: argparse.Namespace) -> tuple[int, bool]:
     """--fmi and --plant as the FMI version and whether the plant is the network FMU (FMI 3.0 only)."""
     network = args.plant == "lsbus"
@@ -244,10 +253,12 @@ def _suite(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from hil.plant.build import build_fmu
     from hil.report import write_atomically
     from hil.suite import PASS, exit_code, junit_xml, run_suite, scenario_files
 
     files = scenario_files([Path(p) for p in args.paths])
+    fmi, network = _plant_fmu(args)
     out = Path(args.out)
     args.error_dir = out
     with progress_display() as bar:
@@ -259,7 +270,8 @@ def _suite(args: argparse.Namespace) -> int:
             bar.reset(run, total=cycles, description=name)
 
         verdicts = run_suite(files, out, bus=_bus(args, fallback=False), started=started,
-                             progress=lambda k, n: bar.update(run, completed=k), pacing=args.pacing)
+                             progress=lambda k, n: bar.update(run, completed=k), pacing=args.pacing,
+                             fmu=build_fmu(fmi=fmi, network=network))
     table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == PASS for v in verdicts)} passed")
     table.add_column("scenario", no_wrap=True)
     table.add_column("verdict")
@@ -618,12 +630,7 @@ def parser() -> argparse.ArgumentParser:
                               "configuration)")
         command.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides the scenario's bus.pacing")
         command.add_argument("--duration", type=_number(1e-6, 1e7), help="seconds to run (overrides the scenario)")
-        command.add_argument("--fmi", type=int, choices=[2, 3],
-                             help="the plant FMU's FMI version, flown through fmpy's FMU2Slave or FMU3Slave "
-                                  "(default 2; 3 for --plant lsbus)")
-        command.add_argument("--plant", choices=["fmu", "lsbus"], default="fmu",
-                             help="fmu: the plain FMU and the Python rig (default); lsbus: the network FMU "
-                                  "SpacecraftCAN.fmu, which packs, checks and drives itself, bridged to the bus")
+        _plant_options(command)
         command.add_argument("--live", nargs="?", const=LIVE_DEFAULT, metavar="HOST:PORT",
                              help=f"serve the run's log as it is written to Foxglove (default {LIVE_DEFAULT})")
         command.add_argument("--speed", type=_number(1e-3, 1e3), help="with --live, a lock-step run paced to this "
@@ -635,6 +642,7 @@ def parser() -> argparse.ArgumentParser:
     suite.add_argument("--out", default="runs", help="each run goes to OUT/NAME (default runs)")
     suite.add_argument("--junit", help="write a JUnit XML report here")
     suite.add_argument("--pacing", choices=["lockstep", "realtime"], help="overrides every scenario's bus.pacing")
+    _plant_options(suite)
     _bus_options(suite, "where the frames go (default: each scenario's bus.mode)")
     suite.set_defaults(run=_suite)
     campaign = commands.add_parser(

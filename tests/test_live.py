@@ -15,6 +15,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -36,11 +37,12 @@ def free_port() -> int:
 
 
 class Listener(threading.Thread):
-    """Subscribes to each channel as it is advertised and keeps every message, until the server closes."""
+    """Subscribes to each channel as it is advertised and keeps every message, until the server closes;
+    with `lag`, it stops reading that long after the first message (a viewer on a loaded machine)."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, lag: float = 0.0) -> None:
         super().__init__(daemon=True)
-        self.port = port
+        self.port, self.lag = port, lag
         self.channels: dict[int, dict] = {}
         self.messages: list[tuple[str, int, bytes]] = []
         self.subprotocol: str | None = None
@@ -64,6 +66,8 @@ class Listener(threading.Thread):
                     elif message[0] == MESSAGE_DATA:
                         subscription, log_time = struct.unpack_from("<IQ", message, 1)
                         self.messages.append((self.channels[subscription]["topic"], log_time, bytes(message[13:])))
+                        if len(self.messages) == 1:
+                            time.sleep(self.lag)
             except ConnectionClosed:
                 pass
 
@@ -115,6 +119,29 @@ def assert_heard_what_was_logged(heard: Listener, log: Path, whole: bool = False
                                         for _, d in received["/events"])
     command = decoded(by_topic["/can/WHEEL_CMD"], received["/can/WHEEL_CMD"][-1][1])
     assert isinstance(command, dict) and "voltage_1" in command
+
+
+def test_a_viewer_that_falls_behind_loses_nothing_the_server_still_holds():
+    """A viewer that stops reading for 2 s while a run at 50 x real time goes on (the paper's whole run is
+    48 003 messages): the server keeps what it has not sent (hil.log.live.BACKLOG messages, beyond what
+    the sockets hold), and the viewer, reading again, gets every message in order. With the server's
+    default backlog of 1024 it lost all but about the last thousand and the first."""
+    from hil.log.live import BACKLOG, LiveServer
+
+    count = 20_000
+    assert count < BACKLOG
+    port = free_port()
+    server = LiveServer("127.0.0.1", port)
+    heard = Listener(port, lag=2.0)
+    try:
+        server.advertise("/probe", "Probe", "json", b"{}")
+        server.wait_for_viewer()
+        for k in range(count):  # 1 KiB each: 20 MB, beyond what the sockets' buffers hold
+            server.publish("/probe", "Probe", "json", b"{}", 1 + k, json.dumps({"k": k, "pad": "x" * 1024}).encode())
+        assert wait_until(lambda: len(heard.messages) >= count, timeout=60), len(heard.messages)
+    finally:
+        server.stop()
+    assert [json.loads(m[2])["k"] for m in heard.messages] == list(range(count))
 
 
 def test_a_live_run_serves_what_its_log_holds_and_frees_its_port(tmp_path):

@@ -21,6 +21,7 @@ from hil.errors import BadInputError
 DEFAULT = "127.0.0.1:8765"
 SUBSCRIBE_SETTLE_S = 0.5  # a replay starts once a client's subscriptions have paused this long...
 SUBSCRIBE_WAIT_S = 5.0  # ...or this long after its first one, whichever comes first
+BACKLOG = 1 << 16  # messages the server holds for a viewer behind (its default, 1024, is 40 ms of a 50 x run)
 SCHEMA_ENCODINGS = {"json": "jsonschema", "protobuf": "protobuf"}  # a message encoding's schema encoding
 
 
@@ -71,7 +72,8 @@ class LiveServer:
         self._foxglove = foxglove
         self._context = foxglove.Context()
         self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
-                                             capabilities=[foxglove.Capability.Time], server_listener=Subscriptions())
+                                             capabilities=[foxglove.Capability.Time], server_listener=Subscriptions(),
+                                             message_backlog_size=BACKLOG)
         self._channels: dict[str, object] = {}
         self._latest = 0
 

@@ -10,6 +10,7 @@ import json
 import math
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -133,6 +134,30 @@ def test_rerun_reproduces_a_cases_row_exactly(local, tmp_path):
         assert summary[key] == rows[k][key]
     assert (tmp_path / "again" / "run.mcap").is_file() and (tmp_path / "again" / "fig_d1_gamma.png").is_file()
     assert differences(rows[k], {**rows[k], "terminal_attitude_error_rad": 1.0}) == ["terminal_attitude_error_rad"]
+
+
+def test_a_case_the_campaign_failed_on_the_machines_timing_reproduces_and_the_rerun_says_so(local, tmp_path):
+    """A loaded machine stalled one control step of a case past its budget (the envelope's cases 497 and
+    866 once, 87 and 79 ms of thread CPU time): the campaign's verdict failed it on timing alone. Its rerun
+    reproduces the flight, and says the campaign's failure was the machine's, not a difference."""
+    out, _ = local
+    copy = tmp_path / "stalled"
+    shutil.copytree(out, copy)
+    rows = [json.loads(line) for line in (copy / JOURNAL).read_text().splitlines()]
+    k = next(row["case"] for row in rows if row["status"] == "pass")
+    stall = "firmware_step_ms max = 86.87 (thread CPU time), wanted <= 20"
+    for row in rows:
+        if row["case"] == k:
+            row.update({"passed": False, "status": "fail", "failures": [stall], "reason": stall,
+                        "firmware_step_ms[3]": 86.866})
+    (copy / JOURNAL).write_text("".join(json.dumps(row) + "\n" for row in rows))
+    run = hil("campaign", "rerun", copy, k, "--out", tmp_path / "again")
+    assert run.returncode == 0, run.stderr
+    assert f"case {k} reproduces the campaign's row" in run.stdout
+    assert f"the campaign failed case {k} on the machine's timing, which this run did not: {stall}" in run.stdout
+    flown = next(row for row in rows if row["case"] == k)
+    assert differences(flown, {**flown, "failures": [], "passed": True, "status": "pass", "reason": ""}) == []
+    assert differences(flown, {**flown, "failures": [stall, "replans = 1, wanted <= 0"]}) == ["failures"]
 
 
 def test_a_worker_killed_mid_campaign_has_its_case_run_again_elsewhere(tmp_path):

@@ -148,9 +148,10 @@ def read_plan(out_dir: Path) -> Plan:
 
 
 def rerun_case(campaign_dir: str | Path, k: int, out: str | Path,
-               progress: Callable[[int, int], None] | None = None) -> tuple[RunResult, list[str]]:
-    """Case k of the campaign in `campaign_dir`, flown alone into `out` with its full log and plots, and
-    the columns where its row differs from the campaign's (timing left out; none, for a lock-step run)."""
+               progress: Callable[[int, int], None] | None = None) -> tuple[RunResult, list[str], list[str]]:
+    """Case k of the campaign in `campaign_dir`, flown alone into `out` with its full log and plots; the
+    columns where its row differs from the campaign's (timing left out; none, for a lock-step run), and
+    the campaign's failed criteria on timing that this run did not fail (the machine's, not the flight's)."""
     campaign_dir = Path(campaign_dir)
     plan = read_plan(campaign_dir)
     rows = dict(read_journal(campaign_dir / JOURNAL))
@@ -158,16 +159,35 @@ def rerun_case(campaign_dir: str | Path, k: int, out: str | Path,
         raise BadInputError(f"{campaign_dir}: no case {k} among its {len(rows)} finished cases")
     scenario, values = case(plan.campaign, plan.base, k)
     result = run(scenario, out, bus=plan.bus, progress=progress)
-    return result, differences(rows[k], flown_row(k, scenario, values, result.summary))
+    again = flown_row(k, scenario, values, result.summary)
+    return result, differences(rows[k], again), [f for f in _failures(rows[k]) if _timing(f)
+                                                  and f not in _failures(again)]
+
+
+VERDICT = ("passed", "status", "failures", "reason")  # what follows from the criteria, timing's among them
 
 
 def differences(row: dict[str, Any], again: dict[str, Any]) -> list[str]:
-    """The columns two rows of one case disagree in, leaving out timing and where the log went."""
+    """The columns two rows of one case disagree in, leaving out timing and where the log went; the
+    verdict compared on the criteria that judge the flight (a criterion on timing judges the machine)."""
     def compared(name: str) -> bool:
-        return name not in ("log", "traceback") and not any(name == t or name.startswith(t + "[") for t in TIMING)
+        return name not in ("log", "traceback", *VERDICT) and not _timing(name)
 
-    return [name for name in dict.fromkeys([*row, *again])
-            if compared(name) and not _same(row.get(name), again.get(name))]
+    found = [name for name in dict.fromkeys([*row, *again])
+             if compared(name) and not _same(row.get(name), again.get(name))]
+    flight = [[f for f in _failures(r) if not _timing(f)] for r in (row, again)]
+    errors = [r.get("status") == ERROR for r in (row, again)]
+    return found + (["failures"] if flight[0] != flight[1] or errors[0] != errors[1] else [])
+
+
+def _failures(row: dict[str, Any]) -> list[str]:
+    return list(row.get("failures") or [])
+
+
+def _timing(name: str) -> bool:
+    """A column, or a failed criterion (`firmware_step_ms max = ...`), on what measures the machine."""
+    key = name.split(" ", 1)[0]
+    return any(key == t or key.startswith(t + "[") for t in TIMING)
 
 
 def _same(a: Any, b: Any) -> bool:

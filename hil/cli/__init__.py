@@ -413,12 +413,14 @@ def _rerun(args: argparse.Namespace) -> int:
     args.error_dir = out
     with progress_display() as bar:
         task = bar.add_task(f"case {k}", total=None)
-        result, differences = rerun_case(directory, k, out,
-                                         progress=lambda done, n: bar.update(task, completed=done, total=n))
+        result, differences, machine = rerun_case(directory, k, out,
+                                                  progress=lambda done, n: bar.update(task, completed=done, total=n))
     _print_run(result, f"case {k}")
     if differences:
         raise errors.BenchError(f"case {k} did not reproduce the campaign's row: {', '.join(differences)} differ")
     print(f"case {k} reproduces the campaign's row (timing left out); its run is in {out}")
+    if machine:
+        print(f"the campaign failed case {k} on the machine's timing, which this run did not: {'; '.join(machine)}")
     return errors.PASSED if result.summary["passed"] else errors.FAILED
 
 

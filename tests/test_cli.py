@@ -163,7 +163,8 @@ def test_inspect_reports_both_durations_and_json_whole(short_log):
     assert run.returncode == 0, run.stderr
     facts = json.loads(run.stdout)
     assert facts["time_base"] == "simulated" and facts["simulated_duration_s"] == pytest.approx(2.9, abs=0.01)
-    assert facts["wall_duration_s"] < facts["simulated_duration_s"]
+    wall = json.loads((short_log.parent / "summary.json").read_text())["wall_time_s"]
+    assert 0 < facts["wall_duration_s"] <= wall  # when the frames were written, while the run ran
     frames = rig_frames(30) + autopilot_frames(30)
     assert len(facts["metadata"]["fmu_sha256"]) == 64 and facts["frames"] == frames
     assert facts["bus_load_percent"] == pytest.approx(bus_load_percent(frames, 3.0, 1_000_000), rel=0.01)

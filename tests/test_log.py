@@ -57,13 +57,14 @@ def test_every_frame_is_logged_once(paper_log):
 
 
 def test_lock_step_frames_are_stamped_in_simulated_time(paper_log):
-    log = read_run(paper_log[0])
+    path, summary = paper_log
+    log = read_run(path)
     epoch = int(log.metadata["epoch_ns"]) * 1e-9
     syncs = [f for f in log.frames if f.arbitration_id == 0x010]
     assert [round(f.timestamp - epoch, 6) for f in syncs[:3]] == pytest.approx([0.000810, 0.100810, 0.200810],
                                                                                abs=1e-6)  # slot 7 of each cycle
     assert log.span(log.log_times) == pytest.approx(20.0, rel=0.01)
-    assert log.span(log.publish_times) < 10  # the wall clock, for who wants it
+    assert 0 < log.span(log.publish_times) <= summary["wall_time_s"]  # the wall clock, while the run ran
 
 
 def test_foxglove_reads_schemas_it_knows(paper_log):

@@ -29,6 +29,7 @@ from hil.campaign.spec import load_campaign
 from hil.campaign.verdict import wilson
 from hil.campaign.worker import TIMING
 from tests.conftest import hil
+from tests.support.processes import wait_until
 
 pytestmark = pytest.mark.slow
 SMOKE_RUNS = load_campaign("smoke")[0].runs
@@ -56,9 +57,7 @@ def dask_cluster(folder: Path, workers: int) -> Iterator[tuple[str, list[subproc
                                  "--scheduler-file", str(file)], start_new_session=True,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        deadline = time.monotonic() + 60
-        while not file.is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
+        assert wait_until(file.is_file, 60)
         address = json.loads(file.read_text())["address"]
         for n in range(workers):
             started.append(subprocess.Popen([DASK, "worker", "--scheduler-file", str(file), "--nworkers", "1",
@@ -281,7 +280,7 @@ def test_a_case_that_errors_is_a_row_with_its_reason_and_the_campaign_goes_on(tm
 def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     """SIGINT to the whole process group, as a terminal sends it: the workers ignore it, the campaign
     stops them and says in one line where its finished cases are and how to fly the rest."""
-    from tests.support.processes import alive, command_line, descendants, interruptible, wait_until
+    from tests.support.processes import alive, command_line, descendants, interruptible
 
     out = tmp_path / "out"
     run = subprocess.Popen([sys.executable, "-m", "hil", "campaign", "smoke", "--out", str(out), "--workers", "2"],

@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from xml.etree import ElementTree
 
 import can
@@ -18,7 +17,7 @@ from hil.cli import main
 from hil.icd.database import bus_load_percent
 from hil.log.reader import read_run
 from tests.conftest import PAPER_FILE, autopilot_frames, hil, rig_frames
-from tests.support.processes import frames_so_far, interruptible
+from tests.support.processes import frames_so_far, interruptible, wait_until
 
 SHORT_SLEW = ("duration = {duration}\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\n"
               "t_final = 30.0\n")
@@ -188,9 +187,8 @@ def test_ctrl_c_exits_130_and_leaves_a_finished_log(tmp_path, fmu_path):
     run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
                             "--duration", "30", "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=interruptible)
-    log_file, end = tmp_path / "run.partial.mcap", time.monotonic() + 30
-    while not (log_file.exists() and frames_so_far(log_file) > 200) and time.monotonic() < end:
-        time.sleep(0.2)  # interrupt a run that is going, however slowly this machine started it
+    log_file = tmp_path / "run.partial.mcap"
+    assert wait_until(lambda: frames_so_far(log_file) > 200, 60)  # interrupt a run that is going
     os.killpg(run.pid, signal.SIGINT)  # as a terminal does: the whole process group
     _, err = run.communicate(timeout=30)
     assert run.returncode == 130 and "interrupted" in err and "Traceback" not in err, err

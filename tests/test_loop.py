@@ -16,6 +16,7 @@ from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
 from hil.icd.database import machine_frame_ids
 from hil.log.reader import read_run
+from hil.outdir import PARTIAL_LOG
 from hil.plant.bridge import BusBridge, NetworkPlant
 from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
@@ -23,6 +24,7 @@ from hil.plant.plant import Plant
 from hil.plant.rig import Rig, RigSettings
 from hil.runner import run_scenario
 from tests.conftest import ROOT, autopilot_frames, rig_frames, short
+from tests.support.processes import alive, descendants, frames_so_far, wait_until
 
 
 def frames(path):
@@ -277,18 +279,15 @@ def test_a_rig_facing_no_flight_computer_is_never_a_pass(paper, fmu_path, tmp_pa
 def test_a_killed_run_leaves_nothing_in_the_temp_dir(tmp_path, fmu_path):
     import os
     import signal
-    import time as clock
 
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     run = subprocess.Popen([sys.executable, "-m", "hil", "run", "vadali_junkins_100deg", "--pacing", "realtime",
                             "--out", str(tmp_path / "out")], env={**os.environ, "TMPDIR": str(scratch)},
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    end = clock.monotonic() + 30
-    while not (tmp_path / "out" / "run.mcap").exists() and clock.monotonic() < end:
-        clock.sleep(0.1)
-    clock.sleep(1.0)
+    assert wait_until(lambda: frames_so_far(tmp_path / "out" / PARTIAL_LOG) > 200, 60)  # a run that is going
+    processes = [run.pid, *descendants(run.pid)]
     run.send_signal(signal.SIGKILL)
     run.wait()
-    clock.sleep(1.0)
+    assert wait_until(lambda: not any(alive(pid) for pid in processes), 30)  # nothing left that could clean up
     assert list(scratch.iterdir()) == []

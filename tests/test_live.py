@@ -144,6 +144,27 @@ def test_a_viewer_that_falls_behind_loses_nothing_the_server_still_holds():
     assert [json.loads(m[2])["k"] for m in heard.messages] == list(range(count))
 
 
+def test_a_viewer_behind_when_the_log_ends_still_gets_its_end():
+    """The server stopped right after its last message, with a viewer 0.5 s behind (a loaded machine; a
+    run's events all come at its end) and 20 MB it has not read, beyond what the sockets hold: the viewer
+    gets every message. The SDK's server drops what it has not sent when it stops; it dropped a CI run's
+    /events for the test's viewer."""
+    from hil.log.live import LiveServer
+
+    count, lag = 20_000, 0.5
+    port = free_port()
+    server = LiveServer("127.0.0.1", port)
+    heard = Listener(port, lag=lag)
+    server.advertise("/probe", "Probe", "json", b"{}")
+    server.wait_for_viewer()
+    for k in range(count):
+        server.publish("/probe", "Probe", "json", b"{}", 1 + k, json.dumps({"k": k, "pad": "x" * 1024}).encode())
+    server.stop()
+    heard.join(timeout=30)
+    assert not heard.is_alive() and port not in listening()
+    assert [json.loads(m[2])["k"] for m in heard.messages] == list(range(count))
+
+
 def test_a_live_run_serves_what_its_log_holds_and_frees_its_port(tmp_path):
     port = free_port()
     heard = Listener(port)

@@ -13,15 +13,21 @@ import errno
 import socket
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hil.errors import BadInputError
+
+if TYPE_CHECKING:
+    from foxglove.websocket import Client
 
 DEFAULT = "127.0.0.1:8765"
 SUBSCRIBE_SETTLE_S = 0.5  # a replay starts once a client's subscriptions have paused this long...
 SUBSCRIBE_WAIT_S = 5.0  # ...or this long after its first one, whichever comes first
 BACKLOG = 1 << 16  # messages the server holds for a viewer behind (its default, 1024, is 40 ms of a 50 x run)
+LINGER_S = 3.0  # a viewer still subscribed when the log ends is served this long more, unless it leaves first
 SCHEMA_ENCODINGS = {"json": "jsonschema", "protobuf": "protobuf"}  # a message encoding's schema encoding
 
 
@@ -61,13 +67,23 @@ class LiveServer:
 
         subscribed = self.subscribed = threading.Event()  # set when a client first subscribes to a channel
         self.last_subscription = 0.0  # time.monotonic() of the latest subscription
+        viewers: Counter[int] = Counter()  # channels each client subscribes to (a client leaving unsubscribes all)
+        self._viewers, self._viewers_lock = viewers, threading.Lock()
 
         server = self
 
         class Subscriptions(foxglove.ServerListener):
-            def on_subscribe(self, client: object, channel: object) -> None:
+            def on_subscribe(self, client: Client, channel: object) -> None:
+                with server._viewers_lock:
+                    viewers[client.id] += 1
                 server.last_subscription = time.monotonic()
                 subscribed.set()
+
+            def on_unsubscribe(self, client: Client, channel: object) -> None:
+                with server._viewers_lock:
+                    viewers[client.id] -= 1
+                    if viewers[client.id] <= 0:
+                        del viewers[client.id]
 
         self._foxglove = foxglove
         self._context = foxglove.Context()
@@ -112,7 +128,12 @@ class LiveServer:
             self._server.broadcast_time(log_time)
 
     def stop(self) -> None:
-        """Close every channel and the server: its port is free once this returns."""
+        """Close every channel and the server: its port is free once this returns. The server drops what
+        it has not sent a viewer when it stops, so a viewer still subscribed, perhaps behind (a run's
+        events all come at its end), is served LINGER_S more first, or until it leaves."""
+        deadline = time.monotonic() + LINGER_S
+        while self._viewers and time.monotonic() < deadline:
+            time.sleep(0.05)
         for channel in self._channels.values():
             with contextlib.suppress(Exception):
                 channel.close()  # type: ignore[attr-defined]

@@ -17,7 +17,7 @@ import can
 from hil.errors import BadInputError
 from hil.icd.database import database, machine_frame_ids, signals
 from hil.log.reader import RunLog, read_run
-from hil.score import SUMMARY_UNITS, unit_of
+from hil.score import NOT_MEASURED, SUMMARY_UNITS, unit_of
 
 MACHINE_KEYS = frozenset({  # summary keys a machine, not the flight, decides
     "wall_time_s", "real_time_factor", "command_latency_ms_p50_p99_max", "cycle_jitter_ms_p50_p99_max",
@@ -40,7 +40,8 @@ class Difference:
     a: Any
     b: Any
     unit: str | None
-    compared: bool  # False for what measures the machine
+    compared: bool  # False for what measures the machine, or what one of the runs could not measure
+    why: str = ""  # why not compared: "machine" or "not measured"
 
 
 @dataclass(frozen=True)
@@ -64,8 +65,20 @@ def load(path: str | Path) -> Run:
         log, summary_path = path, path.with_name("summary.json")
     else:
         raise BadInputError(f"{path}: no such run directory or log")
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
+    summary = None
+    if summary_path.exists():
+        try:
+            summary = json.loads(summary_path.read_text())
+        except (ValueError, UnicodeDecodeError):
+            raise BadInputError(f"{summary_path}: not a run's summary (not JSON)") from None
+        if not isinstance(summary, dict):
+            raise BadInputError(f"{summary_path}: not a run's summary (not a JSON object)")
     return Run(str(path), read_run(log, keep_frames=True, keep_truth=True), summary)
+
+
+def start_time(log: RunLog) -> float:
+    """When the log's first frame was stamped: frame times are shown from it."""
+    return log.frames[0].timestamp if log.frames else 0.0
 
 
 def _leaves(value: Any, key: str) -> list[tuple[str, Any]]:
@@ -79,16 +92,21 @@ def _leaves(value: Any, key: str) -> list[tuple[str, Any]]:
 def summary_differences(a: dict[str, Any], b: dict[str, Any], atol: dict[str, float],
                         rtol: float) -> list[Difference]:
     """Every summary entry (vectors and dicts entry by entry) that is not the same, or not within
-    atol[key] + rtol |b| for numbers; the machine's entries always, marked not compared."""
+    atol[key] + rtol |b| for numbers; the machine's entries, and those a run could not measure (its
+    `not_measured`), marked not compared."""
     left, right = dict(_leaves(a, "")), dict(_leaves(b, ""))
+    unmeasured = {*(a.get(NOT_MEASURED) or []), *(b.get(NOT_MEASURED) or [])}
     out = []
     for key in [*left, *(k for k in right if k not in left)]:
         name = key.lstrip(".")
         x, y = left.get(key), right.get(key)
-        machine = name.split("[")[0].split(".")[0] in MACHINE_KEYS
-        if machine:
+        base = name.split("[")[0].split(".")[0]
+        if base == NOT_MEASURED:
+            continue
+        if base in MACHINE_KEYS or base in unmeasured:
             if x != y:
-                out.append(Difference(name, x, y, unit_of(name), False))
+                out.append(Difference(name, x, y, unit_of(name), False,
+                                      "machine" if base in MACHINE_KEYS else "not measured"))
             continue
         if both_numbers(x, y):
             fx, fy = float(x), float(y)  # type: ignore[arg-type]
@@ -126,11 +144,12 @@ def _same_frame(x: can.Message, y: can.Message) -> bool:
                                                                           y.dlc, bytes(y.data))
 
 
-def describe_frame(m: can.Message | None) -> str:
-    """A frame as a line: id and ICD name, time, bytes, and its signals decoded where the ICD knows it."""
+def describe_frame(m: can.Message | None, start: float = 0.0) -> str:
+    """A frame as a line: id and ICD name, its time into the run (after `start`, the log's first frame),
+    bytes, and its signals decoded where the ICD knows it."""
     if m is None:
         return "(none: the run has no more frames)"
-    text = f"0x{m.arbitration_id:03X} t={m.timestamp:.6f} [{bytes(m.data).hex(' ')}]"
+    text = f"0x{m.arbitration_id:03X} t={m.timestamp - start:.6f} s [{bytes(m.data).hex(' ')}]"
     try:
         message = database().get_message_by_frame_id(m.arbitration_id)
     except KeyError:

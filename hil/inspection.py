@@ -51,33 +51,3 @@ def describe(log: RunLog) -> dict[str, Any]:
         "attachments": {name: {"bytes": len(data), "media_type": log.media_types.get(name, "")}
                         for name, data in log.attachments.items()},
     }
-
-
-def render(facts: dict[str, Any]) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    console = Console()
-    durations = (f"{facts['simulated_duration_s']:.3f} s simulated in " if facts["simulated_duration_s"] is not None
-                 else "") + f"{facts['wall_duration_s']:.3f} s of " + \
-        ("frame timestamps" if facts["time_base"] == FRAME_TIMES else "wall clock")
-    topics = Table(title=f"{facts['file']}: {durations}, {'complete' if facts['complete'] else 'cut short'}")
-    topics.add_column("topic")
-    topics.add_column("messages", justify="right")
-    for topic, count in facts["topics"].items():
-        topics.add_row(topic, str(count))
-    console.print(topics)
-    table = Table(title="run")
-    table.add_column("quantity")
-    table.add_column("value", justify="right", overflow="fold")
-    rows: list[tuple[str, object]] = [
-        ("time base of the log", facts["time_base"]), ("frames", facts["frames"]),
-        *((f"frames from {k}", v) for k, v in facts["frames_by_sender"].items()),
-        ("rejected by the autopilot", facts["frames_rejected_by_the_autopilot"]),
-        ("rejected by the rig", facts["frames_rejected_by_the_rig"]),
-        (f"bus load at {facts['bitrate'] / 1e6:g} Mbit/s (worst-case stuffing)", f"{facts['bus_load_percent']:.2f} %"),
-        *facts["metadata"].items(),
-        *((f"attachment {n}", f"{a['bytes']} bytes, {a['media_type']}") for n, a in facts["attachments"].items())]
-    for key, value in rows:
-        table.add_row(str(key), "-" if value is None else str(value))
-    console.print(table)

@@ -10,8 +10,10 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import json
 import os
 import shutil
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +41,7 @@ class RunDirectory:
     staging: Path
     partial_log: Path
     artefacts: tuple[str, ...]
+    earlier: tuple[str, ...] = ()  # the results of an earlier run it held when claimed
 
     def commit(self) -> None:
         """Swap this run's results in: each artefact it made replaces the earlier one (a rename: a reader
@@ -63,6 +66,66 @@ def _missing_parents(path: Path) -> list[Path]:
     return missing
 
 
+def _takes_files(folder: Path) -> str | None:
+    """Why `folder` cannot take a new file (a file made there and removed again), or None when it can."""
+    try:
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=".hil-probe-")
+    except OSError as error:
+        return error.strerror or str(error)
+    os.close(handle)
+    os.unlink(probe)
+    return None
+
+
+def check_output_dir(path: Path, what: str) -> None:
+    """Refuse, before any work, a directory a command will write into (made if need be) that cannot be
+    had: a file is in the way, or the folder it would be made in takes no files. Names the path given."""
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputError(f"cannot write {what} to {path}: {existing} is not a directory")
+    problem = _takes_files(existing)
+    if problem:
+        raise OutputError(f"cannot write {what} to {path}: {problem}")
+
+
+def check_output_file(path: Path, what: str) -> None:
+    """Refuse, before any work, a file a command will write that cannot be: its folder missing, not a
+    folder or taking no files, or a directory at the path itself. Names the path given."""
+    if path.is_dir():
+        raise OutputError(f"cannot write {what} to {path}: it is a directory")
+    folder = path.parent
+    if not folder.is_dir():
+        reason = "is not a directory" if folder.exists() else "does not exist"
+        raise OutputError(f"cannot write {what} to {path}: the folder {folder} {reason}")
+    problem = _takes_files(folder)
+    if problem:
+        raise OutputError(f"cannot write {what} to {path}: {problem}")
+
+
+def holds_run(path: Path) -> list[str]:
+    """The run artefacts a directory holds (none for a directory that is not there)."""
+    return [name for name in ARTEFACTS if (path / name).exists()]
+
+
+def refuse_another_run(path: Path, what: str, own: str | None = None) -> None:
+    """Refuse, before any work, a directory holding another run's results: any run's, or, with `own`, any
+    but an earlier run of the scenario named so (which a new one of the same replaces)."""
+    held = holds_run(path)
+    if not held or (own is not None and _scenario_of(path) == own):
+        return
+    raise OutputError(f"{path} holds the results of another run ({', '.join(held)}): {what} goes to a fresh "
+                      "directory" + (" or its own earlier one" if own else "") + "; choose another --out")
+
+
+def _scenario_of(path: Path) -> str | None:
+    try:
+        return json.loads((path / "summary.json").read_text()).get("scenario")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 @contextlib.contextmanager
 def locked(out_dir: Path, marks: tuple[str, ...] = CAMPAIGN_MARKS, what: str = "a run") -> Iterator[Path]:
     """`out_dir`, created if need be and locked for this command; refused if it is busy, not a directory,
@@ -76,6 +139,9 @@ def locked(out_dir: Path, marks: tuple[str, ...] = CAMPAIGN_MARKS, what: str = "
     except OSError as error:
         raise OutputError(f"cannot write {what} to {out_dir}: {error.strerror}") from None
     try:
+        problem = _takes_files(out_dir)
+        if problem:
+            raise OutputError(f"cannot write {what} to {out_dir}: {problem}")
         handle = os.open(out_dir, os.O_RDONLY | os.O_DIRECTORY)
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -107,6 +173,7 @@ def claimed(out_dir: Path, artefacts: tuple[str, ...] = ARTEFACTS) -> Iterator[R
         shutil.rmtree(staging, ignore_errors=True)  # a killed run's, from before: it never had a verdict
         staging.mkdir()
         try:
-            yield RunDirectory(path, staging, path / PARTIAL_LOG, artefacts)
+            earlier = tuple(name for name in holds_run(path) if name != PARTIAL_LOG)
+            yield RunDirectory(path, staging, path / PARTIAL_LOG, artefacts, earlier)
         finally:
             shutil.rmtree(staging, ignore_errors=True)

@@ -137,24 +137,25 @@ OVERLAYS = (("compare_d1_gamma.png", "Fig. D1: reduced attitude parameters", "γ
             ("compare_wheel_speeds.png", "Wheel speeds relative to the body", "Ωᵢ (rad/s)", "Omega"))
 
 
-def write_overlay_plots(runs: list[tuple[str, list[dict]]], out_dir: Path) -> list[Path]:
-    """Figs. D1-D3 and the wheel speeds of two runs over each other (/plant/state records): the first
-    solid, the second dashed, one colour per axis."""
+def write_overlay_plots(runs: list[tuple[str, str, list[dict]]], out_dir: Path) -> list[Path]:
+    """Figs. D1-D3 and the wheel speeds of two runs over each other (/plant/state records), each run a
+    (label, where it came from, records): the first solid, the second dashed, one colour per axis."""
     paths = []
     for filename, heading, ylabel, field in OVERLAYS:
         fig = figure(7, 4)
-        fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.86)
+        fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.82)
         ax = fig.add_subplot()
-        for (name, records), style in zip(runs, ("-", "--")):
+        for (label, _, records), style in zip(runs, ("-", "--")):
             t = np.array([r["time"] for r in records])
             values = np.array([r[field] for r in records]).reshape(len(records), -1)
             for i in range(values.shape[1]):
-                ax.plot(t, values[:, i], style, color=f"C{i}", linewidth=1.0, label=f"{name}: {i + 1}")
+                ax.plot(t, values[:, i], style, color=f"C{i}", linewidth=1.0, label=f"{label}: {i + 1}")
         ax.set_xlabel("t (s)")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
-        ax.set_title(f"{heading}\n{runs[0][0]} (solid) and {runs[1][0]} (dashed)", fontsize=9)
+        (a, a_source, _), (b, b_source, _) = runs
+        ax.set_title(f"{heading}\n{a} (solid): {a_source}\n{b} (dashed): {b_source}", fontsize=8)
         paths.append(save(fig, out_dir / filename))
     return paths
 

@@ -30,7 +30,10 @@ os.umask(UMASK)
 def write_atomically(path: Path, data: bytes) -> None:
     """Write to a temporary name beside `path`, then rename over it: a reader never sees half a file, and a
     symbolic link at `path` is replaced, never followed."""
-    handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    except OSError as error:  # named by the path asked for, never by the temporary name
+        raise OSError(error.errno, error.strerror, str(path)) from None
     try:
         with os.fdopen(handle, "wb") as file:
             file.write(data)

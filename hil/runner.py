@@ -31,7 +31,16 @@ from hil.plant.rig import Rig, RigReport, RigSettings
 from hil.report import write_atomically
 from hil.scenario import Scenario, check_run_length
 from hil.scheduler import Pacing, Schedule
-from hil.score import ARRIVAL_DEFAULT, History, arrival_lower_bound, arrival_time, failed_criteria, honest, peak
+from hil.score import (
+    ARRIVAL_DEFAULT,
+    NOT_MEASURED,
+    History,
+    arrival_lower_bound,
+    arrival_time,
+    failed_criteria,
+    honest,
+    peak,
+)
 from hil.topology import LOCKSTEP, bus_config, flight_host
 
 if TYPE_CHECKING:
@@ -320,6 +329,8 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
     arrived = summary["arrival_time_s"]
     summary["arrival_ratio"] = None if arrived is None else \
         arrived / max(s.manoeuvre.t_final, summary["arrival_lower_bound_s"])  # late against the later of the two
+    if node.unmeasured:
+        summary[NOT_MEASURED] = list(node.unmeasured)  # None there is "cannot say", not a value
     summary["failures"] = honest(summary) + failed_criteria(s, summary)
     summary["passed"] = not summary["failures"]
     summary["status"] = "pass" if summary["passed"] else "fail"

@@ -392,9 +392,13 @@ def field_value(s: Scenario, dotted: str, source: str = "") -> Any:
 def max_cycles() -> int:
     text = os.environ.get(MAX_CYCLES, "")
     try:
-        return int(text) if text else DEFAULT_MAX_CYCLES
-    except ValueError as error:
-        raise BadInputError(f"{MAX_CYCLES}={text!r}: must be a whole number of cycles") from error
+        limit = int(text) if text else DEFAULT_MAX_CYCLES
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise BadInputError(f"{MAX_CYCLES}={text!r}: must be a whole number of cycles, at least 1 (unset: "
+                            f"{DEFAULT_MAX_CYCLES})")
+    return limit
 
 
 def check_run_length(s: Scenario, source: str) -> None:

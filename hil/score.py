@@ -37,7 +37,9 @@ SUMMARY_UNITS = {  # every key of summary.json and the unit of its numbers (a ve
     "firmware_overruns": COUNT,
     "estimation_error_rad": "rad", "nees_mean": "1", "gyro_bias_error_rad_s": "rad/s",
     "gyro_bias_within_3sigma": "true/false", "fixes_rejected": COUNT,
+    "not_measured": TEXT,
 }
+NOT_MEASURED = "not_measured"  # the keys this run could not measure (a flight computer seen only on the bus)
 
 
 def unit_of(column: str) -> str | None:

@@ -6,6 +6,7 @@ a rerun reproduces its row."""
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import math
 import os
@@ -292,8 +293,9 @@ def test_ctrl_c_stops_a_campaign_in_one_line_with_its_workers(tmp_path):
     os.killpg(run.pid, signal.SIGINT)
     stdout, err = run.communicate(timeout=120)
     assert run.returncode == 130, err
+    progress = r"smoke \(\d+ not passed so far\): \d+ of 16 "
     lines = [line for line in err.strip().splitlines()  # the dashboard's address, and progress off a terminal
-             if not line.startswith("Dask dashboard: ") and not re.match(r"smoke: \d+ not passed: \d+ of 16 ", line)]
+             if not line.startswith("Dask dashboard: ") and not re.match(progress, line)]
     assert len(lines) == 1 and "Traceback" not in err and "KeyboardInterrupt" not in err, err
     finished = len(read_journal(out / JOURNAL))
     assert lines[0] == (f"hil: interrupted; the {finished} finished cases are in {out / JOURNAL}; "
@@ -365,8 +367,9 @@ def test_plot_draws_any_two_columns_with_units_and_refuses_a_bad_key(local, tmp_
     assert result.returncode == 0, result.stderr
     assert png.stat().st_size > 10_000
     bad = hil("campaign", "plot", out, "initial.omega[9]", "terminal_rate_error_rad_s")
-    assert bad.returncode == 2 and "not a numeric column of the campaign's table (valid: " in bad.stderr
-    assert "terminal_attitude_error_rad" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    assert bad.returncode == 2 and "not a numeric column of the campaign's table (did you mean " in bad.stderr
+    assert "initial.omega[1]" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    assert len(bad.stderr) < 300  # the closest names, not every column
     assert hil("campaign", "worst", tmp_path, "terminal_rate_error_rad_s").returncode == 2  # no campaign there
 
 
@@ -381,3 +384,32 @@ def test_the_notebook_example_in_the_docs_runs_on_the_smoke_campaign(local):
     with redirect_stdout(printed):
         exec(example.replace("runs/smoke/results.parquet", str(local[0] / "results.parquet")), {})
     assert "terminal_attitude_error_rad" in printed.getvalue() and "(rad)" in printed.getvalue()
+
+
+def test_the_campaign_and_worst_tables_read_back_at_80_columns(local, monkeypatch):
+    """The campaign's verdict table and `worst`, piped at 80 columns: every number whole and the value it
+    stands for (campaign.json, results.parquet); fewer cases than asked are said as such."""
+    from hil.cli import CAMPAIGN_LABELS, print_campaign_summary
+    from tests.support.cli import cli, row, shows, widest
+
+    out = local[0]
+    monkeypatch.setenv("COLUMNS", "80")
+    summary = json.loads((out / "campaign.json").read_text())
+    code, printed, _ = cli("campaign", "worst", out, "terminal_attitude_error_rad", "-n", "3")
+    assert code == 0
+    table = [line for line in printed.splitlines() if not line.startswith("hil campaign rerun")]
+    assert widest("\n".join(table)) <= 80 and "…" not in printed
+    rows = sorted(read_table(out), key=lambda r: -r["terminal_attitude_error_rad"])
+    for r in rows[:3]:
+        cells = row(printed, str(r["case"]), ["terminal_attitude_error_rad", "status"])
+        assert shows(cells["terminal_attitude_error_rad"], r["terminal_attitude_error_rad"], 6), cells
+    code, printed, _ = cli("campaign", "worst", out, "terminal_attitude_error_rad", "-n", "1000")
+    words = " ".join(printed.split())  # the title wraps between words
+    assert f"all {len(rows)} cases with a terminal_attitude_error_rad" in words and "1000" not in words
+    with contextlib.redirect_stdout(io.StringIO()) as shown:
+        print_campaign_summary(summary)
+    printed = shown.getvalue()
+    assert widest(printed) <= 80 and "…" not in printed and "None" not in printed
+    for key, spread in summary["percentiles"].items():
+        cells = row(printed, CAMPAIGN_LABELS.get(key, key), ["p50", "p90", "p99", "max", "missing"])
+        assert all(shows(cells[c], spread[c], 4) for c in ("p50", "p90", "p99", "max", "missing")), (key, cells)

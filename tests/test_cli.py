@@ -248,3 +248,66 @@ def test_progress_off_a_terminal_is_plain_lines_for_long_work_and_quiet_for_shor
     lines = capsys.readouterr().err.splitlines()
     assert lines[0] == "campaign: 20 of 100 (20 %), 10 s" and lines[-1] == "campaign: 100 of 100 (100 %), 50 s"
     assert len(lines) == 5 and not any(line.startswith("quick") for line in lines)
+
+
+def test_usage_errors_name_the_command_once():
+    from tests.support.cli import cli
+
+    assert cli()[2].strip() == "hil: the following arguments are required: command (see hil --help)"
+    err = cli("run", "rest_to_rest", "--duration", "x")[2].strip()
+    assert err == "hil run: argument --duration: must be a number from 1e-06 to 1e+07, got 'x' (see hil run --help)"
+
+
+@pytest.mark.parametrize("limit", ["-1", "0", "many"])
+def test_a_run_length_limit_that_is_not_a_positive_count_is_refused_by_name(monkeypatch, limit):
+    from tests.support.cli import cli
+
+    monkeypatch.setenv("HIL_MAX_CYCLES", limit)
+    code, _, err = cli("run", "rest_to_rest", "--duration", "1", "--out", "unused")
+    assert code == 2 and err.strip() == (f"hil: HIL_MAX_CYCLES={limit!r}: must be a whole number of cycles, at "
+                                         "least 1 (unset: 200000)")
+
+
+def test_fmu_build_says_when_it_found_the_fmu_in_the_cache(fmu_path):
+    from tests.support.cli import cli
+
+    code, out, err = cli("fmu", "build")
+    assert code == 0 and out.strip() == str(fmu_path)
+    assert "found in the cache" in err and "building" not in err
+
+
+def test_ctrl_c_of_a_run_into_a_fresh_directory_does_not_speak_of_earlier_results(tmp_path, monkeypatch, fmu_path):
+    import hil.runner
+    from tests.support.cli import cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(hil.runner, "run_scenario", interrupted)
+    code, _, err = cli("run", "rest_to_rest", "--out", tmp_path / "fresh")
+    assert code == 130 and err.strip() == f"hil: interrupted; nothing was recorded; {tmp_path / 'fresh'} held no " \
+                                          "earlier results"
+
+
+def test_ctrl_c_of_a_suite_says_what_it_kept(tmp_path, monkeypatch, fmu_path):
+    import hil.suite
+    from tests.support.cli import cli
+
+    flown = []
+    real = hil.suite.run_scenario
+
+    def second_interrupted(*args, **kwargs):
+        flown.append(1)
+        if len(flown) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(hil.suite, "run_scenario", second_interrupted)
+    files = []
+    for name in ("first", "second"):
+        files.append(tmp_path / f"{name}.toml")
+        files[-1].write_text(SHORT_SLEW.format(duration=1.0))
+    code, _, err = cli("suite", *files, "--out", tmp_path / "runs")
+    assert code == 130 and err.strip() == (f"hil: interrupted; 1 finished run kept in {tmp_path / 'runs'} (first); "
+                                           "second recorded nothing; no JUnit report was written")
+    assert (tmp_path / "runs" / "first" / "summary.json").exists()

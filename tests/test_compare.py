@@ -30,6 +30,7 @@ def test_the_first_frame_that_differs_is_named_and_the_exit_is_1(runs):
     assert result.returncode == 1 and "DIFFER" in result.stdout
     assert "the first that differs is number 22" in result.stdout  # the second cycle's gyro: the delay acted
     assert "GYRO_1" in result.stdout and "rate_x=" in result.stdout
+    assert " t=0.1" in result.stdout  # the second cycle, as time into the run (not epoch seconds)
     assert "machine" in result.stdout  # the wall time differs, shown and not held against them
 
 

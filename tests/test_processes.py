@@ -171,3 +171,27 @@ def test_sigkill_half_way_keeps_a_readable_log_of_frames_that_were_on_the_bus(tm
     assert log.complete != with_writer
     logged = Counter((f.arbitration_id, bytes(f.data)) for f in log.frames)
     assert logged and not logged - Counter(seen)  # every logged frame was on the bus: nothing made up
+
+
+@pytest.mark.slow
+def test_a_split_run_compares_agree_with_the_same_run_in_one_process(tmp_path, fmu_path):
+    """`hil rig` and `hil autopilot` in two processes on a confined bus fly the frames `hil run` flies; what
+    the rig cannot measure of a flight computer it sees only on the bus is "not measured", not a
+    difference."""
+    from tests.support.cli import cli
+
+    with confined_bus() as config:
+        env = {**os.environ, "CAN_INTERFACE": "remote", "CAN_CHANNEL": str(config["channel"])}
+        autopilot = subprocess.Popen([sys.executable, "-m", "hil", "autopilot", "rest_to_rest"], env=env,
+                                     stdout=subprocess.PIPE, text=True)
+        assert autopilot.stdout.readline().strip() == "autopilot node ready"
+        rig = subprocess.run([sys.executable, "-m", "hil", "rig", "rest_to_rest", "--duration", "5", "--out",
+                              str(tmp_path / "split")], env=env, capture_output=True, text=True, timeout=300)
+        autopilot.terminate()
+        autopilot.communicate(timeout=10)
+    assert rig.returncode == 1, rig.stderr  # 5 s of an 80 s slew
+    code, _, err = cli("run", "rest_to_rest", "--duration", "5", "--out", tmp_path / "one")
+    assert code == 1, err
+    code, printed, _ = cli("compare", tmp_path / "split", tmp_path / "one")
+    assert code == 0 and printed.rstrip().endswith("AGREE"), printed
+    assert "h_inertial" in printed and "frames_received_by_autopilot" in printed  # shown, as not measured

@@ -4,13 +4,15 @@ a key, each with the command that flies it again."""
 
 from __future__ import annotations
 
+import difflib
+import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hil.campaign.results import TABLE, read_table
+from hil.campaign.results import SUMMARY, TABLE, read_table
 from hil.errors import BadInputError
 from hil.plots import figure, save
 from hil.scenario import field_unit
@@ -34,12 +36,22 @@ def numeric_columns(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def checked(column: str, rows: list[dict[str, Any]], what: str) -> str:
-    """The column if the table has numbers in it; else BadInputError naming the ones it has."""
+    """The column if the table has numbers in it; else BadInputError with the names closest to it."""
     valid = numeric_columns(rows)
     if column not in valid:
-        raise BadInputError(f"{what} {column!r}: not a numeric column of the campaign's table (valid: "
-                            f"{', '.join(valid)})")
+        close = difflib.get_close_matches(column, valid, n=4, cutoff=0.5)
+        hint = f"did you mean {' or '.join(close)}?" if close else f"e.g. {', '.join(valid[:4])}"
+        raise BadInputError(f"{what} {column!r}: not a numeric column of the campaign's table ({hint}; "
+                            f"{len(valid)} numeric columns in {TABLE})")
     return column
+
+
+def campaign_name(directory: Path) -> str:
+    """The campaign's name as its summary gives it (the directory's, if there is no summary)."""
+    try:
+        return str(json.loads((directory / SUMMARY).read_text())["campaign"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return directory.name
 
 
 def unit(column: str) -> str:

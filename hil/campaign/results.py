@@ -20,6 +20,7 @@ from hil.score import TEXT, unit_of
 
 JOURNAL = "cases.jsonl"
 TABLE = "results.parquet"
+SUMMARY = "campaign.json"
 LEAD = ("case", "seed", "status", "reason")  # the first columns; the rest in the order they first appear
 
 

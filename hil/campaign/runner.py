@@ -18,20 +18,19 @@ from typing import Any
 from hil.campaign.cases import case
 from hil.campaign.cluster import client, finished
 from hil.campaign.plots import write_campaign_plots
-from hil.campaign.results import JOURNAL, Results, read_journal
+from hil.campaign.results import JOURNAL, SUMMARY, Results, read_journal
 from hil.campaign.spec import Campaign, load_campaign
 from hil.campaign.verdict import campaign_summary
 from hil.campaign.worker import ERROR, TIMING, Outcome, Plan, case_row, flown_row, run_case
 from hil.errors import BadInputError
 from hil.icd.bus import parse_bus
-from hil.outdir import RUN_MARKS, OutputError, locked
+from hil.outdir import RUN_MARKS, OutputError, locked, refuse_another_run
 from hil.plant.build import build_fmu
 from hil.report import write_atomically
 from hil.runner import RunResult, run
 from hil.scenario import parse_scenario, validated
 
 SPEC = "spec.json"  # the campaign and its base scenario as validated: what --resume and rerun work from
-SUMMARY = "campaign.json"
 CASES = "cases"  # the retained logs: cases/<case>/run.mcap
 Progress = Callable[[int, int, int], None]  # cases finished, cases in all, finished without a pass
 
@@ -158,6 +157,7 @@ def rerun_case(campaign_dir: str | Path, k: int, out: str | Path,
     if k not in rows:
         raise BadInputError(f"{campaign_dir}: no case {k} among its {len(rows)} finished cases")
     scenario, values = case(plan.campaign, plan.base, k)
+    refuse_another_run(Path(out), f"case {k}'s rerun", own=scenario.name)
     result = run(scenario, out, bus=plan.bus, progress=progress)
     again = flown_row(k, scenario, values, result.summary)
     return result, differences(rows[k], again), [f for f in _failures(rows[k]) if _timing(f)

@@ -16,12 +16,15 @@ import sys
 import tempfile
 import traceback
 import typing
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import can.cli
 
 from hil import errors
 from hil.cli.progress import progress_display
+from hil.cli.tables import Column, cell, plural, show
 from hil.icd.bus import BusChoice, choice_from_options, parse_bus, python_can_default
 from hil.log.live import DEFAULT as LIVE_DEFAULT
 
@@ -36,11 +39,24 @@ def _terminate(signum: int, frame: object) -> None:
     raise Terminated
 
 
+@dataclass
+class Context:
+    """What the exit handler needs of the command under way: where a traceback goes, and, for a command
+    stopped by a signal, a line saying what it leaves."""
+
+    error_dir: Path | None = None
+    left: Callable[[], str] | None = None
+
+
+class UsageError(errors.BadInputError):
+    """A mistake in the command line: its message names the command itself."""
+
+
 class Parser(argparse.ArgumentParser):
     """Usage mistakes are bad input like any other: one line, exit 2."""
 
     def error(self, message: str) -> typing.NoReturn:
-        raise errors.BadInputError(f"{self.prog}: {message} (see {self.prog} --help)")
+        raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
 def _number(low: float, high: float):
@@ -79,14 +95,6 @@ def _bus(args: argparse.Namespace, fallback: bool) -> BusChoice | None:
     return choice
 
 
-def _shown(value: object, digits: int = 6) -> str:
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    if isinstance(value, list):
-        return "[" + ", ".join(_shown(v, digits) for v in value) + "]"
-    return str(value)
-
-
 def _plant_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--fmi", type=int, choices=[2, 3],
                          help="the plant FMU's FMI version, flown through fmpy's FMU2Slave or FMU3Slave "
@@ -104,24 +112,35 @@ def _plant_fmu(args: argparse.Namespace) -> tuple[int, bool]:
     return args.fmi or (3 if network else 2), network
 
 
-def _fmu_build(args: argparse.Namespace) -> int:
+def _fmu_build(args: argparse.Namespace, context: Context) -> int:
     if args.flight:
         from hil.flight.fmu import build_flight_fmu
         from hil.scenario import find_scenario, load_scenario
 
         path = find_scenario(args.flight)
         load_scenario(path)  # refused here, with the field, rather than when the FMU is instantiated
-        print(f"building SpacecraftFlight.fmu for {path}: the flight computer as an FMI-LS-BUS CAN network FMU "
-              "(cached)", file=sys.stderr)
-        print(build_flight_fmu(path, force=args.force))
-        return errors.PASSED
+        what = f"SpacecraftFlight.fmu for {path}, the flight computer as an FMI-LS-BUS CAN network FMU"
+        return _built(what, lambda announce: build_flight_fmu(path, force=args.force, announce=announce))
     from hil.plant.build import build_fmu
 
     fmi, network = _plant_fmu(args)
     what = "SpacecraftCAN.fmu, FMI 3.0 co-simulation with an FMI-LS-BUS CAN terminal" if network else \
         f"Spacecraft.fmu, FMI {fmi}.0 co-simulation"
-    print(f"building {what} (cached by source hash)", file=sys.stderr)
-    print(build_fmu(force=args.force, fmi=fmi, network=network))
+    return _built(what, lambda announce: build_fmu(force=args.force, fmi=fmi, network=network, announce=announce))
+
+
+def _built(what: str, build) -> int:
+    """Build (or find in the cache) an FMU and print its path; stderr says which of the two it was."""
+    announced = []
+
+    def announce() -> None:
+        announced.append(True)
+        print(f"building {what}", file=sys.stderr)
+
+    path = build(announce)
+    if not announced:
+        print(f"{what}: found in the cache (built from the same sources)", file=sys.stderr)
+    print(path)
     return errors.PASSED
 
 
@@ -139,22 +158,17 @@ def _scenario(args: argparse.Namespace):
 
 
 def _list(kind: str = "") -> int:
-    from rich.console import Console
-    from rich.table import Table
-
     from hil.campaign.spec import load_campaign
     from hil.scenario import library, load_scenario
 
-    table = Table(title="campaign library (hil campaign NAME)" if kind else "scenario library (hil run NAME)")
-    table.add_column("name", no_wrap=True)
-    table.add_column("description")
-    for name, path in library(kind).items():
-        table.add_row(name, load_campaign(path)[0].description if kind else load_scenario(path).description)
-    Console().print(table)
+    rows = [(name, load_campaign(path)[0].description if kind else load_scenario(path).description)
+            for name, path in library(kind).items()]
+    show("campaign library (hil campaign NAME)" if kind else "scenario library (hil run NAME)",
+         [Column("name", right=False), "description"], rows)
     return errors.PASSED
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace, context: Context) -> int:
     if args.list:
         return _list()
     if not args.scenario:
@@ -172,9 +186,9 @@ def _run(args: argparse.Namespace) -> int:
         fmi, network = _plant_fmu(args)
         live = _live(args, scenario.bus.pacing)
         out = Path(args.out or Path("runs") / scenario.name)
-        args.error_dir = out
+        context.error_dir = out
         with claimed(out) as run_dir:
-            args.left = lambda: _run_left(run_dir)
+            context.left = lambda: _run_left(run_dir)
             with progress_display() as bar:
                 task = bar.add_task(scenario.name, total=scenario.cycles)
                 result = run_scenario(scenario, run_dir.staging, bus=_bus(args, fallback=args.external),
@@ -210,49 +224,42 @@ def _live(args: argparse.Namespace, pacing: str) -> tuple[str, int] | None:
     return host, port
 
 
-def _print_run(result, name: str) -> None:
-    from rich.console import Console
-    from rich.table import Table
+TIMING_ROWS = {"firmware_step_ms": "control step, thread CPU (ms)", "firmware_step_wall_ms": "control step, wall (ms)",
+               "command_latency_ms_p50_p99_max": "command latency (ms)",
+               "cycle_jitter_ms_p50_p99_max": "cycle jitter (ms)"}
 
+
+def _print_run(result, name: str) -> None:
     summary = result.summary
-    table = Table(title=f"{name}: {summary['status'].upper()}")
-    table.add_column("quantity")
-    table.add_column("value", justify="right")
-    timing = {"firmware_step_ms": "control step, thread CPU (ms)", "firmware_step_wall_ms": "control step, wall (ms)",
-              "command_latency_ms_p50_p99_max": "command latency (ms)",
-              "cycle_jitter_ms_p50_p99_max": "cycle jitter (ms)"}
-    for key, value in summary.items():
-        if key not in ("failures", "rejected_by_reason", "passed", "status", *timing):
-            table.add_row(key, _shown(value))
-    Console().print(table)
-    _print_timing(summary, timing)
+    rows = [(key, value) for key, value in summary.items()
+            if key not in ("failures", "rejected_by_reason", "passed", "status", *TIMING_ROWS)]
+    show(f"{name}: {summary['status'].upper()}", ["quantity", Column("value")], rows)
+    if any(value is None for _, value in rows):
+        print("-: not measured in this run")
+    _print_timing(summary)
     for t, who, text in result.events:
         print(f"t={t:.3f} s [{who}] {text}")
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
 
 
-def _print_timing(summary: dict, rows: dict[str, str]) -> None:
+def _print_timing(summary: dict) -> None:
     """The flight computer's step times beside the rig's latency and jitter (the real-time figures)."""
-    from rich.console import Console
-    from rich.table import Table
-
     budget = summary.get("firmware_step_budget_ms")
-    table = Table(title=f"timing: step budget {_shown(budget)} ms, {summary.get('firmware_overruns', 0)} overruns"
-                        + (f", {summary['deadline_misses']} deadline misses" if "deadline_misses" in summary else ""))
-    table.add_column("quantity", overflow="fold")
-    for column in ("p50", "p99", "max"):
-        table.add_column(column, justify="right", no_wrap=True)
-    for key, label in rows.items():
-        if summary.get(key):
-            table.add_row(label, *(_shown(v, 4) for v in summary[key]))
-    Console().print(table)
+    misses = f", {summary['deadline_misses']} deadline misses" if "deadline_misses" in summary else ""
+    rows = [(label, *summary[key]) for key, label in TIMING_ROWS.items() if summary.get(key)]
+    show(f"timing: step budget {cell(budget)} ms, {summary.get('firmware_overruns', 0)} overruns{misses}",
+         ["quantity", Column("p50"), Column("p99"), Column("max")], rows, digits=4)
 
 
-def _suite(args: argparse.Namespace) -> int:
+SUITE_UNITS = ("angle, rate: the terminal errors (rad, rad/s); torque: the peak wheel torque (N m); step: the "
+               "longest control step (ms); wall: the run's wall time (s); -: not measured")
+
+
+def _suite(args: argparse.Namespace, context: Context) -> int:
     from rich.console import Console
-    from rich.table import Table
 
+    from hil.outdir import check_output_dir, check_output_file
     from hil.plant.build import build_fmu
     from hil.report import write_atomically
     from hil.suite import PASS, exit_code, junit_xml, run_suite, scenario_files
@@ -260,30 +267,37 @@ def _suite(args: argparse.Namespace) -> int:
     files = scenario_files([Path(p) for p in args.paths])
     fmi, network = _plant_fmu(args)
     out = Path(args.out)
-    args.error_dir = out
+    check_output_dir(out, "the suite's runs")
+    if args.junit:
+        check_output_file(Path(args.junit), "the JUnit report (--junit)")
+    context.error_dir = out
+    started_names: list[str] = []
+    context.left = lambda: _suite_left(out, started_names)
     with progress_display() as bar:
         suite = bar.add_task("suite", total=len(files))
         run = bar.add_task("", total=1)
 
         def started(index: int, name: str, cycles: int) -> None:
+            started_names.append(name)
             bar.update(suite, completed=index)
             bar.reset(run, total=cycles, description=name)
 
         verdicts = run_suite(files, out, bus=_bus(args, fallback=False), started=started,
                              progress=lambda k, n: bar.update(run, completed=k), pacing=args.pacing,
                              fmu=build_fmu(fmi=fmi, network=network))
-    table = Table(title=f"{len(verdicts)} scenarios: {sum(v.status == PASS for v in verdicts)} passed")
-    table.add_column("scenario", no_wrap=True)
-    table.add_column("verdict")
-    for column in ("angle err rad", "rate err rad/s", "peak torque N m", "step max ms", "wall s"):
-        table.add_column(column, justify="right")
+    context.left = None
+    passed = sum(v.status == PASS for v in verdicts)
+    Console().print(SUITE_UNITS, highlight=False)  # wrapped between words at the terminal's width
+    rows = []
     for v in verdicts:
         s = v.summary or {}
         step = s.get("firmware_step_ms")
-        table.add_row(v.name, v.status.upper(), *(f"{s[k]:.3g}" if s.get(k) is not None else "-" for k in (
-            "terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm")),
-            f"{step[2]:.3g}" if step else "-", f"{v.wall_time_s:.2f}")
-    Console().print(table)
+        rows.append((v.name, v.status.upper(), s.get("terminal_attitude_error_rad"), s.get("terminal_rate_error_rad_s"),
+                     s.get("max_wheel_torque_nm"), step[2] if step else None, v.wall_time_s))
+    show(f"{plural(len(verdicts), 'scenario')}: {passed} passed",
+         [Column("scenario", right=False), Column("verdict", right=False), *map(Column, ("angle", "rate", "torque",
+                                                                                        "step", "wall"))],
+         rows, digits=3)
     for v in verdicts:
         if v.message:
             print(f"{v.status.upper()} {v.name}: {v.message}")
@@ -294,15 +308,26 @@ def _suite(args: argparse.Namespace) -> int:
     return exit_code(verdicts)
 
 
-def _campaign(args: argparse.Namespace) -> int:
+def _suite_left(out: Path, started: list[str]) -> str:
+    """What an interrupted suite kept: the runs that had their verdict, and the stopped run's log."""
+    if not started:
+        return "no scenario had started flying"
+    finished, stopped = started[:-1], started[-1]
+    partial = out / stopped / "run.partial.mcap"
+    kept = f"{plural(len(finished), 'finished run')} kept in {out}" + (f" ({', '.join(finished)})" if finished else "")
+    recorded = f"what {stopped} recorded is in {partial}" if partial.exists() else f"{stopped} recorded nothing"
+    return f"{kept}; {recorded}; no JUnit report was written"
+
+
+def _campaign(args: argparse.Namespace, context: Context) -> int:
     if args.list:
         return _list("campaigns")
     if args.target[:1] == ["rerun"]:
-        return _rerun(args)
+        return _rerun(args, context)
     if args.target[:1] == ["worst"]:
-        return _worst(args)
+        return _worst(args, context)
     if args.target[:1] == ["plot"]:
-        return _plot(args)
+        return _plot(args, context)
     if len(args.target) != 1:
         raise errors.BadInputError("hil campaign: give one campaign file or library name (or rerun DIR CASE, "
                                    "worst DIR KEY, plot DIR X Y)")
@@ -311,13 +336,13 @@ def _campaign(args: argparse.Namespace) -> int:
 
     campaign, _, _ = load_campaign(args.target[0])
     out = Path(args.out or Path("runs") / campaign.name)
-    args.error_dir = out
-    args.left = lambda: _campaign_left(out, args.target[0])
+    context.error_dir = out
+    context.left = lambda: _campaign_left(out, args.target[0])
     with progress_display() as bar:
         task = bar.add_task(campaign.name, total=campaign.runs)
 
         def progress(done: int, total: int, bad: int) -> None:
-            bar.update(task, completed=done, description=f"{campaign.name}: {bad} not passed")
+            bar.update(task, completed=done, description=f"{campaign.name} ({bad} not passed so far)")
 
         result = run_campaign(args.target[0], out, workers=args.workers, scheduler=args.scheduler,
                               resume=args.resume, bus=args.bus, progress=progress,
@@ -337,35 +362,26 @@ def _campaign_left(out: Path, target: str) -> str:
             "flies the rest")
 
 
+CAMPAIGN_LABELS = {"terminal_attitude_error_rad": "attitude error (rad)",
+                   "terminal_rate_error_rad_s": "rate error (rad/s)", "max_wheel_torque_nm": "peak torque (N m)",
+                   "max_wheel_speed_rad_s": "peak wheel speed (rad/s)", "arrival_time_s": "arrival time (s)"}
+
+
 def print_campaign_summary(summary: dict) -> None:
     """A campaign's verdict and percentiles as a table that keeps every number whole at any width."""
-    from rich.console import Console
-    from rich.table import Table
-
     low, high = summary["success_rate_95"]
-    rate = summary["success_rate"]
-    table = Table(title=f"campaign {summary['campaign']}: {summary['status'].upper()}: "
-                        f"{summary['passed_cases']} passed, {summary['failed_cases']} failed, "
-                        f"{summary['error_cases']} errors of {summary['finished']}; success rate "
-                        f"{_shown(rate)} (95 % {low:.4f} to {high:.4f})")
-    table.add_column("quantity", overflow="fold")  # the label wraps, so that no number is ever cut short
-    for column in ("p50", "p90", "p99", "max", "missing"):
-        table.add_column(column, justify="right", no_wrap=True)
-    labels = {"terminal_attitude_error_rad": "attitude error (rad)", "terminal_rate_error_rad_s": "rate error (rad/s)",
-              "max_wheel_torque_nm": "peak torque (N m)", "max_wheel_speed_rad_s": "peak wheel speed (rad/s)",
-              "arrival_time_s": "arrival time (s)"}
-    for key, spread in summary["percentiles"].items():
-        table.add_row(labels.get(key, key), *(_shown(spread[c], 4) if spread[c] is not None else "-"
-                                              for c in ("p50", "p90", "p99", "max", "missing")))
-    Console().print(table)
+    title = (f"campaign {summary['campaign']}: {summary['status'].upper()}: {summary['passed_cases']} passed, "
+             f"{summary['failed_cases']} failed, {summary['error_cases']} errors of {summary['finished']}; "
+             f"success rate {cell(summary['success_rate'])} (95 % {low:.4f} to {high:.4f})")
+    columns = ("p50", "p90", "p99", "max", "missing")
+    rows = [(CAMPAIGN_LABELS.get(key, key), *(spread[c] for c in columns))
+            for key, spread in summary["percentiles"].items()]
+    show(title, ["quantity", *map(Column, columns)], rows, digits=4)
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
 
 
-def _worst(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.table import Table
-
+def _worst(args: argparse.Namespace, context: Context) -> int:
     from hil.campaign import exploration
 
     if len(args.target) != 3:
@@ -373,20 +389,20 @@ def _worst(args: argparse.Namespace) -> int:
     directory = Path(args.target[1])
     rows = exploration.load_rows(directory)
     key = exploration.checked(args.target[2], rows, "hil campaign worst:")
-    table = Table(title=f"the {args.n} worst cases of {directory} by {key} ({exploration.unit(key)}), largest first")
-    for column in ("case", key, "status"):
-        table.add_column(column, overflow="fold")
     cases = exploration.worst(rows, key, args.n)
-    for row in cases:
-        table.add_row(str(row["case"]), _shown(row[key], 6), str(row.get("status", "")))
-    Console().print(table)
+    which = f"the {plural(len(cases), 'worst case')}" if len(cases) == args.n else \
+        f"all {plural(len(cases), 'case')} with a {key}"
+    show(f"{which} of {directory} by {key} ({exploration.unit(key)}), largest first",
+         [Column("case"), Column(key), Column("status", right=False)],
+         [(row["case"], row[key], row.get("status")) for row in cases])
     for row in cases:  # whole lines, to copy: a table cell would fold them at the terminal's width
         print(f"hil campaign rerun {directory} {row['case']}")
     return errors.PASSED
 
 
-def _plot(args: argparse.Namespace) -> int:
+def _plot(args: argparse.Namespace, context: Context) -> int:
     from hil.campaign import exploration
+    from hil.outdir import check_output_file
 
     if len(args.target) != 4:
         raise errors.BadInputError("hil campaign plot: give the campaign's directory, X and Y (--color Z)")
@@ -395,12 +411,14 @@ def _plot(args: argparse.Namespace) -> int:
     x, y = (exploration.checked(c, rows, f"hil campaign plot: {axis}") for axis, c in zip("XY", args.target[2:]))
     color = None if args.color is None else exploration.checked(args.color, rows, "hil campaign plot: --color")
     path = Path(args.out) if args.out else directory / f"plot_{x}_{y}.png".replace("[", "_").replace("]", "")
-    exploration.write_scatter(rows, x, y, color, f"{directory.name}: {len(rows)} cases", path)
+    check_output_file(path, "the plot")
+    exploration.write_scatter(rows, x, y, color, f"campaign {exploration.campaign_name(directory)}: {y} against {x}, "
+                                                 f"{plural(len(rows), 'case')}", path)
     print(f"wrote {path}")
     return errors.PASSED
 
 
-def _rerun(args: argparse.Namespace) -> int:
+def _rerun(args: argparse.Namespace, context: Context) -> int:
     if len(args.target) != 3 or not args.target[2].isdigit():
         raise errors.BadInputError("hil campaign rerun: give the campaign's directory and a case number")
     if args.workers or args.scheduler or args.resume or args.bus:
@@ -410,7 +428,7 @@ def _rerun(args: argparse.Namespace) -> int:
 
     directory, k = Path(args.target[1]), int(args.target[2])
     out = Path(args.out or directory / "rerun" / f"{k:05d}")
-    args.error_dir = out
+    context.error_dir = out
     with progress_display() as bar:
         task = bar.add_task(f"case {k}", total=None)
         result, differences, machine = rerun_case(directory, k, out,
@@ -424,7 +442,7 @@ def _rerun(args: argparse.Namespace) -> int:
     return errors.PASSED if result.summary["passed"] else errors.FAILED
 
 
-def _autopilot(args: argparse.Namespace) -> int:
+def _autopilot(args: argparse.Namespace, context: Context) -> int:
     from hil.flight.process import serve_autopilot
     from hil.scenario import find_scenario, load_scenario
     from hil.topology import bus_config
@@ -434,9 +452,9 @@ def _autopilot(args: argparse.Namespace) -> int:
     with bus_config(choice) as config:
         stopped_by = serve_autopilot(load_scenario(find_scenario(args.scenario)), config)
     if stopped_by == signal.SIGINT:
-        return _stopped(args, "interrupted", errors.INTERRUPTED)
+        return _stopped(context, "interrupted", errors.INTERRUPTED)
     if stopped_by == signal.SIGTERM:
-        return _stopped(args, "terminated", errors.TERMINATED)
+        return _stopped(context, "terminated", errors.TERMINATED)
     return errors.PASSED
 
 
@@ -446,42 +464,28 @@ def _read_log(path: str, keep_frames: bool = True, keep_truth: bool = False):
     return read_run(path, keep_frames=keep_frames, keep_truth=keep_truth)
 
 
-def _damaged(log) -> int:
+def _damaged(log, done: str = "") -> int:
     """Work done on what was intact still reports the damage, in one line: exit 2."""
     if log.complete:
         return errors.PASSED
-    print(f"hil: {log.path} is damaged or cut short ({log.problem}); what was whole before that was used: "
-          f"{log.frame_count} frames", file=sys.stderr)
+    done = done or f"what was whole before that was used: {log.frame_count} frames"
+    print(f"hil: {log.path} is damaged or cut short ({log.problem}); {done}", file=sys.stderr)
     return errors.BAD_INPUT
 
 
-def _replay(args: argparse.Namespace) -> int:
+def _replay(args: argparse.Namespace, context: Context) -> int:
     from hil.icd.bus import close_bus, open_bus
     from hil.log.replay import play
     from hil.topology import bus_config
 
     if args.live is not None:
-        return _replay_live(args)
+        return _replay_live(args, context)
     if args.out and not args.check_firmware:
         raise errors.BadInputError("--out keeps the log of a --check-firmware replay; a replay onto a bus writes "
                                    "nothing")
-    log = _read_log(args.log, keep_truth=bool(args.out))
     if args.check_firmware:
-        from hil.flight.regression import check_firmware, replayed_log
-        from hil.report import write_atomically
-
-        on_bus: list | None = [] if args.out else None
-        compared, difference = check_firmware(log, on_bus)
-        if on_bus is not None:
-            out = Path(args.out) / "run.mcap"
-            out.parent.mkdir(parents=True, exist_ok=True)
-            write_atomically(out, replayed_log(log, on_bus))
-            print(f"wrote the check's frames to {out} (`hil compare {args.log} {out}`)")
-        if difference:
-            print(f"FAIL: {difference} ({compared} autopilot frames matched before it)")
-            return errors.FAILED
-        print(f"PASS: all {compared} autopilot frames equal the recording, bit for bit")
-        return _damaged(log)
+        return _check_firmware(args)
+    log = _read_log(args.log)
     choice = _bus(args, fallback=True)
     assert choice is not None
     from hil.icd.database import sender_of
@@ -500,7 +504,38 @@ def _replay(args: argparse.Namespace) -> int:
     return _damaged(log)
 
 
-def _replay_live(args: argparse.Namespace) -> int:
+def _check_firmware(args: argparse.Namespace) -> int:
+    """Feed a recording's inputs to a fresh autopilot; with --out, keep its frames as OUT/run.mcap, only in
+    a directory that holds no run (never over the recording or another run's log)."""
+    from hil.flight.regression import check_firmware, replayed_log
+    from hil.outdir import RUN_LOG, check_output_dir, locked, refuse_another_run
+    from hil.report import write_atomically
+
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        refuse_another_run(out, "the firmware check's log")
+        check_output_dir(out, "the firmware check's log")
+    log = _read_log(args.log, keep_truth=out is not None)
+    if out is not None and not log.complete:
+        return _damaged(log, "nothing was checked or written")
+    on_bus: list | None = [] if out is not None else None
+    compared, difference = check_firmware(log, on_bus)
+    if on_bus is not None and out is not None:
+        with locked(out, what="the firmware check's log") as folder:
+            write_atomically(folder / RUN_LOG, replayed_log(log, on_bus))
+        print(f"wrote the check's frames to {out / RUN_LOG} (`hil compare {args.log} {out / RUN_LOG}`)")
+    if difference:
+        print(f"FAIL: {difference} ({compared} autopilot frames matched before it)")
+        return errors.FAILED if log.complete else _damaged(log)
+    if not log.complete:
+        print(f"the {compared} autopilot frames before the damage equal the recording; the rest is not checked")
+        return _damaged(log)
+    kept = "" if out is not None else " (the check's frames are not kept: --out DIR keeps them as DIR/run.mcap)"
+    print(f"PASS: all {compared} autopilot frames equal the recording, bit for bit{kept}")
+    return errors.PASSED
+
+
+def _replay_live(args: argparse.Namespace, context: Context) -> int:
     from hil.log.live import LiveServer, address, channels_of, check_free, recorded, serve_log
 
     if args.check_firmware or args.sender or args.as_fast_as_possible:
@@ -526,51 +561,80 @@ def _replay_live(args: argparse.Namespace) -> int:
     return _damaged(log)
 
 
-def _inspect(args: argparse.Namespace) -> int:
+def _inspect(args: argparse.Namespace, context: Context) -> int:
     import json
 
-    from hil.inspection import describe, render
+    from hil.inspection import describe
 
     log = _read_log(args.log, keep_frames=False)  # one pass, the frames counted, not kept
     facts = describe(log)
     if args.json:
         print(json.dumps(facts, indent=2))
     else:
-        render(facts)
+        _print_inspection(facts)
     return _damaged(log)
 
 
-def _export(args: argparse.Namespace) -> int:
-    from hil.log.export import export
+def _print_inspection(facts: dict) -> None:
+    from hil.inspection import FRAME_TIMES
 
+    durations = (f"{facts['simulated_duration_s']:.3f} s simulated in " if facts["simulated_duration_s"] is not None
+                 else "") + f"{facts['wall_duration_s']:.3f} s of " + \
+        ("frame timestamps" if facts["time_base"] == FRAME_TIMES else "wall clock")
+    show(f"{facts['file']}: {durations}, {'complete' if facts['complete'] else 'cut short'}",
+         [Column("topic", right=False), Column("messages")], facts["topics"].items())
+    load = f"{facts['bus_load_percent']:.2f} %"
+    rows: list[tuple[str, object]] = [
+        ("time base of the log", facts["time_base"]), ("frames", facts["frames"]),
+        *((f"frames from {k}", v) for k, v in facts["frames_by_sender"].items()),
+        ("rejected by the autopilot", facts["frames_rejected_by_the_autopilot"]),
+        ("rejected by the rig", facts["frames_rejected_by_the_rig"]),
+        (f"bus load at {facts['bitrate'] / 1e6:g} Mbit/s (worst-case stuffing)", load),
+        *facts["metadata"].items(),
+        *((f"attachment {n}", f"{a['bytes']} bytes, {a['media_type']}") for n, a in facts["attachments"].items())]
+    show("run", ["quantity", Column("value")], rows)
+
+
+def _export(args: argparse.Namespace, context: Context) -> int:
+    from hil.log.export import export, export_target
+    from hil.outdir import check_output_file
+
+    target, fmt = export_target(Path(args.log), args.format, Path(args.out) if args.out else None)
+    check_output_file(target, "the export")
     log = _read_log(args.log)
-    out = export(log, Path(args.log), args.format, Path(args.out) if args.out else None, args.channel)
-    print(f"wrote {log.frame_count} frames to {out}")
-    return _damaged(log)
+    if not log.complete:
+        return _damaged(log, "nothing was exported")
+    export(log, target, fmt, args.channel)
+    print(f"wrote {plural(log.frame_count, 'frame')} to {target}")
+    return errors.PASSED
 
 
-def _compare(args: argparse.Namespace) -> int:
+def _compare(args: argparse.Namespace, context: Context) -> int:
     from rich.console import Console
-    from rich.table import Table
 
     from hil import comparison
-    from hil.plots import write_overlay_plots
+    from hil.outdir import check_output_dir
 
     atol = comparison.tolerances(args.atol)
     if not args.rtol >= 0:
         raise errors.BadInputError(f"--rtol {args.rtol}: a tolerance is a number >= 0")
+    if args.out:
+        check_output_dir(Path(args.out), "the overlay plots")
     a, b = comparison.load(args.a), comparison.load(args.b)
-    console = Console(stderr=False)
+    for side, run in (("A", a), ("B", b)):
+        if not run.log.complete:
+            raise errors.BadInputError(f"{side}: {run.log.path} is damaged or cut short ({run.log.problem}): "
+                                       "a comparison needs two whole logs")
+    console = Console()
+    console.print(f"A: {a.name}\nB: {b.name}", highlight=False)
     differences = []
     if a.summary is not None and b.summary is not None:
         differences = comparison.summary_differences(a.summary, b.summary, atol, args.rtol)
-        table = Table(title=f"summaries: {a.name} and {b.name}")
-        for column in ("key", "A", "B", "B - A", "unit", ""):
-            table.add_column(column, overflow="fold")  # at 80 columns a cell wraps; nothing is cut
-        for d in differences:
-            delta = f"{d.b - d.a:.6g}" if comparison.both_numbers(d.a, d.b) else ""
-            table.add_row(d.key, _shown(d.a, 9), _shown(d.b, 9), delta, d.unit or "", "" if d.compared else "machine")
-        console.print(table if differences else "summaries: the same")
+        _difference_table("summaries: the keys that differ", [d for d in differences if d.compared])
+        _difference_table("not compared (the machine's numbers, or what a run could not measure)",
+                          [d for d in differences if not d.compared])
+        if not differences:
+            console.print("summaries: the same")
     else:
         console.print("summaries: not compared (a summary.json is missing beside a log)")
     first = comparison.first_frame_difference(a.log, b.log)
@@ -578,16 +642,31 @@ def _compare(args: argparse.Namespace) -> int:
         console.print(f"frames: the same, {len(comparison.compared_frames(a.log))} of them (AP_TIMING left out: "
                       "it measures the machine)")
     else:
-        console.print(f"frames: the first that differs is number {first.index + 1} (AP_TIMING left out)\n"
-                      f"  A: {comparison.describe_frame(first.a)}\n  B: {comparison.describe_frame(first.b)}")
+        console.print(f"frames: the first that differs is number {first.index + 1} (AP_TIMING left out; times "
+                      f"from each log's first frame)\n"
+                      f"  A: {comparison.describe_frame(first.a, comparison.start_time(a.log))}\n"
+                      f"  B: {comparison.describe_frame(first.b, comparison.start_time(b.log))}",
+                      highlight=False)
     if args.out and a.log.truth and b.log.truth:
+        from hil.plots import write_overlay_plots
+
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        paths = write_overlay_plots([("A", a.log.truth), ("B", b.log.truth)], out)
+        paths = write_overlay_plots([("A", a.name, a.log.truth), ("B", b.name, b.log.truth)], out)
         console.print(f"wrote {len(paths)} overlay plots in {out}")
     agree = first is None and not any(d.compared for d in differences)
     console.print("AGREE" if agree else "DIFFER")
     return errors.PASSED if agree else errors.FAILED
+
+
+def _difference_table(title: str, differences: list) -> None:
+    from hil.comparison import both_numbers
+
+    if not differences:
+        return
+    rows = [(d.key + (f" ({d.unit})" if d.unit else ""), d.a, d.b,
+             d.b - d.a if both_numbers(d.a, d.b) else None) for d in differences]
+    show(title, ["key (unit)", Column("A"), Column("B"), Column("B - A")], rows, digits=9)
 
 
 def _bus_options(command: argparse.ArgumentParser, what: str) -> None:
@@ -711,8 +790,8 @@ def _library_dir() -> Path:
     return Path(str(files("hil.scenarios")))
 
 
-def _internal_error(args: argparse.Namespace | None, error: BaseException) -> int:
-    folder = getattr(args, "error_dir", None)
+def _internal_error(context: Context, error: BaseException) -> int:
+    folder = context.error_dir
     try:
         Path(folder).mkdir(parents=True, exist_ok=True)  # type: ignore[arg-type]
         path = Path(tempfile.mkstemp(dir=folder, prefix="hil-error-", suffix=".txt")[1])
@@ -724,9 +803,9 @@ def _internal_error(args: argparse.Namespace | None, error: BaseException) -> in
     return errors.INTERNAL_ERROR
 
 
-def _stopped(args: argparse.Namespace | None, how: str, code: int) -> int:
-    """One line for a command stopped by a signal: what it leaves, where the command says (`args.left`)."""
-    left = getattr(args, "left", None)
+def _stopped(context: Context, how: str, code: int) -> int:
+    """One line for a command stopped by a signal: what it leaves, where the command says (`context.left`)."""
+    left = context.left
     print(f"hil: {how}" + (f"; {left()}" if left else ""), file=sys.stderr)
     return code
 
@@ -734,7 +813,9 @@ def _stopped(args: argparse.Namespace | None, how: str, code: int) -> int:
 def _run_left(run_dir) -> str:
     log = run_dir.partial_log
     recorded = f"what was recorded is in {log}" if log.exists() else "nothing was recorded"
-    return f"{recorded}; an earlier run's results in {run_dir.path} are as they were"
+    if run_dir.earlier:
+        return f"{recorded}; an earlier run's results in {run_dir.path} are as they were"
+    return f"{recorded}; {run_dir.path} held no earlier results"
 
 
 def command() -> int:
@@ -754,28 +835,28 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    args = None
+    context = Context()
     try:
         args = parser().parse_args(argv)
         logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
                             format="%(levelname)s %(name)s: %(message)s")
         if not args.verbose:  # python-can warns of every driver library it lacks; the bench says what matters
             logging.getLogger("can").setLevel(logging.ERROR)
-        return args.run(args)
+        return args.run(args, context)
     except errors.BadInputError as error:
-        print(f"hil: {error}", file=sys.stderr)
+        print(error if isinstance(error, UsageError) else f"hil: {error}", file=sys.stderr)
         return errors.BAD_INPUT
     except KeyboardInterrupt:
-        return _stopped(args, "interrupted", errors.INTERRUPTED)
+        return _stopped(context, "interrupted", errors.INTERRUPTED)
     except Terminated:
-        return _stopped(args, "terminated", errors.TERMINATED)
+        return _stopped(context, "terminated", errors.TERMINATED)
     except OSError as error:
         if error.filename is None:
-            return _internal_error(args, error)
+            return _internal_error(context, error)
         print(f"hil: {error.strerror or error}: {error.filename}", file=sys.stderr)  # a file it was pointed at
         return errors.BAD_INPUT
     except Exception as error:  # the bench could not finish (BenchError), or a bug: the story is in the file
-        return _internal_error(args, error)
+        return _internal_error(context, error)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import sysconfig
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from importlib.metadata import version
 from pathlib import Path
 
@@ -21,8 +22,9 @@ MODEL_IDENTIFIER = "SpacecraftFlight"
 GLUE = Path(__file__).with_name("fmu") / "flight.c"
 
 
-def build_flight_fmu(scenario: Path, force: bool = False) -> Path:
-    """The flight computer's network FMU for the scenario file, built unless the same one is cached."""
+def build_flight_fmu(scenario: Path, force: bool = False, announce: Callable[[], None] | None = None) -> Path:
+    """The flight computer's network FMU for the scenario file, built unless the same one is cached
+    (`announce()` is called when it builds)."""
     text = scenario.read_text()
     digest = hashlib.sha256()
     for part in (GLUE.read_bytes(), Path(__file__).read_bytes(), Path(lsbus.__file__).read_bytes(), text.encode()):
@@ -31,6 +33,8 @@ def build_flight_fmu(scenario: Path, force: bool = False) -> Path:
     target = cache_dir() / f"flight-{key}" / f"{MODEL_IDENTIFIER}.fmu"
     if target.exists() and not force:
         return target
+    if announce:
+        announce()
     include = Path(sysconfig.get_paths()["include"])
     if not (include / "Python.h").exists():
         raise FmuBuildError(f"building {MODEL_IDENTIFIER}.fmu needs Python's C headers, and {include} has no "

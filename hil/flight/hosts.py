@@ -205,4 +205,5 @@ class ExternalHost:
         modes: dict = dict(message(AP_STATUS).get_signal_by_name("mode").choices or {})
         mode = str(modes.get(int(s["mode"]), s["mode"])) if s else "unknown"
         return NodeSummary(sent=self._sent, rejected=int(s.get("ap_rejected", 0)), replans=int(s.get("replans", 0)),
-                           mode=mode, t_final=float(s["t_final"]) if s else None)
+                           mode=mode, t_final=float(s["t_final"]) if s else None,
+                           unmeasured=("h_inertial", "frames_received_by_autopilot"))

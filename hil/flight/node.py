@@ -31,6 +31,7 @@ class NodeSummary:
     mode: str = "unknown"
     t_final: float | None = None
     died: str | None = None  # why it stopped before the end of the run, unless the scenario crashed it
+    unmeasured: tuple[str, ...] = ()  # summary keys a flight computer seen only on the bus cannot give
 
 
 class AutopilotNode:

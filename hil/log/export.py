@@ -19,10 +19,9 @@ def formats() -> dict[str, type]:
     return {suffix.lstrip("."): writer for suffix, writer in MESSAGE_WRITERS.items()}
 
 
-def export(log: RunLog, source: Path, fmt: str | None, out: Path | None, channel: int = 1) -> Path:
-    """Write the log's frames to `out` (default beside the source, with the format's suffix). Channel
-    numbers in formats that number channels (ASC, BLF, TRC) are `channel`, not digits read off the
-    recorded bus name. Never overwrites its own source."""
+def export_target(source: Path, fmt: str | None, out: Path | None) -> tuple[Path, str]:
+    """Where the export goes (default beside the source, with the format's suffix) and its format; refused
+    before anything is read or written when the format is unknown or the target is the source itself."""
     known = formats()
     suffix = out.suffix.lower().lstrip(".") if out is not None and out.suffix else None
     if fmt is not None and suffix is not None and fmt.lower() != suffix:
@@ -34,7 +33,14 @@ def export(log: RunLog, source: Path, fmt: str | None, out: Path | None, channel
     target = out or source.with_suffix(f".{chosen}")
     if target.exists() and target.resolve() == source.resolve():
         raise LogError(f"{target}: is the log being exported; choose another --out")
-    writer_class = known[chosen]
+    return target, chosen
+
+
+def export(log: RunLog, target: Path, fmt: str, channel: int = 1) -> None:
+    """Write the log's frames to `target` in format `fmt` (from export_target). Channel numbers in formats
+    that number channels (ASC, BLF, TRC) are `channel`, not digits read off the recorded bus name. What
+    a failed export wrote is removed."""
+    writer_class = formats()[fmt]
     options = {}
     default = inspect.signature(writer_class).parameters.get("channel")
     if default is not None and isinstance(default.default, int):
@@ -42,16 +48,19 @@ def export(log: RunLog, source: Path, fmt: str | None, out: Path | None, channel
     try:
         writer = can.Logger(str(target), **options)
     except (ImportError, NotImplementedError) as error:
-        raise LogError(f"cannot write .{chosen} here: {error}") from None
+        raise LogError(f"cannot write .{fmt} here: {error}") from None
     except OSError as error:
         raise LogError(f"cannot write {target}: {error.strerror}") from None
-    with writer:
-        for frame in log.frames:
-            if "channel" in options:
-                frame.channel = None  # the format's own numbering, not the bus name's trailing digits
-            writer.on_message_received(frame)
-        _drained(writer)
-    return target
+    try:
+        with writer:
+            for frame in log.frames:
+                if "channel" in options:
+                    frame.channel = None  # the format's own numbering, not the bus name's trailing digits
+                writer.on_message_received(frame)
+            _drained(writer)
+    except BaseException:
+        target.unlink(missing_ok=True)
+        raise
 
 
 def _drained(writer: object, timeout: float = 60.0) -> None:

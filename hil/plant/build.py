@@ -11,6 +11,7 @@ import shutil
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Callable
 from datetime import UTC, datetime
 from importlib.metadata import version
 from importlib.resources import files
@@ -39,10 +40,12 @@ def source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
-def build_fmu(force: bool = False, fmi: int = 2, network: bool = False) -> Path:
+def build_fmu(force: bool = False, fmi: int = 2, network: bool = False,
+              announce: Callable[[], None] | None = None) -> Path:
     """Return the path of an FMU built from the current sources, building it only if the sources changed:
     FMI 2.0 co-simulation (`fmi` 2, fmi2.c) or FMI 3.0 (`fmi` 3, fmi3.c), the one model either way; with
-    `network`, SpacecraftCAN.fmu, the FMI 3.0 network FMU (hil.plant.network_fmu)."""
+    `network`, SpacecraftCAN.fmu, the FMI 3.0 network FMU (hil.plant.network_fmu). `announce()` is called
+    when it builds (not when the cache has the FMU)."""
     if fmi not in FMI_VERSIONS:
         raise ValueError(f"fmi must be one of {sorted(FMI_VERSIONS)}, not {fmi!r}")
     if network and fmi != 3:
@@ -53,6 +56,8 @@ def build_fmu(force: bool = False, fmi: int = 2, network: bool = False) -> Path:
     target = cache_dir() / f"fmu-{source_hash()}" / folder / f"{identifier}.fmu"
     if target.exists() and not force:
         return target
+    if announce:
+        announce()
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as work:
         unzipdir = Path(work).resolve() / "unzipped"

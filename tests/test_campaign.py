@@ -389,7 +389,7 @@ def test_the_notebook_example_in_the_docs_runs_on_the_smoke_campaign(local):
 def test_the_campaign_and_worst_tables_read_back_at_80_columns(local, monkeypatch):
     """The campaign's verdict table and `worst`, piped at 80 columns: every number whole and the value it
     stands for (campaign.json, results.parquet); fewer cases than asked are said as such."""
-    from hil.cli import CAMPAIGN_LABELS, print_campaign_summary
+    from hil.cli.campaign import CAMPAIGN_LABELS, print_campaign_summary
     from tests.support.cli import cli, row, shows, widest
 
     out = local[0]

@@ -88,9 +88,13 @@ def test_a_bad_campaign_file_gets_one_line_and_exit_2(tmp_path, capsys, text, sa
     (["campaign", "smoke", "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], "--workers sizes a local"),
     pytest.param(["campaign", "smoke", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach a Dask scheduler there",
                  marks=pytest.mark.slow),  # Dask tries for its connect timeout
-    (["campaign", "rerun", "{tmp}"], "give the campaign's directory and a case number"),
+    (["campaign", "rerun", "{tmp}"], "hil campaign rerun: the following arguments are required: CASE"),
+    (["campaign", "rerun", "{tmp}", "x"], "hil campaign rerun: argument CASE: must be a whole number"),
     (["campaign", "rerun", "{tmp}", "3"], "not a campaign's directory"),
-    (["campaign", "rerun", "{tmp}", "3", "--workers", "2"], "a case runs alone"),
+    (["campaign", "rerun", "{tmp}", "3", "--workers", "2"], "hil campaign rerun: unrecognized arguments: --workers"),
+    (["-v", "campaign", "worst", "{tmp}"], "hil campaign worst: the following arguments are required: KEY"),
+    (["campaign", "plot", "{tmp}", "a", "b", "-n", "3"], "hil campaign plot: unrecognized arguments: -n 3"),
+    (["campaign", "smoke", "-n", "3"], "hil: unrecognized arguments: -n 3"),
 ])
 def test_bad_campaign_options_get_one_line_and_exit_2(tmp_path, capsys, monkeypatch, args, said):
     monkeypatch.chdir(tmp_path)

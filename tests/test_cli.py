@@ -217,7 +217,7 @@ def test_a_suite_of_only_bad_files_ran_nothing_and_exits_2(tmp_path, capsys):
 
 
 def test_the_campaign_table_keeps_every_number_whole_at_80_columns(capsys, monkeypatch):
-    from hil.cli import print_campaign_summary
+    from hil.cli.campaign import print_campaign_summary
 
     monkeypatch.setenv("COLUMNS", "80")
     spread = {"p50": 4.99761234e-07, "p90": 5.12345678e-07, "p99": 6.35e-07, "max": 1.23456789e-05, "missing": 0}

@@ -17,12 +17,7 @@ import can
 from hil.errors import BadInputError
 from hil.icd.database import database, machine_frame_ids, signals
 from hil.log.reader import RunLog, read_run
-from hil.score import NOT_MEASURED, SUMMARY_UNITS, unit_of
-
-MACHINE_KEYS = frozenset({  # summary keys a machine, not the flight, decides
-    "wall_time_s", "real_time_factor", "command_latency_ms_p50_p99_max", "cycle_jitter_ms_p50_p99_max",
-    "deadline_misses", "firmware_step_ms", "firmware_step_wall_ms", "firmware_overruns", "failures", "status",
-    "passed"})
+from hil.summary import NOT_MEASURED, UNCOMPARED, UNITS, base, unit_of
 
 
 @dataclass(frozen=True)
@@ -100,13 +95,13 @@ def summary_differences(a: dict[str, Any], b: dict[str, Any], atol: dict[str, fl
     for key in [*left, *(k for k in right if k not in left)]:
         name = key.lstrip(".")
         x, y = left.get(key), right.get(key)
-        base = name.split("[")[0].split(".")[0]
-        if base == NOT_MEASURED:
+        key = base(name)
+        if key == NOT_MEASURED:
             continue
-        if base in MACHINE_KEYS or base in unmeasured:
+        if key in UNCOMPARED or key in unmeasured:
             if x != y:
                 out.append(Difference(name, x, y, unit_of(name), False,
-                                      "machine" if base in MACHINE_KEYS else "not measured"))
+                                      "machine" if key in UNCOMPARED else "not measured"))
             continue
         if both_numbers(x, y):
             fx, fy = float(x), float(y)  # type: ignore[arg-type]
@@ -166,13 +161,13 @@ def tolerances(given: list[str]) -> dict[str, float]:
     out = {}
     for item in given:
         key, _, value = item.partition("=")
-        if key not in SUMMARY_UNITS or key in MACHINE_KEYS:
-            valid = ", ".join(sorted(set(SUMMARY_UNITS) - MACHINE_KEYS))
+        if key not in UNITS or key in UNCOMPARED:
+            valid = ", ".join(sorted(set(UNITS) - UNCOMPARED))
             raise BadInputError(f"--atol {item}: {key!r} is not a summary key compared between runs (valid: {valid})")
         try:
             out[key] = float(value)
         except ValueError:
-            raise BadInputError(f"--atol {item}: wanted KEY=NUMBER, in the key's unit ({SUMMARY_UNITS[key]})") from None
+            raise BadInputError(f"--atol {item}: wanted KEY=NUMBER, in the key's unit ({UNITS[key]})") from None
         if not out[key] >= 0:
             raise BadInputError(f"--atol {item}: a tolerance is a number >= 0")
     return out

@@ -33,7 +33,6 @@ from hil.scenario import Scenario, check_run_length
 from hil.scheduler import Pacing, Schedule
 from hil.score import (
     ARRIVAL_DEFAULT,
-    NOT_MEASURED,
     History,
     arrival_lower_bound,
     arrival_time,
@@ -41,6 +40,7 @@ from hil.score import (
     honest,
     peak,
 )
+from hil.summary import NOT_MEASURED
 from hil.topology import LOCKSTEP, bus_config, flight_host
 
 if TYPE_CHECKING:

@@ -18,36 +18,6 @@ if TYPE_CHECKING:  # the plotter process unpickles a History: it does not load t
 
 ARRIVAL_DEFAULT = 1e-6  # rad: the arrival threshold when the scenario sets no terminal attitude criterion
 
-TEXT, COUNT = "text", "count"
-SUMMARY_UNITS = {  # every key of summary.json and the unit of its numbers (a vector's or a dict's: each entry's)
-    "scenario": TEXT, "passed": "true/false", "status": TEXT,
-    "terminal_attitude_error_rad": "rad", "terminal_rate_error_rad_s": "rad/s",
-    "max_wheel_torque_nm": "N m", "max_wheel_speed_rad_s": "rad/s", "max_wheel_voltage_v": "V",
-    "arrival_time_s": "s", "planned_arrival_s": "s", "arrival_lower_bound_s": "s", "detumble_time_s": "s",
-    "h_inertial": "N m s", "gamma_dot_0": "1/s",
-    "saturation_events": COUNT, "replans": COUNT, "final_mode": TEXT, "t_final_s": "s", "cycles": COUNT,
-    "frames_sent": COUNT, "frames_logged": COUNT, "frames_foreign": COUNT, "frames_from_autopilot": COUNT,
-    "frames_received_by_autopilot": COUNT, "frames_received_by_rig": COUNT, "frames_rejected": COUNT,
-    "rejected_by_reason": COUNT, "watchdog_trips": COUNT, "sensor_saturated_cycles": COUNT,
-    "autopilot_died": TEXT, "autopilot_crashed_at_s": "s", "bus_load_percent": "%", "sim_time_s": "s",
-    "wall_time_s": "s",
-    "real_time_factor": "1", "command_latency_ms_p50_p99_max": "ms", "cycle_jitter_ms_p50_p99_max": "ms",
-    "deadline_misses": COUNT, "arrival_ratio": "1", "failures": TEXT,
-    "firmware_step_ms": "ms", "firmware_step_wall_ms": "ms", "firmware_step_budget_ms": "ms",
-    "firmware_overruns": COUNT,
-    "estimation_error_rad": "rad", "nees_mean": "1", "gyro_bias_error_rad_s": "rad/s",
-    "gyro_bias_within_3sigma": "true/false", "fixes_rejected": COUNT,
-    "not_measured": TEXT,
-}
-NOT_MEASURED = "not_measured"  # the keys this run could not measure (a flight computer seen only on the bus)
-
-
-def unit_of(column: str) -> str | None:
-    """The unit of a summary key or of a table column made from one (`h_inertial[2]`,
-    `rejected_by_reason.crc`); None for a name no summary has."""
-    return SUMMARY_UNITS.get(column.split("[", 1)[0].split(".", 1)[0])
-
-
 @dataclass
 class History:
     """The plant's truth at each communication point, kept for the summary and the plots."""

@@ -28,7 +28,7 @@ from hil.campaign.results import JOURNAL, read_journal, read_table
 from hil.campaign.runner import differences, run_campaign
 from hil.campaign.spec import load_campaign
 from hil.campaign.verdict import wilson
-from hil.campaign.worker import TIMING
+from hil.summary import MACHINE, base
 from tests.conftest import hil
 from tests.support.processes import wait_until
 
@@ -41,7 +41,7 @@ def flight(row: dict) -> dict:
     """A row without what measures the machine (wall time, latencies) or names where its log went, and
     without its nulls (the table has a null where the journal has no key)."""
     return {k: v for k, v in row.items()
-            if v is not None and k != "log" and not any(k == t or k.startswith(t + "[") for t in TIMING)}
+            if v is not None and k != "log" and base(k) not in MACHINE}
 
 
 @pytest.fixture(scope="module")
@@ -389,7 +389,8 @@ def test_the_notebook_example_in_the_docs_runs_on_the_smoke_campaign(local):
 def test_the_campaign_and_worst_tables_read_back_at_80_columns(local, monkeypatch):
     """The campaign's verdict table and `worst`, piped at 80 columns: every number whole and the value it
     stands for (campaign.json, results.parquet); fewer cases than asked are said as such."""
-    from hil.cli.campaign import CAMPAIGN_LABELS, print_campaign_summary
+    from hil.cli.campaign import print_campaign_summary
+    from hil.summary import label
     from tests.support.cli import cli, row, shows, widest
 
     out = local[0]
@@ -411,5 +412,5 @@ def test_the_campaign_and_worst_tables_read_back_at_80_columns(local, monkeypatc
     printed = shown.getvalue()
     assert widest(printed) <= 80 and "…" not in printed and "None" not in printed
     for key, spread in summary["percentiles"].items():
-        cells = row(printed, CAMPAIGN_LABELS.get(key, key), ["p50", "p90", "p99", "max", "missing"])
+        cells = row(printed, label(key), ["p50", "p90", "p99", "max", "missing"])
         assert all(shows(cells[c], spread[c], 4) for c in ("p50", "p90", "p99", "max", "missing")), (key, cells)

@@ -59,16 +59,16 @@ def test_every_summary_key_and_scenario_number_has_its_unit_documented(tmp_path)
     is the one the code has; every number a scenario holds has a unit."""
     from hil.runner import run_scenario
     from hil.scenario import FIELD_UNITS, load_scenario
-    from hil.score import NOT_MEASURED, SUMMARY_UNITS
+    from hil.summary import NOT_MEASURED, UNITS
     from tests.conftest import LIBRARY, short
 
     paper = load_scenario(LIBRARY["vadali_junkins_100deg"])
     keys = set()
     for pacing in ("lockstep", "realtime"):
         keys |= set(run_scenario(short(paper, 0.3, bus__pacing=pacing), None, log="none").summary)
-    assert keys | {NOT_MEASURED} == set(SUMMARY_UNITS)  # not_measured: a `hil rig` run's (test_processes)
+    assert keys | {NOT_MEASURED} == set(UNITS)  # not_measured: a `hil rig` run's (test_processes)
     reference = (ROOT / "docs" / "scenarios.md").read_text()
-    for key, unit in SUMMARY_UNITS.items():
+    for key, unit in UNITS.items():
         assert f"| `{key}` | {unit} |" in reference, key
     numbers = [n for n in fields(Scenario) if n.split(".")[0] not in ("name", "description")
                and n not in ("manoeuvre.waypoints", "autopilot.guidance", "autopilot.regulator",

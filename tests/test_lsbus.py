@@ -21,7 +21,7 @@ from fmpy import read_model_description
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hil.comparison import MACHINE_KEYS, first_frame_difference
+from hil.comparison import first_frame_difference
 from hil.icd import lsbus
 from hil.icd.codec import Codec
 from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
@@ -30,6 +30,7 @@ from hil.log.reader import read_run
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
 from hil.runner import run_scenario
+from hil.summary import UNCOMPARED
 from tests.conftest import LIBRARY, hil, short
 
 VOLTS = (1.0, -0.5, 0.25)
@@ -245,7 +246,7 @@ def test_the_papers_case_puts_the_python_rigs_frames_on_the_bus_bit_for_bit(netw
     assert np.allclose(*stamps, rtol=0, atol=1e-6)  # the same slots in simulated time
     a, b = runs["rig"].summary, runs["lsbus"].summary
     assert a["passed"] and b["passed"] and a["terminal_attitude_error_rad"] == b["terminal_attitude_error_rad"]
-    assert {k for k in a if a[k] != b[k]} <= MACHINE_KEYS
+    assert {k for k in a if a[k] != b[k]} <= UNCOMPARED
 
 
 def test_hil_run_flies_the_network_fmu_and_refuses_what_it_cannot(tmp_path):
@@ -254,7 +255,7 @@ def test_hil_run_flies_the_network_fmu_and_refuses_what_it_cannot(tmp_path):
     assert runs["fmu"].returncode == runs["lsbus"].returncode == 1, runs["lsbus"].stderr  # 5 s: not arrived yet
     summaries = {plant: json.loads((tmp_path / plant / "summary.json").read_text()) for plant in runs}
     assert summaries["lsbus"]["frames_sent"] > 0
-    assert {k for k in summaries["fmu"] if summaries["fmu"][k] != summaries["lsbus"][k]} <= MACHINE_KEYS
+    assert {k for k in summaries["fmu"] if summaries["fmu"][k] != summaries["lsbus"][k]} <= UNCOMPARED
     refused = hil("run", "faults", "--plant", "lsbus", "--out", str(tmp_path / "f"))
     assert refused.returncode == 2 and "--plant fmu" in refused.stderr, refused.stderr
     assert not (tmp_path / "f").exists()

@@ -16,7 +16,7 @@ from hil.campaign.results import SUMMARY, TABLE, read_table
 from hil.errors import BadInputError
 from hil.plots import figure, save
 from hil.scenario import field_unit
-from hil.score import unit_of
+from hil.summary import unit_of
 
 
 def load_rows(directory: Path) -> list[dict[str, Any]]:

@@ -14,13 +14,10 @@ from hil.campaign.spec import Campaign
 from hil.campaign.worker import ERROR
 from hil.plots import figure, save
 from hil.scenario import Scenario, field_unit
+from hil.summary import PLOTTED, label
 
 HISTOGRAMS = "histograms.png"
 DISPERSIONS = "dispersions.png"
-JUDGED = (("terminal_attitude_error_rad", "terminal attitude error (rad)"),
-          ("terminal_rate_error_rad_s", "terminal rate error (rad/s)"),
-          ("max_wheel_torque_nm", "peak wheel torque (N m)"),
-          ("arrival_time_s", "arrival time (s)"))
 
 
 def write_campaign_plots(campaign: Campaign, base: Scenario, rows: list[dict[str, Any]], out_dir: Path) -> list[Path]:
@@ -42,7 +39,7 @@ def _histograms(campaign: Campaign, rows: list[dict[str, Any]], out_dir: Path) -
     from matplotlib.ticker import MaxNLocator
 
     fig = figure(10, 7)
-    for ax, (key, label) in zip(fig.subplots(2, 2).flat, JUDGED):
+    for ax, key in zip(fig.subplots(2, 2).flat, PLOTTED):
         values = np.array([_number(row.get(key)) for row in rows])
         passed = np.array([row["status"] == "pass" for row in rows])
         shown = np.isfinite(values)
@@ -54,7 +51,7 @@ def _histograms(campaign: Campaign, rows: list[dict[str, Any]], out_dir: Path) -
                 ax.set_xscale("log")
             ax.legend()
         missing = int((~shown).sum())
-        ax.set_xlabel(label + (f"; {missing} without a value" if missing else ""))
+        ax.set_xlabel(label(key) + (f"; {missing} without a value" if missing else ""))
         ax.set_ylabel("cases")
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of cases are whole
         ax.grid(alpha=0.3)
@@ -92,7 +89,7 @@ def _dispersions(campaign: Campaign, base: Scenario, rows: list[dict[str, Any]],
     failed = np.array([row["status"] != "pass" for row in rows])
     for ax, field in zip(axes, fields):
         pairs = [dispersed_scalar(field, row, base) for row in rows]
-        label, values = pairs[0][0], [value for _, value in pairs]
+        dispersed, values = pairs[0][0], [value for _, value in pairs]
         if any(isinstance(v, str) for v in values):  # a choice of names: one column of dots per name
             names = sorted({str(v) for v in values})
             x = np.array([names.index(str(v)) for v in values], dtype=float)
@@ -101,8 +98,8 @@ def _dispersions(campaign: Campaign, base: Scenario, rows: list[dict[str, Any]],
             x = np.array([_number(v) for v in values])
         ax.semilogy(x[~failed], np.maximum(error[~failed], 1e-16), ".", color="C0", markersize=3, label="pass")
         ax.semilogy(x[failed], np.maximum(error[failed], 1e-16), "x", color="C3", markersize=5, label="fail")
-        ax.set_xlabel(label)
-        ax.set_ylabel("terminal attitude error (rad)")
+        ax.set_xlabel(dispersed)
+        ax.set_ylabel(label("terminal_attitude_error_rad"))
         ax.grid(alpha=0.3)
     for ax in axes[len(fields):]:  # the panels left over
         ax.set_visible(False)

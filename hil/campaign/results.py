@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 
 from hil.report import write_atomically
 from hil.scenario import field_unit
-from hil.score import TEXT, unit_of
+from hil.summary import TEXT, unit_of
 
 JOURNAL = "cases.jsonl"
 TABLE = "results.parquet"

@@ -21,7 +21,7 @@ from hil.campaign.plots import write_campaign_plots
 from hil.campaign.results import JOURNAL, SUMMARY, Results, read_journal
 from hil.campaign.spec import Campaign, load_campaign
 from hil.campaign.verdict import campaign_summary
-from hil.campaign.worker import ERROR, TIMING, Outcome, Plan, case_row, flown_row, run_case
+from hil.campaign.worker import ERROR, Outcome, Plan, case_row, flown_row, run_case
 from hil.errors import BadInputError
 from hil.icd.bus import parse_bus
 from hil.outdir import RUN_MARKS, OutputError, locked, refuse_another_run
@@ -29,6 +29,7 @@ from hil.plant.build import build_fmu
 from hil.report import write_atomically
 from hil.runner import RunResult, run
 from hil.scenario import parse_scenario, validated
+from hil.summary import MACHINE, VERDICT, base
 
 SPEC = "spec.json"  # the campaign and its base scenario as validated: what --resume and rerun work from
 CASES = "cases"  # the retained logs: cases/<case>/run.mcap
@@ -164,14 +165,14 @@ def rerun_case(campaign_dir: str | Path, k: int, out: str | Path,
                                                   and f not in _failures(again)]
 
 
-VERDICT = ("passed", "status", "failures", "reason")  # what follows from the criteria, timing's among them
+VERDICT_COLUMNS = (*VERDICT, "reason")  # what follows from the criteria, timing's among them
 
 
 def differences(row: dict[str, Any], again: dict[str, Any]) -> list[str]:
     """The columns two rows of one case disagree in, leaving out timing and where the log went; the
     verdict compared on the criteria that judge the flight (a criterion on timing judges the machine)."""
     def compared(name: str) -> bool:
-        return name not in ("log", "traceback", *VERDICT) and not _timing(name)
+        return name not in ("log", "traceback", *VERDICT_COLUMNS) and not _timing(name)
 
     found = [name for name in dict.fromkeys([*row, *again])
              if compared(name) and not _same(row.get(name), again.get(name))]
@@ -187,7 +188,7 @@ def _failures(row: dict[str, Any]) -> list[str]:
 def _timing(name: str) -> bool:
     """A column, or a failed criterion (`firmware_step_ms max = ...`), on what measures the machine."""
     key = name.split(" ", 1)[0]
-    return any(key == t or key.startswith(t + "[") for t in TIMING)
+    return base(key) in MACHINE
 
 
 def _same(a: Any, b: Any) -> bool:

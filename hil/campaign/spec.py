@@ -190,11 +190,11 @@ def _check_criteria(campaign: Campaign, where: str) -> None:
     """Criteria the campaign can meet: percentiles of numbers a summary has; a success rate its run count
     can show (judged on the Wilson lower bound, which is below 1 even when every case passes)."""
     from hil.campaign.verdict import runs_needed, wilson  # the verdict reads this module's types
-    from hil.score import SUMMARY_UNITS, TEXT, unit_of
+    from hil.summary import TEXT, UNITS, unit_of
 
     for limit in campaign.criteria.percentiles:
         if unit_of(limit.key) in (None, TEXT):
-            numbers = sorted(k for k, u in SUMMARY_UNITS.items() if u != TEXT)
+            numbers = sorted(k for k, u in UNITS.items() if u != TEXT)
             raise ScenarioError(f"{where}.percentiles.key: no summary has a number {limit.key!r} (one of: "
                                 f"{', '.join(numbers)}; a vector's component as name[1])")
     rate = campaign.criteria.min_success_rate

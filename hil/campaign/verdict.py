@@ -12,10 +12,9 @@ import numpy as np
 
 from hil.campaign.spec import Campaign
 from hil.campaign.worker import ERROR
+from hil.summary import CAMPAIGN
 
 Z95 = 1.959963984540054  # the two-sided 95 % quantile of the standard normal
-REPORTED = ("terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm",
-            "max_wheel_speed_rad_s", "arrival_time_s")
 
 
 def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -63,7 +62,7 @@ def campaign_summary(campaign: Campaign, rows: list[dict[str, Any]], wall_s: flo
         "error_cases": counts[ERROR],
         "success_rate": counts["pass"] / len(rows) if rows else None,
         "success_rate_95": [low, high],
-        "percentiles": {key: spread(rows, key) for key in REPORTED},
+        "percentiles": {key: spread(rows, key) for key in CAMPAIGN},
         "criteria": campaign.criteria.model_dump(mode="json"),  # what the verdict below was judged on
         "wall_time_s": wall_s,
     }

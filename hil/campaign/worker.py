@@ -17,9 +17,6 @@ from hil.runner import run_scenario
 from hil.scenario import Scenario
 
 ERROR = "error"
-# summary keys that measure the machine, not the flight: they differ from run to run of the same case
-TIMING = ("wall_time_s", "real_time_factor", "command_latency_ms_p50_p99_max", "cycle_jitter_ms_p50_p99_max",
-          "deadline_misses", "firmware_step_ms", "firmware_step_wall_ms", "firmware_overruns")
 
 
 @dataclass(frozen=True)

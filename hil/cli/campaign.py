@@ -11,6 +11,7 @@ from hil.cli.common import Context, Parser, count, show_library
 from hil.cli.progress import progress_display
 from hil.cli.run import print_run
 from hil.cli.tables import Column, cell, plural, show
+from hil.summary import label
 
 
 def add(commands: argparse._SubParsersAction) -> None:
@@ -104,11 +105,6 @@ def _campaign_left(out: Path, target: str) -> str:
             "flies the rest")
 
 
-CAMPAIGN_LABELS = {"terminal_attitude_error_rad": "attitude error (rad)",
-                   "terminal_rate_error_rad_s": "rate error (rad/s)", "max_wheel_torque_nm": "peak torque (N m)",
-                   "max_wheel_speed_rad_s": "peak wheel speed (rad/s)", "arrival_time_s": "arrival time (s)"}
-
-
 def print_campaign_summary(summary: dict) -> None:
     """A campaign's verdict and percentiles as a table that keeps every number whole at any width."""
     low, high = summary["success_rate_95"]
@@ -116,7 +112,7 @@ def print_campaign_summary(summary: dict) -> None:
              f"{summary['failed_cases']} failed, {summary['error_cases']} errors of {summary['finished']}; "
              f"success rate {cell(summary['success_rate'])} (95 % {low:.4f} to {high:.4f})")
     columns = ("p50", "p90", "p99", "max", "missing")
-    rows = [(CAMPAIGN_LABELS.get(key, key), *(spread[c] for c in columns))
+    rows = [(label(key), *(spread[c] for c in columns))
             for key, spread in summary["percentiles"].items()]
     show(title, ["quantity", *map(Column, columns)], rows, digits=4)
     for failure in summary["failures"]:

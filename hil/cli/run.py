@@ -12,6 +12,7 @@ from hil.cli.common import Context, bus_choice, bus_options, number, plant_fmu, 
 from hil.cli.progress import progress_display
 from hil.cli.tables import Column, cell, show
 from hil.log.live import DEFAULT as LIVE_DEFAULT
+from hil.summary import KEYS, TIMING, Shape, label
 
 
 def add(commands: argparse._SubParsersAction) -> None:
@@ -106,15 +107,10 @@ def _live(args: argparse.Namespace, pacing: str) -> tuple[str, int] | None:
     return host, port
 
 
-TIMING_ROWS = {"firmware_step_ms": "control step, thread CPU (ms)", "firmware_step_wall_ms": "control step, wall (ms)",
-               "command_latency_ms_p50_p99_max": "command latency (ms)",
-               "cycle_jitter_ms_p50_p99_max": "cycle jitter (ms)"}
-
-
 def print_run(result, name: str) -> None:
     summary = result.summary
     rows = [(key, value) for key, value in summary.items()
-            if key not in ("failures", "rejected_by_reason", "passed", "status", *TIMING_ROWS)]
+            if not (KEYS[key].verdict or KEYS[key].shape == Shape.COUNTS or key in TIMING)]
     show(f"{name}: {summary['status'].upper()}", ["quantity", Column("value")], rows)
     if any(value is None for _, value in rows):
         print("-: not measured in this run")
@@ -129,7 +125,7 @@ def _print_timing(summary: dict) -> None:
     """The flight computer's step times beside the rig's latency and jitter (the real-time figures)."""
     budget = summary.get("firmware_step_budget_ms")
     misses = f", {summary['deadline_misses']} deadline misses" if "deadline_misses" in summary else ""
-    rows = [(label, *summary[key]) for key, label in TIMING_ROWS.items() if summary.get(key)]
+    rows = [(label(key), *summary[key]) for key in TIMING if summary.get(key)]
     show(f"timing: step budget {cell(budget)} ms, {summary.get('firmware_overruns', 0)} overruns{misses}",
          ["quantity", Column("p50"), Column("p99"), Column("max")], rows, digits=4)
 

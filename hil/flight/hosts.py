@@ -20,6 +20,7 @@ from hil.icd.bus import close_bus, drain, open_bus
 from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, AUTOPILOT, frame_ids, message
 from hil.scenario import Scenario
+from hil.summary import FLIGHT
 
 READY = "autopilot node ready"
 
@@ -206,4 +207,4 @@ class ExternalHost:
         mode = str(modes.get(int(s["mode"]), s["mode"])) if s else "unknown"
         return NodeSummary(sent=self._sent, rejected=int(s.get("ap_rejected", 0)), replans=int(s.get("replans", 0)),
                            mode=mode, t_final=float(s["t_final"]) if s else None,
-                           unmeasured=("h_inertial", "frames_received_by_autopilot"))
+                           unmeasured=FLIGHT)

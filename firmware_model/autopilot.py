@@ -20,6 +20,7 @@ from firmware_model.hold import HoldFilter
 from firmware_model.linearization import to_physical, to_transformed, u_to_torque
 from firmware_model.planner import TORQUE_MARGIN, Flight, Leg, Plan, Planner, StorageExceededError
 from firmware_model.regulator import correction, regulator_gain
+from firmware_model.safe import Phase, SafeMode, coast_rate_bound
 from firmware_model.terminal import GuidanceRefusedError, SampledTerminalPlan, discrete_terminal_input
 from firmware_model.work import Task, Work
 
@@ -65,7 +66,14 @@ ZERO.flags.writeable = False  # shared: nothing may write into it
 LEARNED_MARGIN = 0.8  # each re-plan after a saturation asks this much less of the wheels than the last
 LOWEST_MARGIN = 0.3
 STORAGE_CHANGE = 1e-3  # a storage refusal is tried again once an external torque changed |h| by this fraction
-COAST, BRAKE = "zero wheel torque", "braking on"  # what the mode machine flies while a plan is made
+
+
+class Waiting(enum.Enum):
+    """What the mode machine flies while a plan is made."""
+
+    COAST = "zero wheel torque"
+    BRAKE = "braking on"
+    SAFE = "SAFE's damping or hold at rest"
 
 
 @dataclass
@@ -76,9 +84,9 @@ class Planning:
     asked: float  # s
     why: str
     taken_up: Callable[[Estimate, Flight], None]  # what the mode machine does with it once made
-    waiting: str  # COAST or BRAKE
+    waiting: Waiting
     requested: float  # the arrival asked for
-    retry: bool = False  # SAFE trying again after a refusal: said only if it succeeds (each fact once)
+    retry: bool = False  # SAFE trying again: its start and its refusal are SAFE's own events
     late: bool = False
 
 
@@ -95,7 +103,6 @@ class Autopilot:
         self.saturated = np.zeros(3, dtype=bool)
         self._last_clamped = np.full(3, -np.inf)  # when each wheel was last saturated
         self.events: list[str] = []
-        self._next_attempt = -np.inf  # after a refusal, planning is tried again no sooner than this
         self._next_reset = -np.inf  # re-plans while saturated or off target: no more often than reset_interval
         self._margin = TORQUE_MARGIN  # of the wheels' torque the plans use; lowered when they gave less
         self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
@@ -109,6 +116,11 @@ class Autopilot:
         self.planning_units = 0  # units of planning work done in the last step (at most config.planning_slice)
         self.late_plans = 0
         self._brake_at = -np.inf  # a detumble coasts until then
+        self.safe_mode: SafeMode | None = None  # SAFE's state, from its first estimate in SAFE
+        self._Omega = np.zeros(3)  # the wheel speeds last estimated: zero torque without a fresh estimate
+        self._start_rate: float | None = None  # |omega| at the first estimate: SAFE never coasts faster
+        self._reacquire = False  # SAFE was entered blind: plan again at the first estimate
+        self._safe_after = Mode.ACQUIRE  # the mode SAFE was entered from
 
     @property
     def _momentum(self) -> np.ndarray:
@@ -133,11 +145,17 @@ class Autopilot:
 
     def _enter_safe(self, time: float, reason: str) -> None:
         if self.mode != Mode.SAFE:
+            self._safe_after = self.mode
             self._transition(Mode.SAFE, time, reason)
+            self.safe_mode = None
 
-    def _safe(self, time: float, reason: str) -> Command:
+    def _blind_safe(self, time: float, reason: str) -> Command:
+        """SAFE entered with no estimate to act on: zero wheel torque at the wheel speeds last estimated."""
         self._enter_safe(time, reason)
-        return self._command()
+        self._reacquire = True  # nothing was refused: the manoeuvre is planned again once the sensors are back
+        cfg = self.config
+        volts, _ = cfg.wheels.voltage_for_torque(ZERO, self._Omega, cfg.period)
+        return self._command(voltages=volts)
 
     def step(self, m: Measurement) -> Command:
         self.planning_units = 0
@@ -149,28 +167,35 @@ class Autopilot:
                                f"{self.config.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
                                f" arcsec from the prediction ({self.estimator.filter.rejected} refused so far)")
         if self.estimator.silent:
-            return self._safe(m.time, f"no valid gyro or tachometer data for {self.estimator.missing} cycles")
+            return self._blind_safe(m.time, f"no valid gyro or tachometer data for {self.estimator.missing} cycles")
         if estimate is None:
             return self._command()
+        self._Omega = estimate.Omega
+        if self._start_rate is None:
+            self._start_rate = float(np.linalg.norm(estimate.omega))
         if self.planning is not None:
             self._work_on_plan(estimate)
             if self.planning is not None:
                 return self._wait(estimate)
-        if self.mode in (Mode.ACQUIRE, Mode.SAFE) and not self._acquire(estimate):
-            return self._wait(estimate) if self.planning is not None else self._command()
-        if self.mode == Mode.DETUMBLE:
-            return self._detumble(estimate)
-        return self._slew(estimate)
+        if self.mode == Mode.ACQUIRE and not self._acquire(estimate) and self.planning is not None:
+            return self._wait(estimate)
+        return self._fly(estimate)
 
-    def _acquire(self, e: Estimate) -> bool:
+    def _fly(self, e: Estimate) -> Command:
+        """The step of the mode the machine is in now (a step that changed it flies the new one: never a
+        cycle of zero volts, which brakes the wheels)."""
+        if self.mode == Mode.SAFE:
+            return self._in_safe(e)
+        if self.mode == Mode.DETUMBLE:
+            return self._detumble(e)
+        return self._slew(e)
+
+    def _acquire(self, e: Estimate, brake_at: float | None = None, waiting: Waiting | None = None) -> bool:
+        """Plan the manoeuvre from the estimated state (the first time, or as SAFE's retry): True when the
+        plan was made in this step and taken up."""
         cfg = self.config
-        if e.time < self._next_attempt:
-            return False
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         self.h_inertial = inertial_momentum(gamma, e.omega, e.Omega, cfg.I0, cfg.wheels.IA * np.ones(3))  # Eq. 13
-        if self._unstorable is not None and np.linalg.norm(self.h_inertial - self._unstorable) <= \
-                STORAGE_CHANGE * np.linalg.norm(self._unstorable):
-            return False  # the momentum is what the wheels could not store: planning again would be refused again
         requested, extended = self.t_final, ""
         if requested - e.time < 2 * cfg.period:
             requested = e.time + max(10.0, 2 * cfg.period)
@@ -187,19 +212,136 @@ class Autopilot:
                              + extended)
 
         tumbling = bool(np.linalg.norm(e.omega) > cfg.detumbled_rate)  # braking is what a plan for it starts with
-        # a retry brakes from further along the tumble, the stop a detumble from here led to having been refused
-        brake_at = e.time + cfg.coast_lead if tumbling and self.mode == Mode.SAFE else None
+        if waiting is None:
+            waiting = Waiting.BRAKE if tumbling and brake_at is None else Waiting.COAST
         self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self._margin, brake_at=brake_at),
-                   requested, "the manoeuvre", acquired, BRAKE if tumbling and brake_at is None else COAST)
+                   requested, "the manoeuvre", acquired, waiting)
         return self.planning is None and self.mode in (Mode.SLEW, Mode.DETUMBLE)
 
+    def _unstorable_still(self) -> bool:
+        """The momentum is what the wheels could not store: planning again would be refused again."""
+        if self._unstorable is None or self.h_inertial is None:
+            return False
+        return bool(np.linalg.norm(self.h_inertial - self._unstorable) <= STORAGE_CHANGE * np.linalg.norm(
+            self._unstorable))
+
+    def _in_safe(self, e: Estimate) -> Command:
+        """SAFE's step: its law (coasting while a tumbling start's retries brake from further along the tumble,
+        else damping into the wheels, then the hold at rest), and its retries when they are due."""
+        cfg = self.config
+        safe = self.safe_mode
+        if safe is None:
+            safe = self.safe_mode = self._begin_safe(e)
+        if safe.overdue(e.time):
+            safe.short_of_rest_said = True
+            bound = "no bound holds" if safe.bound is None else f"its bound {safe.bound:.1f} s"
+            self._note(e.time, f"SAFE: not at rest {e.time - safe.damping_since:.1f} s into damping ({bound}): "
+                               f"|omega| = {np.linalg.norm(e.omega):.3g} rad/s with the wheels at "
+                               f"{np.round(e.Omega, 1).tolist()} rad/s of {cfg.wheels.Omega_max:.0f}: they cannot "
+                               "store the body's momentum here; damping goes on at the wheels' margin")
+        if safe.coastable(e.omega, cfg.J):
+            safe.coast(e.time)
+            safe.next_retry = e.time
+            self._note(e.time, f"SAFE: coasting from now (zero wheel torque): no coast can turn the body faster "
+                               f"than {coast_rate_bound(e.omega, cfg.J):.3g} rad/s, its kinetic energy kept, and it "
+                               f"turned at {safe.coast_limit:.3g} rad/s at the start; a retry every "
+                               f"{cfg.retry_period:g} s, each braking from further along the tumble, for "
+                               f"{cfg.safe_coast_limit:g} s at most")
+        tau = safe.torque(e.time, e.attitude, e.omega, e.Omega, cfg.I0, cfg.J, cfg.wheels, cfg.period, self._margin,
+                          cfg.safe_hold_bandwidth)
+        if safe.hold_lost is not None and not safe.hold_lost_said:
+            safe.hold_lost_said = True
+            self._note(e.time, f"SAFE: the hold lets the body turn at {np.linalg.norm(e.omega):.3g} rad/s, a wheel at "
+                               f"the margin of its speed ({np.round(e.Omega, 1).tolist()} rad/s of "
+                               f"{cfg.wheels.Omega_max:.0f}): the wheels cannot store the body's momentum here; "
+                               "damping from now on, as near rest as they allow; no retry")
+        if safe.phase == Phase.RESTING and safe.next_retry == -np.inf:
+            safe.next_retry = e.time
+            self._note(e.time, f"SAFE: at rest (|omega| = {np.linalg.norm(e.omega):.2g} rad/s) "
+                               f"{e.time - safe.damping_since:.1f} s after damping began, holding the attitude "
+                               f"reached; the momentum in the wheels, at {np.round(e.Omega, 1).tolist()} rad/s; "
+                               + self._retries_said())
+        if self._reacquire:
+            self._reacquire = False
+            safe.retries += 1
+            self._note(e.time, f"SAFE retry {safe.retries}: the sensors are back: planning the manoeuvre from the "
+                               "measured state")
+            if self._acquire(e):
+                return self._fly(e)
+        elif e.time >= safe.next_retry and safe.phase != Phase.DAMPING and not self._unstorable_still():
+            safe.retries += 1
+            coasting = safe.phase == Phase.COASTING
+            brake_at = e.time + cfg.coast_lead if coasting else None
+            self._note(e.time, f"SAFE retry {safe.retries}: planning the manoeuvre "
+                               + (f"while coasting, to brake at t = {brake_at:.2f} s" if coasting else "from rest"))
+            if self._acquire(e, brake_at, Waiting.COAST if coasting else Waiting.SAFE):
+                return self._fly(e)
+        if self.planning is not None:
+            return self._wait(e)
+        return self._body_axes(e, tau)
+
+    def _begin_safe(self, e: Estimate) -> SafeMode:
+        """SAFE's state from its first estimate: a tumbling start whose first plan was refused damps until no
+        coast can turn the body faster than it turned at the start, then coasts while its retries brake
+        from further along the tumble (safe_coast_limit at most); anything else damps to rest."""
+        cfg = self.config
+        tumbling = bool(np.linalg.norm(e.omega) > cfg.detumbled_rate)
+        # only a plan with its fallback brakes after a coast
+        coast = tumbling and self._safe_after == Mode.ACQUIRE and cfg.fallback and cfg.coast_lead > 0 and \
+            cfg.safe_coast_limit > 0 and self._unstorable is None
+        safe = SafeMode(e.time, e.omega, e.Omega, cfg.J, cfg.wheels, self._margin,
+                        self._start_rate if coast else None)
+        if coast and not safe.coastable(e.omega, cfg.J):
+            self._note(e.time, f"SAFE: damping the body rate (|omega| = {np.linalg.norm(e.omega):.3g} rad/s) into the "
+                               f"wheels until no coast can turn it faster than {safe.coast_limit:.3g} rad/s, as it "
+                               "turned at the start; then coasting while retries brake from further along the tumble")
+        elif not coast:
+            self._say_damping(e, safe)
+        return safe
+
+    def _say_damping(self, e: Estimate, safe: SafeMode) -> None:
+        bound = "no bound: a wheel gives no torque one way at its speed" if safe.bound is None else \
+            f"at rest within {safe.bound:.1f} s"
+        self._note(e.time, f"SAFE: damping the body rate (|omega| = {np.linalg.norm(e.omega):.3g} rad/s) into the "
+                           f"wheels, {bound}; then holding the attitude reached; " + self._retries_said())
+
+    def _retries_said(self) -> str:
+        if self._unstorable is not None:
+            return ("no retry: the wheels cannot store the momentum at rest at the target until an external torque "
+                    "changes it")
+        return f"retrying from rest every {self.config.safe_retry_period:g} s"
+
+    def _retry_refused(self, e: Estimate, error: Exception) -> None:
+        """A SAFE retry refused: the next one while coasting, or damping from now, or the next from rest."""
+        cfg, safe = self.config, self.safe_mode
+        assert safe is not None
+        if isinstance(error, StorageExceededError):
+            self._unstorable = error.momentum
+            self._note(e.time, f"SAFE retry {safe.retries} refused: {error}; no retry until an external torque "
+                               "changes the momentum")
+            if safe.phase == Phase.COASTING:
+                safe.damp(e.time, e.omega, e.Omega, cfg.J, cfg.wheels, self._margin)
+                self._say_damping(e, safe)
+            return
+        coasting_on = safe.phase == Phase.COASTING and safe.coast_since is not None and \
+            e.time + cfg.retry_period <= safe.coast_since + cfg.safe_coast_limit
+        self._note(e.time, f"SAFE retry {safe.retries} refused: {error}")
+        if coasting_on:
+            safe.next_retry = e.time + cfg.retry_period
+        elif safe.phase == Phase.COASTING:
+            safe.damp(e.time, e.omega, e.Omega, cfg.J, cfg.wheels, self._margin)
+            safe.next_retry = -np.inf  # the first retry from rest, as soon as at rest
+            self._say_damping(e, safe)
+        else:
+            safe.next_retry = e.time + cfg.safe_retry_period
+
     def _plan(self, e: Estimate, work: Work[Flight], requested: float, why: str,
-              taken_up: Callable[[Estimate, Flight], None], waiting: str) -> None:
+              taken_up: Callable[[Estimate, Flight], None], waiting: Waiting) -> None:
         """Start making a plan in the background, and do this step's slice of it."""
         self.planning = Planning(Task(work), e.time, why, taken_up, waiting, requested, retry=self.mode == Mode.SAFE)
         self._work_on_plan(e)
         if self.planning is not None and not self.planning.retry:
-            self._note(e.time, f"planning {why} in the background; {waiting} meanwhile")
+            self._note(e.time, f"planning {why} in the background; {waiting.value} meanwhile")
 
     def _work_on_plan(self, e: Estimate) -> None:
         """This step's slice of the plan under way (config.planning_slice units: a count, not a clock); once
@@ -221,8 +363,10 @@ class Autopilot:
             self._note(e.time, f"{planning.why} planned in {e.time - planning.asked:.2f} s ({task.units} units of "
                                "work)")
         if isinstance(task.error, GuidanceRefusedError):
+            if planning.retry:
+                self._retry_refused(e, task.error)
+                return
             self._enter_safe(e.time, f"guidance refused: {task.error}")
-            self._next_attempt = e.time + cfg.retry_period  # planning is costly: not every sample
             if isinstance(task.error, StorageExceededError):
                 self._unstorable = task.error.momentum
             return
@@ -231,9 +375,12 @@ class Autopilot:
         flight = task.result
         assert flight is not None
         if flight.brake_at is not None and flight.brake_at < e.time - 1e-9:  # the stop it predicts is gone
-            self._enter_safe(e.time, f"guidance refused: the plan was made {e.time - flight.brake_at:.2f} s after "
-                                     "its detumble was to start braking")
-            self._next_attempt = e.time
+            late = GuidanceRefusedError(f"the plan was made {e.time - flight.brake_at:.2f} s after its detumble was "
+                                        "to start braking")
+            if planning.retry:
+                self._retry_refused(e, late)
+            else:
+                self._enter_safe(e.time, f"guidance refused: {late}")
             return
         self._unstorable = None
         self.legs = flight.legs
@@ -249,8 +396,12 @@ class Autopilot:
         nothing changes that the plan did not count on, and the guidance takes up the little drift)."""
         cfg = self.config
         assert self.planning is not None
-        if self.planning.waiting == BRAKE:
+        if self.planning.waiting == Waiting.BRAKE:
             return self._body_axes(e, braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin))
+        if self.planning.waiting == Waiting.SAFE and self.safe_mode is not None:
+            return self._body_axes(e, self.safe_mode.torque(e.time, e.attitude, e.omega, e.Omega, cfg.I0, cfg.J,
+                                                            cfg.wheels, cfg.period, self._margin,
+                                                            cfg.safe_hold_bandwidth))
         return self._body_axes(e, ZERO)
 
     def _body_axes(self, e: Estimate, tau: np.ndarray, saturation: bool = False) -> Command:
@@ -273,12 +424,10 @@ class Autopilot:
                                                     f"slewing to arrive at {self.t_final:.2f} s")
 
             self._plan(e, self.planner.planning(e, self._momentum, self.t_final, margin=self._margin, detumble=False),
-                       self.t_final, "the slew from the stop", detumbled, BRAKE)
+                       self.t_final, "the slew from the stop", detumbled, Waiting.BRAKE)
             if self.planning is not None:
                 return self._wait(e)
-            if self.mode != Mode.SLEW:
-                return self._command()
-            return self._slew(e)
+            return self._fly(e)
         return self._body_axes(e, braking_torque(e.omega, e.Omega, cfg.J, cfg.wheels, cfg.period, self._margin),
                                saturation=True)
 
@@ -292,13 +441,14 @@ class Autopilot:
             if self.planning is not None:
                 return self._wait(e)
             if self.mode not in (Mode.SLEW, Mode.HOLD):
-                return self._command()
+                return self._fly(e)
         leg = self._leg(e.time)
         frame, h = (cfg.target, self._momentum) if self.mode == Mode.HOLD else (leg.frame, leg.h)
         gamma = reduced_attitude(relative_to_target(e.attitude, frame))
         if scalar_part(gamma) <= 0.2 * cfg.min_gamma0:
-            return self._safe(e.time, f"gamma0 = {scalar_part(gamma):.3g}: the attitude is at the feedback "
-                                      "singularity (Eq. 11)")
+            self._enter_safe(e.time, f"gamma0 = {scalar_part(gamma):.3g}: the attitude is at the feedback "
+                                     "singularity (Eq. 11)")
+            return self._in_safe(e)
         x1, x2 = to_transformed(gamma, e.omega)
         omega, held = e.omega, self._hold_filter if self.mode == Mode.HOLD else None
         if held is not None:
@@ -309,7 +459,8 @@ class Autopilot:
             held.predict(u_nom + du)
         volts, clamped = cfg.wheels.voltage_for_torque(tau, e.Omega, cfg.period)
         if not math.isfinite(float(volts.sum())):
-            return self._safe(e.time, "the control law produced a non-finite voltage")
+            self._enter_safe(e.time, "the control law produced a non-finite voltage")
+            return self._in_safe(e)
         self._saturation(e, clamped)
         return self._command(voltages=volts, torque=tau, x1=x1, x2=x2, x1_nominal=x1_nom, x2_nominal=x2_nom,
                              u_nominal=u_nom, u_correction=du)
@@ -411,4 +562,4 @@ class Autopilot:
 
         requested = max(requested, e.time)
         self._plan(e, self.planner.planning(e, self._momentum, requested, smooth=True, margin=self._margin),
-                   requested, "a re-plan", replanned, COAST)
+                   requested, "a re-plan", replanned, Waiting.COAST)

@@ -62,6 +62,9 @@ class AutopilotConfig:
     # s: a retry from SAFE of a tumbling start coasts (zero wheel torque) this long, planning meanwhile, before its
     # detumble brakes: each retry then brakes from another place along the tumble's precession
     coast_lead: float = 10.0
+    safe_coast_limit: float = 200.0  # s: SAFE's coasting retries of a tumbling start end this long after it began
+    safe_retry_period: float = 60.0  # s between SAFE's retries from rest, the first as soon as it is at rest
+    safe_hold_bandwidth: float = 0.2  # rad/s: SAFE's hold of the attitude it came to rest in
     step_budget_share: float = 0.2  # of the period a control step may take (the execution-time monitor's budget)
     planning_unit_cost: float = 0.6e-3  # s a unit of background planning is taken to cost (measured: 0.1-1.0 ms)
     planning_time: float = 4e-3  # s of a step planning may take, and at most half the step's budget

@@ -299,25 +299,28 @@ def test_momentum_beyond_the_wheels_storage_is_refused_at_once_with_the_numbers(
     """|h| above what a wheel can hold at rest at the target: SAFE at t = 0, the refusal saying why."""
     omega = np.array([0.0, 0.0, 1.0]) * 0.97 * IA * OMEGA_MAX / PAPER_I0[2, 2]  # wheel 3 would need 97 %
     command = Autopilot(config(t_final=200.0)).step(Measurement(0.0, omega, np.zeros(3), np.array([1.0, 0, 0, 0])))
-    assert command.mode.name == "SAFE" and np.all(command.voltages == 0)
+    assert command.mode.name == "SAFE" and command.torque @ omega > 0  # damping: the wheels take the momentum
     refusal = next(e for e in command.events if "guidance refused" in e)
     assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 6" in refusal
     assert f"0.95 x Omega_max = {0.95 * OMEGA_MAX:.6g} rad/s" in refusal  # the digits that show the difference
 
 
 def test_a_refusal_the_wheels_cannot_mend_is_said_once_and_not_planned_again():
-    """In SAFE for momentum beyond the wheels' storage, with the momentum unchanged: one refusal, one
-    transition, no note repeated once a second (past t_final too), and no planning after the first."""
+    """In SAFE for momentum beyond the wheels' storage, with the momentum unchanged: one refusal and
+    transition, one note that SAFE damps and will not retry, one that it is not at rest by its bound (the
+    measurements here never change), no note repeated (past t_final too), and no planning after the first."""
     omega = np.array([0.0, 0.0, 1.0]) * 0.97 * IA * OMEGA_MAX / PAPER_I0[2, 2]
     autopilot = Autopilot(config(t_final=100.0, belief=FIX_TAKEN_AS_TRUE))  # a spin with a fixed attitude
     plans = []
     planned = autopilot.planner.planning
     autopilot.planner.planning = lambda *a, **k: plans.append(a) or planned(*a, **k)
     events = []
-    for k in range(1500):  # 150 s
+    for k in range(3000):  # 300 s, past the damping's bound of 268 s
         events += autopilot.step(Measurement(k * 0.1, omega, np.zeros(3), np.array([1.0, 0, 0, 0]))).events
     assert autopilot.mode.name == "SAFE"
-    assert len(events) == 1 and "guidance refused" in events[0], events
+    assert len(events) == 3 and "guidance refused" in events[0], events
+    assert "SAFE: damping the body rate" in events[1] and "no retry: the wheels cannot store" in events[1]
+    assert "SAFE: not at rest" in events[2] and "they cannot store the body's momentum here" in events[2]
     assert len(plans) == 1
 
 

@@ -81,7 +81,8 @@ def test_beyond_the_wheels_storage_the_refusal_is_immediate_and_says_why(paper):
     s = paper.with_values({"initial.quaternion": [1.0, 0.0, 0.0, 0.0], "initial.omega": (omega * direction).tolist(),
                            "duration": 0.5})
     result = run_scenario(s, None, log="none")
-    assert result.summary["final_mode"] == "SAFE" and result.summary["max_wheel_voltage_v"] == 0.0
+    rates = np.linalg.norm(np.array(result.history.omega), axis=1)
+    assert result.summary["final_mode"] == "SAFE" and np.all(np.diff(rates) < 0)  # damped from the first cycle
     refusal = next(text for t, _, text in result.events if t == 0.0 and "guidance refused" in text)
     assert "exceeds what the wheels can store" in refusal and "wheel 3 would turn at 691." in refusal
 

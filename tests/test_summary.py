@@ -3,7 +3,6 @@ module of the bench declares a list of summary keys of its own, the twin that a 
 be added to by hand."""
 
 import ast
-from pathlib import Path
 
 from hil.summary import KEYS, NOT_MEASURED
 from tests.conftest import ROOT
@@ -35,7 +34,8 @@ def test_no_module_but_the_schema_and_the_producers_declares_summary_keys():
 
 
 def test_a_twin_of_the_schema_is_found():
-    twin = 'MACHINE_KEYS = frozenset({"wall_time_s", "real_time_factor"})\nLABELS = {"arrival_time_s": "x", "cycles": 1}\n'
+    twin = ('MACHINE_KEYS = frozenset({"wall_time_s", "real_time_factor"})\n'
+            'LABELS = {"arrival_time_s": "x", "cycles": 1}\n')
     assert sorted(line for line, _ in key_lists(twin)) == [1, 2]
 
 

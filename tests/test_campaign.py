@@ -414,3 +414,14 @@ def test_the_campaign_and_worst_tables_read_back_at_80_columns(local, monkeypatc
     for key, spread in summary["percentiles"].items():
         cells = row(printed, label(key), ["p50", "p90", "p99", "max", "missing"])
         assert all(shows(cells[c], spread[c], 4) for c in ("p50", "p90", "p99", "max", "missing")), (key, cells)
+
+
+def test_the_safe_judging_script_in_the_docs_runs_on_the_smoke_campaign(local):
+    """docs/campaigns.md's script that judges beyond_envelope case by case, as written, on a finished smoke
+    campaign: every case storable, every case at the target."""
+    text = (Path(__file__).parent.parent / "docs" / "campaigns.md").read_text()
+    script = text.split("### `beyond_envelope`", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        exec(script.replace('out = "runs/beyond"', f"out = {str(local[0])!r}"), {})
+    assert printed.getvalue().splitlines() == ["storable: at the target: 16"]

@@ -1,5 +1,5 @@
-"""SAFE is safe: a refused manoeuvre leaves the body at rest with its momentum in the wheels, never turning
-faster than it started. Checked on plant truth against closed forms: the inertial momentum
+"""SAFE is safe: a refused manoeuvre leaves the body at rest with its momentum in the wheels, its tumble
+never more energetic than at the start. Checked on plant truth against closed forms: the inertial momentum
 h^I = C(beta)^T (I0 omega + IA Omega) (Eqs. 1, 6) is conserved, and a body at rest holds none of it; the
 body's kinetic energy never rises while SAFE damps (Eqs. 3-4)."""
 
@@ -54,6 +54,17 @@ def rates(history) -> np.ndarray:
     return np.linalg.norm(np.array(history.omega), axis=1)
 
 
+def assert_never_faster_than_at_the_start(s, result) -> None:
+    """The tumble's energy 1/2 omega^T J omega never above its start, so |omega| never above
+    sqrt(omega0^T J omega0 / lambda_min(J)). |omega| itself can rise a little while the wheels brake: the rate
+    precesses through the body under gyroscopic accelerations far above what 0.17 N m can oppose."""
+    J = np.array(s.spacecraft.I0) - s.spacecraft.IA * np.eye(3)
+    omega = np.array(result.history.omega)
+    energy = 0.5 * np.einsum("ni,ij,nj->n", omega, J, omega)
+    assert energy.max() <= energy[0] * (1 + 1e-9)
+    assert rates(result.history).max() <= np.sqrt(2 * energy[0] / np.linalg.eigvalsh(J).min())
+
+
 def safe_events(result) -> list[str]:
     return [text for _, who, text in result.events if who == "autopilot" and "SAFE" in text]
 
@@ -75,7 +86,7 @@ def test_a_storable_tumble_whose_first_plan_is_refused_ends_at_the_target(fmu_pa
     assert any(e.startswith("SAFE retry") for e in events) and result.summary["final_mode"] == "HOLD", events
     assert result.summary["terminal_attitude_error_rad"] <= 1e-6 and rates(result.history)[-1] <= AT_REST
     assert_momentum_in_the_wheels(s, result)
-    assert rates(result.history).max() <= rates(result.history)[0] * (1 + 1e-3)  # its coast never turned it faster
+    assert_never_faster_than_at_the_start(s, result)  # its coasts among them
 
 
 def test_an_unstorable_tumble_ends_at_rest_in_safe_with_its_reason(fmu_path):
@@ -92,6 +103,7 @@ def test_an_unstorable_tumble_ends_at_rest_in_safe_with_its_reason(fmu_path):
     J = np.array(s.spacecraft.I0) - s.spacecraft.IA * np.eye(3)
     energy = np.array([0.5 * w @ J @ w for w in result.history.omega])
     assert np.all(np.diff(energy) <= 1e-9 * energy[0])  # damping only ever takes energy out of the body
+    assert_never_faster_than_at_the_start(s, result)
     assert np.all(np.array(result.history.Omega) ** 2 <= s.motor.Omega_max ** 2)
 
 

@@ -311,3 +311,17 @@ def test_ctrl_c_of_a_suite_says_what_it_kept(tmp_path, monkeypatch, fmu_path):
     assert code == 130 and err.strip() == (f"hil: interrupted; 1 finished run kept in {tmp_path / 'runs'} (first); "
                                            "second recorded nothing; no JUnit report was written")
     assert (tmp_path / "runs" / "first" / "summary.json").exists()
+
+
+def test_overlay_plots_name_both_runs_and_a_campaign_plot_its_campaign(tmp_path, monkeypatch):
+    import hil.campaign.exploration as exploration
+    import hil.plots
+
+    titles = []
+    monkeypatch.setattr(hil.plots, "save", lambda fig, path: titles.append(fig.axes[0].get_title()) or path)
+    record = {"time": 0.0, "gamma": [0.1, 0.2, 0.3], "omega": [0.0] * 3, "tau": [0.0] * 3, "Omega": [0.0] * 3}
+    hil.plots.write_overlay_plots([("A", "runs/paper", [record]), ("B", "runs/again", [record])], tmp_path)
+    assert titles and all("A (solid): runs/paper" in t and "B (dashed): runs/again" in t for t in titles), titles
+    (tmp_path / "campaign.json").write_text(json.dumps({"campaign": "smoke"}))
+    assert exploration.campaign_name(tmp_path) == "smoke"  # the plot's title, not the folder's name
+    assert exploration.campaign_name(tmp_path / "elsewhere") == "elsewhere"

@@ -122,6 +122,13 @@ def test_a_compare_whose_out_cannot_be_written_is_refused_before_it_compares(run
     assert out == "" and tree_digest(runs) == before
 
 
+def test_a_compare_into_a_runs_directory_is_refused_and_changes_nothing(runs):
+    before = tree_digest(runs)
+    code, out, err = cli("compare", runs / "paper", runs / "rest", "--out", runs / "paper")
+    assert code == 2 and "holds the results of another run" in err and out == ""
+    assert tree_digest(runs) == before
+
+
 def test_compare_names_a_damaged_log_on_either_side(runs, tmp_path):
     damaged = cut(runs / "paper" / "run.mcap", tmp_path)
     flipped = tmp_path / "flipped.mcap"

@@ -26,12 +26,13 @@ def _compare(args: argparse.Namespace, context: Context) -> int:
     from rich.console import Console
 
     from hil import comparison
-    from hil.outdir import check_output_dir
+    from hil.outdir import check_output_dir, refuse_another_run
 
     atol = comparison.tolerances(args.atol)
     if not args.rtol >= 0:
         raise errors.BadInputError(f"--rtol {args.rtol}: a tolerance is a number >= 0")
     if args.out:
+        refuse_another_run(Path(args.out), "the overlay plots")  # a run's directory is not the comparison's
         check_output_dir(Path(args.out), "the overlay plots")
     a, b = comparison.load(args.a), comparison.load(args.b)
     for side, run in (("A", a), ("B", b)):

@@ -79,7 +79,6 @@ class SafeMode:
                  margin: float, coast_limit: float | None) -> None:
         """`coast_limit`: coast (zero wheel torque) for retries once no coast can turn the body faster
         than this (damping first until then); None: damp to rest."""
-        self.entered = time
         self.phase = Phase.DAMPING
         self.coast_limit = coast_limit
         self.coast_since: float | None = None

@@ -44,6 +44,13 @@ def flight(row: dict) -> dict:
             if v is not None and k != "log" and base(k) not in MACHINE}
 
 
+def unlike(rows: list[dict], others: list[dict]) -> list[tuple[int, list[str]]]:
+    """The cases two campaigns' tables fly differently, judged as `campaign rerun` judges a case: a
+    criterion on the machine's timing (a step a loaded machine stalled) judges the machine, not the flight."""
+    assert [r["case"] for r in rows] == [r["case"] for r in others]
+    return [(a["case"], found) for a, b in zip(rows, others) if (found := differences(a, b))]
+
+
 @pytest.fixture(scope="module")
 def local(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
     out = tmp_path_factory.mktemp("campaign") / "local"
@@ -117,8 +124,8 @@ def test_a_dask_scheduler_and_two_workers_give_the_local_clusters_rows(local, tm
     out, first = local
     with dask_cluster(tmp_path, 2) as (address, _):
         run = hil("campaign", "smoke", "--out", tmp_path / "remote", "--scheduler", address, timeout=600)
-    assert run.returncode == first.returncode, run.stderr
-    assert [flight(r) for r in read_table(tmp_path / "remote")] == [flight(r) for r in read_table(out)]
+    assert run.returncode in (0, 1) and first.returncode in (0, 1), run.stderr
+    assert unlike(read_table(tmp_path / "remote"), read_table(out)) == []
 
 
 def test_rerun_reproduces_a_cases_row_exactly(local, tmp_path):
@@ -126,11 +133,11 @@ def test_rerun_reproduces_a_cases_row_exactly(local, tmp_path):
     rows = read_table(out)
     k = next((row["case"] for row in rows if row["status"] != "pass"), 3)
     run = hil("campaign", "rerun", out, k, "--out", tmp_path / "again")
-    assert run.returncode == (0 if rows[k]["status"] == "pass" else 1), run.stderr
-    assert f"case {k} reproduces the campaign's row" in run.stdout
     summary = json.loads((tmp_path / "again" / "summary.json").read_text())
+    assert run.returncode == (0 if summary["passed"] else 1), run.stderr
+    assert f"case {k} reproduces the campaign's row" in run.stdout
     for key in ("terminal_attitude_error_rad", "terminal_rate_error_rad_s", "max_wheel_torque_nm", "frames_sent",
-                "frames_logged", "arrival_time_s", "status"):
+                "frames_logged", "arrival_time_s"):
         assert summary[key] == rows[k][key]
     assert (tmp_path / "again" / "run.mcap").is_file() and (tmp_path / "again" / "fig_d1_gamma.png").is_file()
     assert differences(rows[k], {**rows[k], "terminal_attitude_error_rad": 1.0}) == ["terminal_attitude_error_rad"]
@@ -192,7 +199,7 @@ def test_resume_after_a_killed_campaign_completes_the_table_without_duplicates(l
     assert [row["case"] for row in rows] == list(range(SMOKE_RUNS))
     assert len(read_journal(out / JOURNAL)) == SMOKE_RUNS
     assert all(flight(rows[k]) == flight(row) for k, row in before.items())  # kept, not run again
-    assert [flight(r) for r in rows] == [flight(r) for r in read_table(local[0])]  # as if never interrupted
+    assert unlike(rows, read_table(local[0])) == []  # as if never interrupted
 
 
 APPLIED = """

@@ -13,8 +13,8 @@ from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
 from hil.plant.plant import Plant
-from hil.runner import run_scenario
-from hil.scenario import library, load_scenario
+from hil.running.runner import run_scenario
+from hil.scenario.library import library, load_scenario
 
 CYCLES = 3000
 

@@ -10,10 +10,10 @@ import time
 from pathlib import Path
 
 from hil.campaign.cluster import client
-from hil.campaign.spec import load_campaign
+from hil.campaign.loading import load_campaign
 from hil.campaign.worker import Plan, run_case
 from hil.plant.build import build_fmu
-from hil.runner import NONE, run_scenario
+from hil.running.runner import NONE, run_scenario
 
 CAMPAIGN = 'base = "vadali_junkins_100deg"\nruns = 1000\nseed = 1\nretain = "none"\n'
 

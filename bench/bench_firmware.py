@@ -12,12 +12,12 @@ import numpy as np
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Guidance, Measurement
 from hil.campaign.cases import case
-from hil.campaign.spec import load_campaign
+from hil.campaign.loading import load_campaign
 from hil.flight.config import autopilot_config
 from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant
-from hil.scenario import library, load_scenario
+from hil.scenario.library import library, load_scenario
 
 REPEATS = 5  # the machine is shared: the best run is the firmware's cost, the median what noise adds
 PAPER = load_scenario(library()["vadali_junkins_100deg"])

@@ -23,8 +23,8 @@ from hil.log.reader import read_run
 from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant
-from hil.runner import run_scenario
-from hil.scenario import library, load_scenario
+from hil.running.runner import run_scenario
+from hil.scenario.library import library, load_scenario
 
 PAPER = library()["vadali_junkins_100deg"]
 

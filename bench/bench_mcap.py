@@ -15,8 +15,8 @@ from hil.log import record
 from hil.log.reader import read_run
 from hil.log.replay import play
 from hil.log.writer import CHUNK_BYTES, McapWriter
-from hil.runner import run_scenario
-from hil.scenario import library, load_scenario
+from hil.running.runner import run_scenario
+from hil.scenario.library import library, load_scenario
 
 
 def raw_writer_rate(frames: list[can.Message]) -> float:

@@ -10,9 +10,9 @@ import numpy as np
 from bench_loop import machine_jitter  # the script beside this one
 
 from hil.campaign.cases import case
-from hil.campaign.spec import load_campaign
-from hil.runner import run_scenario
-from hil.scenario import library, load_scenario
+from hil.campaign.loading import load_campaign
+from hil.running.runner import run_scenario
+from hil.scenario.library import library, load_scenario
 
 
 def steps_ms(scenario) -> tuple[np.ndarray, dict]:

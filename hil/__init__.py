@@ -12,7 +12,7 @@ __version__ = version("spacecraft-hil")
 
 def __getattr__(name: str) -> Any:
     if name == "run":  # imported on first use: `import hil` stays cheap for the CLI's --help
-        from hil.runner import run
+        from hil.running.runner import run
 
         return run
     raise AttributeError(name)

@@ -14,7 +14,8 @@ from hypothesis import settings
 from firmware_model.mekf import SensorBelief
 from hil.icd.database import AUTOPILOT, RIG, frames_per_cycle
 from hil.plant.build import build_fmu
-from hil.scenario import Scenario, library, load_scenario
+from hil.scenario.library import library, load_scenario
+from hil.scenario.schema import Scenario
 from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
 
 # property-based tests: 60 examples each in CI; `--hypothesis-profile=campaign` for the runs made by hand. No

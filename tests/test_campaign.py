@@ -24,10 +24,10 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from hil.campaign.loading import load_campaign
 from hil.campaign.results import JOURNAL, read_journal, read_table
 from hil.campaign.runner import differences, run_campaign
-from hil.campaign.spec import load_campaign
-from hil.campaign.verdict import wilson
+from hil.campaign.statistics import wilson
 from hil.summary import MACHINE, base
 from tests.conftest import hil
 from tests.support.processes import wait_until

@@ -12,9 +12,9 @@ from scipy import stats
 from hil import quaternion
 from hil.campaign import sampling
 from hil.campaign.cases import case, final_momentum, generator
-from hil.campaign.spec import load_campaign
-from hil.runner import run_scenario
-from hil.scenario import load_scenario
+from hil.campaign.loading import load_campaign
+from hil.running.runner import run_scenario
+from hil.scenario.library import load_scenario
 
 N = 20_000
 P_MIN = 1e-3  # a sampler this far from its distribution fails; at fixed seeds the test cannot flicker
@@ -144,7 +144,7 @@ def test_final_momentum_is_what_the_wheels_hold_at_rest_at_the_target():
 
 def test_a_dispersion_axis_says_its_unit():
     from hil.campaign.plots import dispersed_scalar
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
     from tests.conftest import PAPER_FILE
 
     base = load_scenario(PAPER_FILE)

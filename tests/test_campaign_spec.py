@@ -8,9 +8,9 @@ import sys
 
 import pytest
 
-from hil.campaign.spec import load_campaign
+from hil.campaign.loading import load_campaign
 from hil.cli import main
-from hil.scenario import library
+from hil.scenario.library import library
 
 GOOD = 'base = "vadali_junkins_100deg"\nruns = 4\nseed = 1\n'
 

@@ -277,24 +277,24 @@ def test_fmu_build_says_when_it_found_the_fmu_in_the_cache(fmu_path):
 
 
 def test_ctrl_c_of_a_run_into_a_fresh_directory_does_not_speak_of_earlier_results(tmp_path, monkeypatch, fmu_path):
-    import hil.runner
+    import hil.running.runner
     from tests.support.cli import cli
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(hil.runner, "run_scenario", interrupted)
+    monkeypatch.setattr(hil.running.runner, "run_scenario", interrupted)
     code, _, err = cli("run", "rest_to_rest", "--out", tmp_path / "fresh")
     assert code == 130 and err.strip() == f"hil: interrupted; nothing was recorded; {tmp_path / 'fresh'} held no " \
                                           "earlier results"
 
 
 def test_ctrl_c_of_a_suite_says_what_it_kept(tmp_path, monkeypatch, fmu_path):
-    import hil.suite
+    import hil.running.suite
     from tests.support.cli import cli
 
     flown = []
-    real = hil.suite.run_scenario
+    real = hil.running.suite.run_scenario
 
     def second_interrupted(*args, **kwargs):
         flown.append(1)
@@ -302,7 +302,7 @@ def test_ctrl_c_of_a_suite_says_what_it_kept(tmp_path, monkeypatch, fmu_path):
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(hil.suite, "run_scenario", second_interrupted)
+    monkeypatch.setattr(hil.running.suite, "run_scenario", second_interrupted)
     files = []
     for name in ("first", "second"):
         files.append(tmp_path / f"{name}.toml")
@@ -315,12 +315,12 @@ def test_ctrl_c_of_a_suite_says_what_it_kept(tmp_path, monkeypatch, fmu_path):
 
 def test_overlay_plots_name_both_runs_and_a_campaign_plot_its_campaign(tmp_path, monkeypatch):
     import hil.campaign.exploration as exploration
-    import hil.plots
+    import hil.reporting.plots
 
     titles = []
-    monkeypatch.setattr(hil.plots, "save", lambda fig, path: titles.append(fig.axes[0].get_title()) or path)
+    monkeypatch.setattr(hil.reporting.plots, "save", lambda fig, path: titles.append(fig.axes[0].get_title()) or path)
     record = {"time": 0.0, "gamma": [0.1, 0.2, 0.3], "omega": [0.0] * 3, "tau": [0.0] * 3, "Omega": [0.0] * 3}
-    hil.plots.write_overlay_plots([("A", "runs/paper", [record]), ("B", "runs/again", [record])], tmp_path)
+    hil.reporting.plots.write_overlay_plots([("A", "runs/paper", [record]), ("B", "runs/again", [record])], tmp_path)
     assert titles and all("A (solid): runs/paper" in t and "B (dashed): runs/again" in t for t in titles), titles
     (tmp_path / "campaign.json").write_text(json.dumps({"campaign": "smoke"}))
     assert exploration.campaign_name(tmp_path) == "smoke"  # the plot's title, not the folder's name

@@ -2,7 +2,7 @@
 
 import pytest
 
-from hil.comparison import summary_differences
+from hil.reviewing.comparison import summary_differences
 from tests.conftest import hil
 
 

@@ -21,7 +21,7 @@ from mcap.writer import CompressionType, Writer
 from hil.cli import main
 from hil.log.reader import read_run
 from hil.log.record import LogError
-from hil.runner import run_scenario
+from hil.running.runner import run_scenario
 from tests.conftest import PAPER_FILE, autopilot_frames, rig_frames, short
 
 DOCUMENTED = {0, 1, 2}  # of 0/1/2/3/130/143, what a reading or a refusal may give; 3 would be a bug of the bench
@@ -29,7 +29,7 @@ DOCUMENTED = {0, 1, 2}  # of 0/1/2/3/130/143, what a reading or a refusal may gi
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory, fmu_path) -> bytes:
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     out = tmp_path_factory.mktemp("base")
     run_scenario(short(load_scenario(PAPER_FILE), 3.0), out, source=PAPER_FILE)
@@ -355,8 +355,8 @@ def test_fuzz_generated_campaign_files_are_loaded_or_refused_in_one_line(tmp_pat
     """Campaign files as strict as scenario files: any file loads or is refused with one line naming it;
     never an internal error. `hil campaign` validates the file first of all: a refused one leaves no
     directory behind, so nothing flew."""
-    from hil.campaign.spec import load_campaign
-    from hil.scenario import ScenarioError
+    from hil.campaign.loading import load_campaign
+    from hil.scenario.messages import ScenarioError
 
     path = tmp_path / "fuzz.toml"
     path.write_text(text)

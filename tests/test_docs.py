@@ -10,7 +10,7 @@ import pytest
 from pydantic import BaseModel
 
 from hil.campaign.spec import KINDS
-from hil.scenario import Scenario
+from hil.scenario.schema import Scenario
 from tests.conftest import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -57,8 +57,9 @@ def test_the_readme_test_command_is_the_one_ci_runs():
 def test_every_summary_key_and_scenario_number_has_its_unit_documented(tmp_path):
     """A real summary, lock-step and real time, has no key without a unit; the units table in the docs
     is the one the code has; every number a scenario holds has a unit."""
-    from hil.runner import run_scenario
-    from hil.scenario import FIELD_UNITS, load_scenario
+    from hil.running.runner import run_scenario
+    from hil.scenario.library import load_scenario
+    from hil.scenario.schema import FIELD_UNITS
     from hil.summary import NOT_MEASURED, UNITS
     from tests.conftest import LIBRARY, short
 

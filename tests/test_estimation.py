@@ -9,8 +9,8 @@ import pytest
 from mcap.reader import make_reader
 from scipy.spatial.transform import Rotation
 
-from hil.runner import run_scenario
-from hil.scenario import library, load_scenario
+from hil.running.runner import run_scenario
+from hil.scenario.library import library, load_scenario
 
 GOOD_SENSORS = {"sensors.gyro_noise_density": 1e-6, "sensors.gyro_bias_random_walk": 1e-8, "sensors.st_noise": 5.0,
                 "sensors.st_rate": 2.0, "sensors.gyro_bias": [3e-6, -2e-6, 1e-6], "sensors.seed": 7}
@@ -99,7 +99,7 @@ def test_with_ideal_sensors_the_default_belief_takes_every_fix_of_a_fast_tumble(
     the propagation's own error over a cycle (3e-5 rad) is inside the default belief, so no fix is
     refused and each is taken as the attitude (a belief of 1e-5 rad/s/sqrt(Hz) refused four)."""
     from hil.campaign.cases import case
-    from hil.campaign.spec import load_campaign
+    from hil.campaign.loading import load_campaign
 
     campaign, base, _ = load_campaign("envelope")
     result = run_scenario(case(campaign, base, 274)[0].with_values({"duration": 3.0}), None, log="none")
@@ -112,7 +112,7 @@ def test_an_lqg_hold_points_and_rates_better_than_the_gyro_fed_one():
     with the hold fed the gyro-stellar estimate, and with the LQG hold it ships with: the true attitude
     and rate errors over the last 15 s of the hold, RMS."""
     from hil.campaign.cases import case
-    from hil.campaign.spec import load_campaign
+    from hil.campaign.loading import load_campaign
 
     campaign, base, _ = load_campaign("paper_dispersed")
     s = case(campaign, base, 0)[0]

@@ -127,7 +127,7 @@ def test_the_estimator_starts_at_the_first_fix_and_reports_its_fixes():
 
 def test_a_scenario_without_an_estimator_section_loads_the_firmwares_default_belief():
     from hil.flight.config import autopilot_config
-    from hil.scenario import library, load_scenario
+    from hil.scenario.library import library, load_scenario
 
     assert autopilot_config(load_scenario(library()["rest_to_rest"])).belief == DEFAULT_BELIEF
 

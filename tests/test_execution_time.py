@@ -15,7 +15,7 @@ from hil.flight.config import autopilot_config
 from hil.icd.codec import Codec
 from hil.icd.database import AP_TIMING, database, machine_frame_ids
 from hil.log.reader import read_run
-from hil.runner import run_scenario
+from hil.running.runner import run_scenario
 from tests.conftest import FIX_TAKEN_AS_TRUE, PAPER_FILE, short
 from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
 
@@ -76,7 +76,7 @@ def test_no_control_step_plans_more_than_its_slice(paper):
 
 
 def test_the_wait_is_said_flown_as_braking_and_a_late_plan_counted():
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
     from tests.conftest import LIBRARY
 
     config = dataclasses.replace(autopilot_config(load_scenario(LIBRARY["vadali_junkins_100deg"])), plan_deadline=0.5)
@@ -106,7 +106,7 @@ def test_safe_tries_again_in_silence_until_a_plan_fits():
     """SAFE after a refusal plans again once a retry_period, each attempt in the background; a refusal the
     retry meets again is not said again (the event stream carries each fact once)."""
     from hil.campaign.cases import case
-    from hil.campaign.spec import load_campaign
+    from hil.campaign.loading import load_campaign
 
     campaign, base, _ = load_campaign("envelope")
     scenario = case(campaign, base, 9)[0]  # a spin, its attitude fixed: a stream to drive the mode machine; no
@@ -132,7 +132,7 @@ def test_the_step_is_timed_without_the_interpreters_collections():
 
     from hil.flight.node import AutopilotNode
     from hil.icd.database import RIG
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     bus = can.Bus(interface="virtual", channel="gc-test", receive_own_messages=False)
     node = AutopilotNode(bus, autopilot_config(short(load_scenario(PAPER_FILE), 1.0)))
@@ -154,7 +154,7 @@ def test_a_tumbles_first_plan_costs_the_same_work_at_100_hz_as_at_10_hz():
     """The detumble is predicted in steps of at least 0.1 s whatever the control period: at 100 Hz (one
     unit of planning a step) the first plan of the library's real-time tumble is made within its 1 s
     deadline, not ten times the work later."""
-    from hil.scenario import library, load_scenario
+    from hil.scenario.library import library, load_scenario
 
     s = short(load_scenario(library()["realtime_tumble_150deg"]), 1.5, bus__pacing="lockstep")
     units = {}
@@ -172,7 +172,7 @@ def test_a_tumbles_first_plan_costs_the_same_work_at_100_hz_as_at_10_hz():
 def test_a_real_time_run_is_paced_with_the_cyclic_collector_off(paper, monkeypatch, pacing, collecting):
     import gc
 
-    from hil.score import History
+    from hil.judging.score import History
 
     seen = []
     add = History.add

@@ -15,11 +15,11 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
-from hil.comparison import first_frame_difference
 from hil.log.reader import read_run
 from hil.plant.build import build_fmu, unpacked
 from hil.plant.plant import Plant
-from hil.runner import run_scenario
+from hil.reviewing.comparison import first_frame_difference
+from hil.running.runner import run_scenario
 
 
 @pytest.fixture(scope="module")

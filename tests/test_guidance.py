@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from hil.campaign.cases import case, final_momentum
-from hil.campaign.spec import load_campaign
+from hil.campaign.loading import load_campaign
 from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, mode_number
 from hil.log.reader import read_run
-from hil.runner import run_scenario
+from hil.running.runner import run_scenario
 from tests.support.reference_plant import I_MAX, K_M, PAPER_BETA, PAPER_I0, PAPER_OMEGA
 
 ENVELOPE = "envelope"
@@ -133,7 +133,7 @@ def test_a_tumble_whose_stop_cannot_be_slewed_from_is_braked_from_further_along_
 @pytest.mark.slow
 def test_the_library_guidance_scenarios_keep_their_documented_figures():
     """docs/results.md: the saturation reset and the detumble scenarios, through the bench."""
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
     from tests.conftest import LIBRARY
 
     reset = run_scenario(load_scenario(LIBRARY["saturation_reset"]), None, log="none").summary

@@ -22,7 +22,7 @@ from hil.log.reader import read_run
 from hil.log.record import LogError
 from hil.log.replay import play
 from hil.log.writer_process import RecorderError, RecorderProcess
-from hil.runner import run_scenario
+from hil.running.runner import run_scenario
 from tests.conftest import PAPER_FILE, autopilot_frames, hil, rig_frames, short
 from tests.support.processes import alive, children, command_line, wait_until
 
@@ -30,7 +30,7 @@ from tests.support.processes import alive, children, command_line, wait_until
 @pytest.fixture(scope="module")
 def paper_log(tmp_path_factory, fmu_path):
     """The first 20 s of the paper's slew: every kind of record, at a fifth of the cost."""
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     out = tmp_path_factory.mktemp("paper")
     result = run_scenario(short(load_scenario(PAPER_FILE), 20.0), out, source=PAPER_FILE)

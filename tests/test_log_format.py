@@ -262,8 +262,8 @@ def test_python_cans_size_rotation_rotates_mcap(tmp_path):
 
 @pytest.mark.slow
 def test_can_player_replays_our_file_onto_a_bus(tmp_path, fmu_path):
-    from hil.runner import run_scenario
-    from hil.scenario import load_scenario
+    from hil.running.runner import run_scenario
+    from hil.scenario.library import load_scenario
     from tests.conftest import short
 
     run_scenario(short(load_scenario(PAPER_FILE), 5.0), tmp_path)

@@ -16,13 +16,13 @@ from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
 from hil.icd.database import machine_frame_ids
 from hil.log.reader import read_run
-from hil.outdir import PARTIAL_LOG
 from hil.plant.bridge import BusBridge, NetworkPlant
 from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant
 from hil.plant.rig import Rig, RigSettings
-from hil.runner import run_scenario
+from hil.running.outdir import PARTIAL_LOG
+from hil.running.runner import run_scenario
 from tests.conftest import ROOT, autopilot_frames, rig_frames, short
 from tests.support.processes import alive, descendants, frames_so_far, wait_until
 
@@ -80,7 +80,7 @@ def test_frames_from_another_node_are_logged_and_reported_apart(paper, fmu_path,
 
 @pytest.mark.slow
 def test_injected_bad_frames_are_rejected_counted_and_kept_off_the_decoded_topics(fmu_path, tmp_path):
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     s = load_scenario(ROOT / "scenarios" / "faults.toml").with_values({"faults.frame_loss": 0.0})
     result = run_scenario(s, tmp_path)
@@ -98,7 +98,7 @@ def test_injected_bad_frames_are_rejected_counted_and_kept_off_the_decoded_topic
 
 @pytest.mark.slow
 def test_a_crashed_autopilot_trips_the_watchdog_and_is_no_failure_of_honesty(fmu_path, tmp_path):
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     s = load_scenario(ROOT / "scenarios" / "faults.toml").with_values({"faults.frame_loss": 0.0, "duration": 55.0})
     result = run_scenario(s, tmp_path)
@@ -183,7 +183,7 @@ def test_autopilot_node_runs_with_only_a_bus(paper):
 
 @pytest.mark.slow
 def test_real_time_pacing_reports_latency_and_jitter(fmu_path, tmp_path):
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     s = load_scenario(ROOT / "scenarios" / "rest_to_rest.toml").with_values({"duration": 2.0,
                                                                                "bus.pacing": "realtime"})
@@ -196,7 +196,7 @@ def test_real_time_pacing_reports_latency_and_jitter(fmu_path, tmp_path):
 
 @pytest.fixture(scope="module")
 def paper_runs(tmp_path_factory, fmu_path):
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     scenario = load_scenario(ROOT / "scenarios" / "vadali_junkins_100deg.toml")
     return {mode: (run_scenario(scenario, out := tmp_path_factory.mktemp(mode), bus=BusChoice(mode)).summary, out)

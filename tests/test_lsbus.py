@@ -21,7 +21,6 @@ from fmpy import read_model_description
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hil.comparison import first_frame_difference
 from hil.icd import lsbus
 from hil.icd.codec import Codec
 from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
@@ -29,7 +28,8 @@ from hil.icd.lsbus import MANIFEST, MIME_TYPE, TERMINALS
 from hil.log.reader import read_run
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
-from hil.runner import run_scenario
+from hil.reviewing.comparison import first_frame_difference
+from hil.running.runner import run_scenario
 from hil.summary import UNCOMPARED
 from tests.conftest import LIBRARY, hil, short
 

@@ -144,7 +144,7 @@ def test_compare_names_a_damaged_log_on_either_side(runs, tmp_path):
 def test_a_rerun_into_another_runs_directory_is_refused(runs, tmp_path):
     """`hil campaign rerun` checks its --out before it reads the campaign's plan: another run's directory
     is refused whatever the campaign."""
-    from hil.outdir import OutputError, refuse_another_run
+    from hil.running.outdir import OutputError, refuse_another_run
 
     before = tree_digest(runs)
     with pytest.raises(OutputError, match="holds the results of another run"):

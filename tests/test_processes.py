@@ -79,7 +79,7 @@ def start_run(out, duration: float = 30.0) -> subprocess.Popen:
 def role(pid: int) -> str:
     line = command_line(pid)
     return next((name for module, name in (("hil.icd.bus_server", "server"), ("hil.flight.process", "autopilot"),
-                                           ("hil.log.writer_process", "writer"), ("hil.plots", "plotter"))
+                                           ("hil.log.writer_process", "writer"), ("hil.reporting.plots", "plotter"))
                  if module in line), "?")
 
 

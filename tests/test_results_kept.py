@@ -17,7 +17,7 @@ import pytest
 
 from hil.cli import main
 from hil.log.reader import read_run
-from hil.outdir import PARTIAL_LOG, STAGING
+from hil.running.outdir import PARTIAL_LOG, STAGING
 from tests.conftest import LIBRARY, hil
 from tests.support.processes import frames_so_far, interruptible, wait_until
 

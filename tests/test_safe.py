@@ -8,7 +8,7 @@ import pytest
 
 import firmware_model.planner
 from firmware_model.terminal import GuidanceRefusedError
-from hil.runner import run_scenario
+from hil.running.runner import run_scenario
 from tests.conftest import PAPER_FILE
 
 AT_REST = 1e-4  # rad/s: the rest SAFE must reach
@@ -16,7 +16,7 @@ AT_REST = 1e-4  # rad/s: the rest SAFE must reach
 
 def start(**fields):
     """A start beyond the library's envelope (beyond_envelope.toml's cases), from the paper's scenario."""
-    from hil.scenario import load_scenario
+    from hil.scenario.library import load_scenario
 
     return load_scenario(PAPER_FILE).with_values({"criteria.terminal_attitude_error_rad": 1e-6,
                                                    "criteria.terminal_rate_error_rad_s": 1e-6, **fields})

@@ -10,15 +10,10 @@ from hil.flight.config import check_flyable
 from hil.icd.database import database
 from hil.plant.build import FMU_SOURCE_DIR
 from hil.plant.parameters import plant_parameters
-from hil.scenario import (
-    Scenario,
-    ScenarioError,
-    check_run_length,
-    find_scenario,
-    library,
-    load_scenario,
-    parse_scenario,
-)
+from hil.scenario.library import find_scenario, library, load_scenario
+from hil.scenario.messages import ScenarioError
+from hil.scenario.run_length import check_run_length
+from hil.scenario.schema import Scenario, parse_scenario
 
 BASE = {"name": "probe", "duration": 10.0, "manoeuvre": {"t_final": 10.0}}
 

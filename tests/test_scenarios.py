@@ -3,8 +3,8 @@ meets its pass criteria."""
 
 import pytest
 
-from hil.runner import run_scenario
-from hil.scenario import load_scenario
+from hil.running.runner import run_scenario
+from hil.scenario.library import load_scenario
 from tests.conftest import LIBRARY
 
 

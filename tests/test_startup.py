@@ -18,18 +18,18 @@ def modules_after(code: str) -> set[str]:
 
 
 def test_what_starts_the_plotter_imports_neither_numpy_nor_the_scenario_models():
-    loaded = modules_after("from hil.report import Plotter")
+    loaded = modules_after("from hil.reporting.plotter import Plotter")
     assert not loaded & {"numpy", "pydantic", "cantools", "scipy", "matplotlib"}
 
 
 def test_the_plotter_process_loads_matplotlib_and_the_history_but_not_the_bench():
-    loaded = modules_after("import hil.plots, hil.score; hil.plots.figure(1, 1)")
+    loaded = modules_after("import hil.reporting.plots, hil.judging.score; hil.reporting.plots.figure(1, 1)")
     assert {"matplotlib", "numpy"} <= loaded
     assert not loaded & {"pydantic", "cantools", "can", "fmpy", "mcap", "scipy", "firmware_model"}
 
 
 def test_the_bench_leaves_the_mcap_libraries_to_the_writer_process():
-    loaded = modules_after("import hil.runner, hil.cli")
+    loaded = modules_after("import hil.running.runner, hil.cli")
     assert "scipy" not in loaded and not loaded & {"mcap", "foxglove", "matplotlib"}
 
 

@@ -116,8 +116,8 @@ def test_the_compare_tables_read_back_as_the_two_summaries(paper_run, tmp_path, 
 
 
 def test_the_inspect_tables_read_back_as_the_log(paper_run):
-    from hil.inspection import describe
     from hil.log.reader import read_run
+    from hil.reviewing.inspection import describe
 
     out, _ = paper_run
     code, printed, _ = cli("inspect", out / "run.mcap")

@@ -10,7 +10,9 @@ import numpy as np
 from hil import quaternion
 from hil.campaign import sampling
 from hil.campaign.spec import Campaign, Dispersion
-from hil.scenario import SEED_LIMIT, Scenario, ScenarioError, field_value
+from hil.scenario.limits import SEED_LIMIT
+from hil.scenario.messages import ScenarioError
+from hil.scenario.schema import Scenario, field_value
 
 SEED = "sensors.seed"
 

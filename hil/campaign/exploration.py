@@ -14,8 +14,8 @@ import numpy as np
 
 from hil.campaign.results import SUMMARY, TABLE, read_table
 from hil.errors import BadInputError
-from hil.plots import figure, save
-from hil.scenario import field_unit
+from hil.reporting.plots import figure, save
+from hil.scenario.schema import field_unit
 from hil.summary import unit_of
 
 

@@ -11,9 +11,9 @@ import numpy as np
 
 from hil import quaternion
 from hil.campaign.spec import Campaign
-from hil.campaign.worker import ERROR
-from hil.plots import figure, save
-from hil.scenario import Scenario, field_unit
+from hil.campaign.status import ERROR
+from hil.reporting.plots import figure, save
+from hil.scenario.schema import Scenario, field_unit
 from hil.summary import PLOTTED, label
 
 HISTOGRAMS = "histograms.png"

@@ -14,8 +14,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from hil.report import write_atomically
-from hil.scenario import field_unit
+from hil.reporting.files import write_atomically
+from hil.scenario.schema import field_unit
 from hil.summary import TEXT, unit_of
 
 JOURNAL = "cases.jsonl"

@@ -17,18 +17,21 @@ from typing import Any
 
 from hil.campaign.cases import case
 from hil.campaign.cluster import client, finished
+from hil.campaign.loading import load_campaign
 from hil.campaign.plots import write_campaign_plots
 from hil.campaign.results import JOURNAL, SUMMARY, Results, read_journal
-from hil.campaign.spec import Campaign, load_campaign
+from hil.campaign.spec import Campaign
+from hil.campaign.status import ERROR
 from hil.campaign.verdict import campaign_summary
-from hil.campaign.worker import ERROR, Outcome, Plan, case_row, flown_row, run_case
+from hil.campaign.worker import Outcome, Plan, case_row, flown_row, run_case
 from hil.errors import BadInputError
 from hil.icd.bus import parse_bus
-from hil.outdir import RUN_MARKS, OutputError, locked, refuse_another_run
 from hil.plant.build import build_fmu
-from hil.report import write_atomically
-from hil.runner import RunResult, run
-from hil.scenario import parse_scenario, validated
+from hil.reporting.files import write_atomically
+from hil.running.outdir import RUN_MARKS, OutputError, locked, refuse_another_run
+from hil.running.runner import RunResult, run
+from hil.scenario.messages import validated
+from hil.scenario.schema import parse_scenario
 from hil.summary import MACHINE, VERDICT, base
 
 SPEC = "spec.json"  # the campaign and its base scenario as validated: what --resume and rerun work from

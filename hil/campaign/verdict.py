@@ -5,32 +5,14 @@ case does."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from hil.campaign.spec import Campaign
-from hil.campaign.worker import ERROR
+from hil.campaign.statistics import wilson
+from hil.campaign.status import ERROR, FAIL, PASS
 from hil.summary import CAMPAIGN
-
-Z95 = 1.959963984540054  # the two-sided 95 % quantile of the standard normal
-
-
-def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """The Wilson score interval of a binomial proportion (Wilson 1927): sound near 0 and 1, unlike the
-    normal approximation."""
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
-def runs_needed(rate: float) -> int:
-    """The fewest runs whose Wilson lower bound, every case passing, reaches `rate` < 1 (n / (n + z^2))."""
-    return math.ceil(rate * Z95 * Z95 / (1.0 - rate) - 1e-9)
 
 
 def finite(rows: list[dict[str, Any]], key: str) -> np.ndarray:
@@ -51,8 +33,8 @@ def spread(rows: list[dict[str, Any]], key: str) -> dict[str, float | int | None
 
 
 def campaign_summary(campaign: Campaign, rows: list[dict[str, Any]], wall_s: float) -> dict[str, Any]:
-    counts = {status: sum(row["status"] == status for row in rows) for status in ("pass", "fail", ERROR)}
-    low, high = wilson(counts["pass"], len(rows))
+    counts = {status: sum(row["status"] == status for row in rows) for status in (PASS, FAIL, ERROR)}
+    low, high = wilson(counts[PASS], len(rows))
     summary: dict[str, Any] = {
         "campaign": campaign.name,
         "runs": campaign.runs,

@@ -11,12 +11,11 @@ from typing import Any
 
 from hil.campaign.cases import CaseError, case, flat
 from hil.campaign.spec import Campaign
+from hil.campaign.status import ERROR
 from hil.errors import BadInputError, BenchError
 from hil.icd.bus import parse_bus
-from hil.runner import run_scenario
-from hil.scenario import Scenario
-
-ERROR = "error"
+from hil.running.runner import run_scenario
+from hil.scenario.schema import Scenario
 
 
 @dataclass(frozen=True)

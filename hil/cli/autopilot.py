@@ -18,8 +18,8 @@ def add(commands: argparse._SubParsersAction) -> None:
 
 def _autopilot(args: argparse.Namespace, context: Context) -> int:
     from hil.flight.process import serve_autopilot
-    from hil.scenario import find_scenario, load_scenario
-    from hil.topology import bus_config
+    from hil.running.topology import bus_config
+    from hil.scenario.library import find_scenario, load_scenario
 
     choice = bus_choice(args, fallback=True)
     assert choice is not None

@@ -74,8 +74,8 @@ def _campaign(args: argparse.Namespace, context: Context) -> int:
     if args.campaign is None:
         raise errors.BadInputError("hil campaign: give one campaign file or library name (or rerun DIR CASE, "
                                    "worst DIR KEY, plot DIR X Y)")
+    from hil.campaign.loading import load_campaign
     from hil.campaign.runner import run_campaign
-    from hil.campaign.spec import load_campaign
 
     campaign, _, _ = load_campaign(args.campaign)
     out = Path(args.out or Path("runs") / campaign.name)
@@ -138,7 +138,7 @@ def _worst(args: argparse.Namespace, context: Context) -> int:
 
 def _plot(args: argparse.Namespace, context: Context) -> int:
     from hil.campaign import exploration
-    from hil.outdir import check_output_file
+    from hil.running.outdir import check_output_file
 
     directory = Path(args.directory)
     rows = exploration.load_rows(directory)

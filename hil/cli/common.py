@@ -119,8 +119,8 @@ def stopped(context: Context, how: str, code: int) -> int:
 
 
 def show_library(kind: str = "") -> int:
-    from hil.campaign.spec import load_campaign
-    from hil.scenario import library, load_scenario
+    from hil.campaign.loading import load_campaign
+    from hil.scenario.library import library, load_scenario
 
     rows = [(name, load_campaign(path)[0].description if kind else load_scenario(path).description)
             for name, path in library(kind).items()]

@@ -25,8 +25,8 @@ def add(commands: argparse._SubParsersAction) -> None:
 def _compare(args: argparse.Namespace, context: Context) -> int:
     from rich.console import Console
 
-    from hil import comparison
-    from hil.outdir import check_output_dir, refuse_another_run
+    from hil.reviewing import comparison
+    from hil.running.outdir import check_output_dir, refuse_another_run
 
     atol = comparison.tolerances(args.atol)
     if not args.rtol >= 0:
@@ -62,7 +62,7 @@ def _compare(args: argparse.Namespace, context: Context) -> int:
                       f"  B: {comparison.describe_frame(first.b, comparison.start_time(b.log))}",
                       highlight=False)
     if args.out and a.log.truth and b.log.truth:
-        from hil.plots import write_overlay_plots
+        from hil.reporting.plots import write_overlay_plots
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -74,7 +74,7 @@ def _compare(args: argparse.Namespace, context: Context) -> int:
 
 
 def _difference_table(title: str, differences: list) -> None:
-    from hil.comparison import both_numbers
+    from hil.reviewing.comparison import both_numbers
 
     if not differences:
         return

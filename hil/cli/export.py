@@ -22,7 +22,7 @@ def add(commands: argparse._SubParsersAction) -> None:
 
 def _export(args: argparse.Namespace, context: Context) -> int:
     from hil.log.export import export, export_target
-    from hil.outdir import check_output_file
+    from hil.running.outdir import check_output_file
 
     target, fmt = export_target(Path(args.log), args.format, Path(args.out) if args.out else None)
     check_output_file(target, "the export")

@@ -25,7 +25,7 @@ def add(commands: argparse._SubParsersAction) -> None:
 def _fmu_build(args: argparse.Namespace, context: Context) -> int:
     if args.flight:
         from hil.flight.fmu import build_flight_fmu
-        from hil.scenario import find_scenario, load_scenario
+        from hil.scenario.library import find_scenario, load_scenario
 
         path = find_scenario(args.flight)
         load_scenario(path)  # refused here, with the field, rather than when the FMU is instantiated

@@ -18,7 +18,7 @@ def add(commands: argparse._SubParsersAction) -> None:
 def _inspect(args: argparse.Namespace, context: Context) -> int:
     import json
 
-    from hil.inspection import describe
+    from hil.reviewing.inspection import describe
 
     log = read_log(args.log, keep_frames=False)  # one pass, the frames counted, not kept
     facts = describe(log)
@@ -30,7 +30,7 @@ def _inspect(args: argparse.Namespace, context: Context) -> int:
 
 
 def _print_inspection(facts: dict) -> None:
-    from hil.inspection import FRAME_TIMES
+    from hil.reviewing.inspection import FRAME_TIMES
 
     durations = (f"{facts['simulated_duration_s']:.3f} s simulated in " if facts["simulated_duration_s"] is not None
                  else "") + f"{facts['wall_duration_s']:.3f} s of " + \

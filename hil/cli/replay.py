@@ -33,7 +33,7 @@ def add(commands: argparse._SubParsersAction) -> None:
 def _replay(args: argparse.Namespace, context: Context) -> int:
     from hil.icd.bus import close_bus, open_bus
     from hil.log.replay import play
-    from hil.topology import bus_config
+    from hil.running.topology import bus_config
 
     if args.live is not None:
         return _replay_live(args, context)
@@ -65,8 +65,8 @@ def _check_firmware(args: argparse.Namespace) -> int:
     """Feed a recording's inputs to a fresh autopilot; with --out, keep its frames as OUT/run.mcap, only in
     a directory that holds no run (never over the recording or another run's log)."""
     from hil.flight.regression import check_firmware, replayed_log
-    from hil.outdir import RUN_LOG, check_output_dir, locked, refuse_another_run
-    from hil.report import write_atomically
+    from hil.reporting.files import write_atomically
+    from hil.running.outdir import RUN_LOG, check_output_dir, locked, refuse_another_run
 
     out = Path(args.out) if args.out else None
     if out is not None:

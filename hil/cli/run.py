@@ -43,14 +43,14 @@ def _run(args: argparse.Namespace, context: Context) -> int:
         return show_library()
     if not args.scenario:
         raise errors.BadInputError("hil run: give a scenario file or library name (or --list)")
-    from hil.report import Plotter
+    from hil.reporting.plotter import Plotter
 
     plotter = Plotter()  # first: it imports matplotlib on the other core while this process imports the bench
     try:
-        from hil.outdir import claimed
         from hil.plant.build import build_fmu
-        from hil.plots import write_report
-        from hil.runner import run_scenario
+        from hil.reporting.plots import write_report
+        from hil.running.outdir import claimed
+        from hil.running.runner import run_scenario
 
         scenario, path = _scenario(args)
         fmi, network = plant_fmu(args)
@@ -76,7 +76,7 @@ def _run(args: argparse.Namespace, context: Context) -> int:
 
 
 def _scenario(args: argparse.Namespace):
-    from hil.scenario import find_scenario, load_scenario
+    from hil.scenario.library import find_scenario, load_scenario
 
     path = find_scenario(args.scenario)
     scenario = load_scenario(path)

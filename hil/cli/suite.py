@@ -30,10 +30,10 @@ SUITE_UNITS = ("angle, rate: the terminal errors (rad, rad/s); torque: the peak 
 def _suite(args: argparse.Namespace, context: Context) -> int:
     from rich.console import Console
 
-    from hil.outdir import check_output_dir, check_output_file
     from hil.plant.build import build_fmu
-    from hil.report import write_atomically
-    from hil.suite import PASS, exit_code, junit_xml, run_suite, scenario_files
+    from hil.reporting.files import write_atomically
+    from hil.running.outdir import check_output_dir, check_output_file
+    from hil.running.suite import PASS, exit_code, junit_xml, run_suite, scenario_files
 
     files = scenario_files([Path(p) for p in args.paths])
     fmi, network = plant_fmu(args)

@@ -11,7 +11,9 @@ from firmware_model.linearization import to_transformed
 from firmware_model.mekf import SensorBelief
 from firmware_model.terminal import singularity_test
 from firmware_model.wheels import WheelModel
-from hil.scenario import T_FINAL_LIMIT, Scenario, ScenarioError
+from hil.scenario.limits import T_FINAL_LIMIT
+from hil.scenario.messages import ScenarioError
+from hil.scenario.schema import Scenario
 
 STEP_BUDGET_SHARE = 0.2  # of the control period, the control step's budget when the scenario sets none
 

@@ -1,5 +1,5 @@
 """Where the flight computer runs: the hosts of an autopilot node, one per topology, all behind one
-protocol. The runner picks one by bus mode and pacing (`hil.topology`)."""
+protocol. The runner picks one by bus mode and pacing (`hil.running.topology`)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from hil.flight.node import AutopilotNode, NodeSummary
 from hil.icd.bus import close_bus, drain, open_bus
 from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, AUTOPILOT, frame_ids, message
-from hil.scenario import Scenario
+from hil.scenario.schema import Scenario
 from hil.summary import FLIGHT
 
 READY = "autopilot node ready"

@@ -11,7 +11,7 @@ import can
 from hil.flight.config import autopilot_config
 from hil.flight.node import AutopilotNode
 from hil.icd import lsbus
-from hil.scenario import load_scenario
+from hil.scenario.library import load_scenario
 
 SCENARIO = "scenario.toml"  # in the FMU's resources: the mission its flight software is configured for
 

@@ -17,7 +17,7 @@ from hil.flight.config import autopilot_config
 from hil.flight.hosts import READY
 from hil.flight.node import AutopilotNode
 from hil.icd.bus import close_bus, open_bus
-from hil.scenario import Scenario, parse_scenario
+from hil.scenario.schema import Scenario, parse_scenario
 
 
 def serve_autopilot(scenario: Scenario, bus_config: dict, sync_time: bool = False, frame_seconds: float = 0.0,

@@ -17,7 +17,8 @@ from hil.icd.bus import close_bus, drain, virtual_config
 from hil.icd.database import AUTOPILOT, database, frame_ids, machine_frame_ids
 from hil.log.reader import RunLog
 from hil.log.record import LogError
-from hil.scenario import Scenario, ScenarioError, parse_scenario
+from hil.scenario.messages import ScenarioError
+from hil.scenario.schema import Scenario, parse_scenario
 
 
 @dataclass(frozen=True)

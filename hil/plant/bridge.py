@@ -23,7 +23,8 @@ from hil.icd.lsbus import TERMINAL
 from hil.plant.build import unpacked
 from hil.plant.plant import Plant, PlantError, PlantSample, _model_description, vector
 from hil.plant.rig import Rig, RigSettings
-from hil.scenario import Scenario, ScenarioError
+from hil.scenario.messages import ScenarioError
+from hil.scenario.schema import Scenario
 
 
 def is_network_fmu(fmu: Path | bytes) -> bool:

@@ -4,6 +4,7 @@ that goes out or gives a wrong but well-formed fix."""
 from __future__ import annotations
 
 import random
+from typing import TYPE_CHECKING
 
 import can
 import numpy as np
@@ -11,6 +12,9 @@ import numpy as np
 from hil import quaternion
 from hil.icd.codec import Codec
 from hil.icd.database import sensor_frames
+
+if TYPE_CHECKING:
+    from hil.scenario.schema import Scenario
 
 LOSSY_FRAMES = frozenset(sensor_frames())
 
@@ -23,6 +27,13 @@ class FaultInjector:
         self.st_outage = st_outage  # (start, duration), s
         self._out = False  # the outage has begun (and was said)
         self._outlier = st_outlier  # (time, angle in deg): the first fix from then on, turned about body x
+
+    @classmethod
+    def for_scenario(cls, s: Scenario) -> FaultInjector:
+        f = s.faults
+        return cls(s.sensors.seed, f.frame_loss, f.corrupt_every,
+                   None if f.st_outage is None else (f.st_outage.start, f.st_outage.duration),
+                   None if f.st_outlier is None else (f.st_outlier.time, f.st_outlier.angle_deg))
 
     def star_tracker(self, time: float, fix: np.ndarray) -> tuple[np.ndarray | None, str | None]:
         """The fix the star tracker gives at `time` (None: it is out), and what was done to it, if anything."""

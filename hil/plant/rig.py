@@ -9,6 +9,7 @@ from __future__ import annotations
 import collections
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import can
 import numpy as np
@@ -17,6 +18,10 @@ from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, AP_TIMING, RIG, RIG_STATUS, SYNC, WHEEL_CMD, mode_number
 from hil.plant.faults import FaultInjector
 from hil.plant.plant import Plant, PlantSample
+from hil.scenario.schema import LOCKSTEP
+
+if TYPE_CHECKING:
+    from hil.scenario.schema import Scenario
 
 RUNNING, WATCHDOG = 0, 1
 
@@ -31,6 +36,12 @@ class RigSettings:
     external_torque: tuple[float, float, float] = (0.0, 0.0, 0.0)
     epoch: float = 0.0  # lock-step frames are stamped epoch + simulated time (+ their slot on the bus)
     frame_seconds: float = 0.0  # one frame's time on the bus: the spacing of the slots
+
+    @classmethod
+    def for_scenario(cls, s: Scenario, epoch: float, spacing: float) -> RigSettings:
+        return cls(period=s.period, lockstep=s.bus.pacing == LOCKSTEP, command_timeout=s.bus.command_timeout,
+                   watchdog_cycles=s.bus.watchdog_cycles, command_delay_cycles=s.faults.command_delay_cycles,
+                   external_torque=s.disturbance.torque, epoch=epoch, frame_seconds=spacing)
 
 
 @dataclass(frozen=True)

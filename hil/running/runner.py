@@ -15,23 +15,12 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 import numpy as np
 
 from hil import quaternion
-from hil.estimation import estimation_error, estimation_summary
 from hil.flight.config import check_flyable, firmware_record
 from hil.flight.node import NodeSummary
 from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
-from hil.log.record import ESTIMATE, ESTIMATION_ERROR
-from hil.log.writer_process import RecorderProcess
-from hil.plant.bridge import BusBridge, NetworkPlant, check_bridgeable, is_network_fmu
-from hil.plant.build import build_fmu, unpacked
-from hil.plant.faults import FaultInjector
-from hil.plant.parameters import plant_parameters
-from hil.plant.plant import Plant, PlantSample
-from hil.plant.rig import Rig, RigReport, RigSettings
-from hil.report import write_atomically
-from hil.scenario import Scenario, check_run_length
-from hil.scheduler import Pacing, Schedule
-from hil.score import (
+from hil.judging.estimation import estimation_error, estimation_summary
+from hil.judging.score import (
     ARRIVAL_DEFAULT,
     History,
     arrival_lower_bound,
@@ -40,8 +29,20 @@ from hil.score import (
     honest,
     peak,
 )
+from hil.log.record import ESTIMATE, ESTIMATION_ERROR
+from hil.log.writer_process import RecorderProcess
+from hil.plant.bridge import BusBridge, NetworkPlant, check_bridgeable, is_network_fmu
+from hil.plant.build import build_fmu, unpacked
+from hil.plant.faults import FaultInjector
+from hil.plant.parameters import plant_parameters
+from hil.plant.plant import Plant, PlantSample
+from hil.plant.rig import Rig, RigReport, RigSettings
+from hil.reporting.files import write_atomically
+from hil.running.scheduler import Pacing, Schedule
+from hil.running.topology import bus_config, flight_host
+from hil.scenario.run_length import check_run_length
+from hil.scenario.schema import LOCKSTEP, Scenario
 from hil.summary import NOT_MEASURED
-from hil.topology import LOCKSTEP, bus_config, flight_host
 
 if TYPE_CHECKING:
     from hil.log.memory import MemoryRecorder
@@ -149,9 +150,9 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         stack.callback(_quietly, recorder.stop)
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
-        settings = _rig_settings(s, epoch, spacing)
+        settings = RigSettings.for_scenario(s, epoch, spacing)
         rig = BusBridge(rig_bus, plant, settings) if isinstance(plant, NetworkPlant) else \
-            Rig(rig_bus, plant, settings, _faults(s))
+            Rig(rig_bus, plant, settings, FaultInjector.for_scenario(s))
         history = History()
         observe = _observer(history, recorder, s, epoch, rig)
         paced = s.period / speed if lockstep and live is not None else None if lockstep else s.period
@@ -177,19 +178,6 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         if out_dir is not None:
             write_atomically(out_dir / "run.mcap", kept)
     return RunResult(summary, history, events, rig.report, schedule.pacing, kept)
-
-
-def _faults(s: Scenario) -> FaultInjector:
-    f = s.faults
-    return FaultInjector(s.sensors.seed, f.frame_loss, f.corrupt_every,
-                         None if f.st_outage is None else (f.st_outage.start, f.st_outage.duration),
-                         None if f.st_outlier is None else (f.st_outlier.time, f.st_outlier.angle_deg))
-
-
-def _rig_settings(s: Scenario, epoch: float, spacing: float) -> RigSettings:
-    return RigSettings(period=s.period, lockstep=s.bus.pacing == LOCKSTEP, command_timeout=s.bus.command_timeout,
-                       watchdog_cycles=s.bus.watchdog_cycles, command_delay_cycles=s.faults.command_delay_cycles,
-                       external_torque=s.disturbance.torque, epoch=epoch, frame_seconds=spacing)
 
 
 def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float, rig: Rig):
@@ -349,9 +337,9 @@ def run(scenario: Scenario | str | Path, out: str | Path, *, bus: BusChoice | st
     Raises BadInputError for input the bench cannot use and BenchError when it cannot finish; a run that
     finishes returns its result, whose summary says whether it passed."""
     from hil.icd.bus import parse_bus
-    from hil.outdir import claimed
-    from hil.plots import write_report
-    from hil.scenario import find_scenario, load_scenario
+    from hil.reporting.plots import write_report
+    from hil.running.outdir import claimed
+    from hil.scenario.library import find_scenario, load_scenario
 
     source = None
     if not isinstance(scenario, Scenario):

@@ -14,7 +14,7 @@ import numpy as np
 from hil import quaternion
 
 if TYPE_CHECKING:  # the plotter process unpickles a History: it does not load the scenario models
-    from hil.scenario import Scenario
+    from hil.scenario.schema import Scenario
 
 ARRIVAL_DEFAULT = 1e-6  # rad: the arrival threshold when the scenario sets no terminal attitude criterion
 

@@ -1,13 +1,10 @@
-"""What a run leaves beside its log: summary.json, written so that no reader sees half of it, and the
-request for its plots (hil.plots draws them, here or in a plotter process started with the run)."""
+"""The request for a run's plots, and the plotter process that draws them (hil.reporting.plots), started
+before the run so that it is ready to draw when the run ends."""
 
 from __future__ import annotations
 
-import json
-import os
 import pickle
 import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -18,36 +15,7 @@ from hil.errors import BenchError
 if TYPE_CHECKING:  # the CLI imports this module first thing, to start the plotter: it stays light
     import numpy as np
 
-    from hil.score import History
-
-PLOTS = ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png")
-TIMING_PLOT = "timing.png"
-ESTIMATION_PLOT = "estimation.png"
-UMASK = os.umask(0o022)
-os.umask(UMASK)
-
-
-def write_atomically(path: Path, data: bytes) -> None:
-    """Write to a temporary name beside `path`, then rename over it: a reader never sees half a file, and a
-    symbolic link at `path` is replaced, never followed."""
-    try:
-        handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    except OSError as error:  # named by the path asked for, never by the temporary name
-        raise OSError(error.errno, error.strerror, str(path)) from None
-    try:
-        with os.fdopen(handle, "wb") as file:
-            file.write(data)
-        os.chmod(partial, 0o666 & ~UMASK)  # as open() would have made it, not mkstemp's owner-only
-        os.replace(partial, path)
-    except BaseException:
-        Path(partial).unlink(missing_ok=True)
-        raise
-
-
-def write_summary(summary: dict, out_dir: Path) -> Path:
-    path = out_dir / "summary.json"
-    write_atomically(path, (json.dumps(summary, indent=2) + "\n").encode())
-    return path
+    from hil.judging.score import History
 
 
 @dataclass(frozen=True)
@@ -67,7 +35,7 @@ class Plotter:
     """A plotter process, started before a run so that it is ready to draw when the run ends."""
 
     def __init__(self) -> None:
-        self._process = child_process.start("hil.plots", stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        self._process = child_process.start("hil.reporting.plots", stdin=subprocess.PIPE, stderr=subprocess.PIPE)
 
     def send(self, request: Request) -> None:
         """Hand over what to draw; the drawing goes on while the caller does other things."""

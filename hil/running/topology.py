@@ -8,8 +8,7 @@ from collections.abc import Iterator
 
 from hil.flight.hosts import ExternalHost, HostFactory, InlineHost, ProcessHost, ThreadHost
 from hil.icd.bus import INTERFACE, PROCESSES, VIRTUAL, BusChoice, virtual_config
-
-LOCKSTEP, REALTIME = "lockstep", "realtime"
+from hil.scenario.schema import LOCKSTEP, REALTIME
 
 HOSTS: dict[tuple[str, str], HostFactory] = {
     # one process, one thread: the runner hands the node the floor after each burst of rig frames (in

@@ -13,11 +13,12 @@ from pathlib import Path
 
 from hil.errors import BAD_INPUT, FAILED, INTERNAL_ERROR, PASSED, BadInputError, BenchError
 from hil.icd.bus import BusChoice
-from hil.outdir import claimed
-from hil.plots import write_report
-from hil.report import write_atomically
-from hil.runner import run_scenario
-from hil.scenario import ScenarioError, load_scenario
+from hil.reporting.files import write_atomically
+from hil.reporting.plots import write_report
+from hil.running.outdir import claimed
+from hil.running.runner import run_scenario
+from hil.scenario.library import load_scenario
+from hil.scenario.messages import ScenarioError
 
 PASS, FAIL, ERROR = "pass", "fail", "error"
 

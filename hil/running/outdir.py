@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hil.errors import BadInputError
-from hil.report import ESTIMATION_PLOT, PLOTS, TIMING_PLOT
+from hil.reporting.files import ESTIMATION_PLOT, PLOTS, TIMING_PLOT
 
 RUN_LOG = "run.mcap"
 PARTIAL_LOG = "run.partial.mcap"  # the log as it streams, and what an unfinished run leaves

@@ -1,35 +1,29 @@
-"""Scenario files (TOML) validated into typed, frozen objects (pydantic). Every field has the bounds
-that follow from the ICD (what its frames can carry) and the physics; every error names the file and
-the field. Defaults of the plant's parameters are the FMU's own start values (modelDescription.xml)."""
+"""The schema of a scenario file: typed, frozen sections (pydantic), each field with the bounds that
+follow from the ICD (what its frames can carry) and the physics. Defaults of the plant's parameters are
+the FMU's own start values (modelDescription.xml)."""
 
 from __future__ import annotations
 
 import functools
-import os
 import re
-import tomllib
-import typing
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from importlib.resources import files
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import can
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 from hil import quaternion
 from hil.errors import BadInputError
 from hil.icd.bus import BusChoice, parse_bus
-from hil.icd.database import message, mode_numbers
+from hil.icd.database import mode_numbers
+from hil.scenario.limits import PERIOD_LIMIT, SEED_LIMIT, T_FINAL_LIMIT, TACH_LIMIT, VOLTAGE_LIMIT
+from hil.scenario.messages import ScenarioError, validated
 
-MAX_CYCLES = "HIL_MAX_CYCLES"  # environment variable: the run-length limit
-DEFAULT_MAX_CYCLES = 200_000
-
-
-class ScenarioError(BadInputError):
-    """A scenario file that cannot be run; the message names the file and the field."""
+LOCKSTEP: Literal["lockstep"] = "lockstep"  # how the bus is paced: in step with the simulation
+REALTIME: Literal["realtime"] = "realtime"  # or with the wall clock
 
 
 @functools.cache
@@ -43,16 +37,6 @@ def plant_defaults() -> dict[str, float]:
 def _default(name: str) -> Any:
     return Field(default_factory=lambda: plant_defaults()[name])
 
-
-def _signal_limit(frame: str, signal: str) -> float:
-    return float(message(frame).get_signal_by_name(signal).maximum or 0.0)
-
-
-VOLTAGE_LIMIT = _signal_limit("WHEEL_CMD", "voltage_1")  # V: the most a wheel command can carry
-TACH_LIMIT = _signal_limit("TACH_1", "speed_1")  # rad/s: the fastest wheel speed the ICD can report
-T_FINAL_LIMIT = _signal_limit("AP_STATUS", "t_final")  # s: the latest arrival AP_STATUS can announce
-PERIOD_LIMIT = _signal_limit("SYNC", "period_us") * 1e-6  # s: the longest control period SYNC can carry
-SEED_LIMIT = 2**31 - 1  # the FMU's seed is an fmi2Integer
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]  # an int is taken as a float; a string is not
 Count = Annotated[int, Strict(), Field(ge=0)]
@@ -70,9 +54,6 @@ NonNegative = Annotated[Real, Field(ge=0)]
 
 class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-M = typing.TypeVar("M", bound=BaseModel)
 
 
 def _default_inertia() -> tuple[Vector, Vector, Vector]:
@@ -244,7 +225,7 @@ class Faults(Section):
 class Bus(Section):
     mode: Text = "virtual"  # virtual | processes | INTERFACE:CHANNEL
     bitrate: Annotated[int, Strict(), Field(ge=10_000, le=1_000_000)] = 1_000_000
-    pacing: Literal["lockstep", "realtime"] = "lockstep"
+    pacing: Literal["lockstep", "realtime"] = LOCKSTEP
     command_timeout: Annotated[Real, Field(gt=0, le=60)] = 2.0  # s the rig waits in lock-step
     watchdog_cycles: Annotated[int, Strict(), Field(ge=1, le=1000)] = 3
 
@@ -389,132 +370,6 @@ def field_value(s: Scenario, dotted: str, source: str = "") -> Any:
     return value
 
 
-def max_cycles() -> int:
-    text = os.environ.get(MAX_CYCLES, "")
-    try:
-        limit = int(text) if text else DEFAULT_MAX_CYCLES
-    except ValueError:
-        limit = 0
-    if limit < 1:
-        raise BadInputError(f"{MAX_CYCLES}={text!r}: must be a whole number of cycles, at least 1 (unset: "
-                            f"{DEFAULT_MAX_CYCLES})")
-    return limit
-
-
-def check_run_length(s: Scenario, source: str) -> None:
-    """Refuse a run longer than the run-length limit (HIL_MAX_CYCLES, default 200 000 cycles)."""
-    limit = max_cycles()
-    if round(s.duration / s.period) > limit:
-        raise ScenarioError(f"{source}: duration {s.duration:g} s at {1 / s.period:g} Hz is "
-                            f"{round(s.duration / s.period)} cycles, more than the run-length limit of {limit} "
-                            f"(set {MAX_CYCLES} to allow more)")
-
-
-def _where(loc: tuple) -> str:
-    return ".".join(str(part) for part in loc if not isinstance(part, int))
-
-
-_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
-_KINDS = {  # pydantic error type: what it means for a field, given the value it got
-    **dict.fromkeys(("float_type", "float_parsing", "finite_number"), "must be a finite number, got {given!r}"),
-    **dict.fromkeys(("int_type", "int_from_float", "int_parsing"), "must be int, got {given!r}"),
-    **dict.fromkeys(("bool_type", "bool_parsing"), "must be bool, got {given!r}"),
-    "string_type": "must be a string, got {given!r}",
-    **dict.fromkeys(("tuple_type", "list_type"), "must be a list, got {given!r}"),
-    **dict.fromkeys(("too_long", "too_short"), "must have {length} components, got {actual}"),
-    "literal_error": "must be {expected}, got {given!r}",
-}
-
-
-def _explain(error: dict, section: type[BaseModel], components: int = 3) -> str:
-    """One pydantic error as one line in this bench's words."""
-    loc, kind, given = tuple(error["loc"]), error["type"], error.get("input")
-    field, ctx = _where(loc), error.get("ctx") or {}
-    if kind == "missing":
-        return f"{field} must have {components} components" if loc and isinstance(loc[-1], int) \
-            else f"missing field {field}"
-    if kind == "extra_forbidden":
-        return f"unknown key {field} (expected one of: {', '.join(_fields_at(section, loc[:-1]))})"
-    if kind in _BOUNDS:
-        bound = next(iter(ctx.values()))
-        shown = bound if isinstance(bound, int) else format(bound, ".7g")
-        return f"{field} must be {_BOUNDS[kind]} {shown}, got {given!r}"
-    if kind in _KINDS:
-        return f"{field} " + _KINDS[kind].format(given=given, expected=ctx.get("expected"), actual=ctx.get(
-            "actual_length"), length=ctx.get("max_length", ctx.get("min_length")))
-    if kind == "value_error":
-        text = str(ctx.get("error", error["msg"]))
-        inner, colon, reason = text.partition(": ")
-        if colon and re.fullmatch(r"[A-Za-z_]\w*(\.\w+)*", inner):
-            return f"{'.'.join(filter(None, [field, inner]))} {reason}"
-        return f"{field} {text}" if field else text
-    return f"{field}: {error['msg']}"
-
-
-def _fields_at(section: type[BaseModel], loc: tuple) -> list[str]:
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        annotation = section.model_fields[str(part)].annotation
-        options = [annotation, *getattr(annotation, "__args__", ())]
-        models = [o for o in options if isinstance(o, type) and issubclass(o, BaseModel)]
-        section = models[0] if models else section
-    return sorted(section.model_fields)
-
-
-def validated(model: type[M], data: Mapping[str, Any], source: str) -> M:
-    """`data` as a `model` (a scenario, a campaign); ScenarioError naming `source` and the first bad field."""
-    try:
-        return model.model_validate(dict(data))
-    except ValidationError as error:
-        errors = typing.cast(list[dict], error.errors(include_url=False))
-        first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])  # a typo before what it hid
-        # a short vector gives one "missing" error per absent component: say how many it must have
-        components = 1 + max(e["loc"][-1] for e in errors if e["type"] == first["type"]
-                             and e["loc"][:-1] == first["loc"][:-1] and isinstance(e["loc"][-1], int)) \
-            if first["loc"] and isinstance(first["loc"][-1], int) else 0
-        raise ScenarioError(f"{source}: {_explain(first, model, components)}") from None
-
-
 def parse_scenario(data: Mapping[str, Any], source: str) -> Scenario:
     """A scenario from a TOML table (or its JSON twin); ScenarioError naming `source` and the field."""
     return validated(Scenario, data, source)
-
-
-def load_scenario(path: str | Path) -> Scenario:
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read it: {error.strerror}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as error:
-        raise ScenarioError(f"{path}: not UTF-8 text (byte {error.start}): a scenario is a TOML file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{path}: not valid TOML: {error}") from None
-    data.setdefault("name", path.stem)
-    return parse_scenario(data, str(path))
-
-
-def library(kind: str = "") -> dict[str, Path]:
-    """The scenarios (kind "campaigns": the campaigns) that ship with the bench, by name."""
-    folder = Path(str(files("hil.scenarios"))) / kind
-    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
-
-
-def find_scenario(name_or_path: str, kind: str = "") -> Path:
-    """A scenario (or campaign) file by path, or by the name of one in the library."""
-    path = Path(name_or_path)
-    if path.exists() or path.suffix == ".toml" or os.sep in name_or_path:
-        return path
-    bundled = library(kind)
-    if name_or_path in bundled:
-        return bundled[name_or_path]
-    what, listing = ("campaign", "hil campaign --list") if kind else ("scenario", "hil run --list")
-    raise ScenarioError(f"{name_or_path}: no such file, and no {what} of that name in the library "
-                        f"({', '.join(bundled)}; `{listing}`)")

@@ -1,7 +1,7 @@
 """A run's report: summary.json and the plots, drawn with matplotlib's Agg canvas straight to PNG (the
 paper's Figs. D1-D3, the wheel speeds and voltages, the estimation error within the estimator's 3 sigma,
 and for a real-time run its timing), from the run's
-history in memory. `python -m hil.plots` is the plotter process the CLI starts when a run begins: it
+history in memory. `python -m hil.reporting.plots` is the plotter process the CLI starts when a run begins: it
 pays for importing matplotlib while the run goes on, then draws what it is sent on stdin."""
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hil import child_process, quaternion
-from hil.report import ESTIMATION_PLOT, PLOTS, TIMING_PLOT, Plotter, Request, write_atomically, write_summary
-from hil.score import History
+from hil.judging.score import History
+from hil.reporting.files import ESTIMATION_PLOT, PLOTS, TIMING_PLOT, write_atomically, write_summary
+from hil.reporting.plotter import Plotter, Request
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -1,6 +1,8 @@
 """The house's walls hold: each import-linter contract breaks when a module crosses it (tried in a
-temporary copy of the tree, the intact copy kept first), and the CLI stays a module per command."""
+temporary copy of the tree, the intact copy kept first), the CLI stays a module per command, no module
+grows past 400 lines, and the mode machine is a table."""
 
+import ast
 import shutil
 import subprocess
 import sys
@@ -37,6 +39,11 @@ def test_the_intact_tree_keeps_every_contract(tmp_path):
     ("firmware_model/planner.py", "import threading", "The firmware model is pure"),
     ("firmware_model/safe.py", "import time", "The firmware model is pure"),
     ("hil/flight/node.py", "import hil.plant.rig", "The flight side never imports the plant side"),
+    ("hil/scenario/messages.py", "import hil.scenario.schema", "Scenarios: the library"),
+    ("hil/campaign/spec.py", "import hil.campaign.verdict", "Campaigns: the runner"),
+    ("hil/running/outdir.py", "import hil.running.runner", "Running: a suite"),
+    ("hil/reporting/files.py", "import hil.reporting.plots", "Reporting: the plots"),
+    ("hil/judging/score.py", "import hil.running.runner", "Layers: orchestration"),
 ])
 def test_a_module_crossing_a_contract_breaks_it(tmp_path, module, line, contract):
     tree = copy_of_the_tree(tmp_path)
@@ -54,3 +61,24 @@ def test_the_cli_is_a_module_per_command_none_over_200_lines():
     assert {"run.py", "suite.py", "campaign.py", "fmu.py", "autopilot.py", "replay.py", "inspect.py", "export.py",
             "compare.py"} <= set(modules)
     assert max(modules.values()) <= 200, modules
+
+
+def test_no_python_module_is_over_400_lines():
+    sizes = {str(path.relative_to(ROOT)): len(path.read_text().splitlines())
+             for package in ("hil", "firmware_model") for path in (ROOT / package).rglob("*.py")}
+    assert max(sizes.values()) <= 400, sorted(sizes.items(), key=lambda item: -item[1])[:3]
+
+
+def test_every_mode_has_its_handler_and_no_callback_changes_the_mode_later():
+    from firmware_model.autopilot import HANDLERS
+    from firmware_model.modes import Mode
+
+    assert set(HANDLERS) == set(Mode)
+    for name in ("autopilot.py", "safe_handler.py"):
+        source = (ROOT / "firmware_model" / name).read_text()
+        methods = [f for c in ast.walk(ast.parse(source)) if isinstance(c, ast.ClassDef) for f in c.body
+                   if isinstance(f, ast.FunctionDef)]
+        closures = [f"{m.name}: {n.name}" for m in methods for n in ast.walk(m)
+                    if isinstance(n, ast.FunctionDef) and n is not m]
+        assert closures == [], name  # transitions are returned, never left in a closure to fire later
+        assert source.count("self.mode = ") == (2 if name == "autopilot.py" else 0)  # the start, and _apply

@@ -7,6 +7,7 @@
       <File name="model.c"/>
       <File name="sensors.c"/>
       <File name="glue.c"/>
+      <File name="lifecycle.c"/>
       <File name="fmi2.c"/>
     </SourceFiles>
   </CoSimulation>

@@ -1,5 +1,7 @@
 """Source FMUs built into binaries with fmpy's CMake build, and the cache they are kept in: what the plant
-FMUs (hil.plant.build) and the flight computer's FMU (hil.flight.fmu) share."""
+FMUs (hil.plant.build) and the flight computer's FMU (hil.flight.fmu) share, with the C sources of the
+one FMI 3.0 glue (hil/fmi: fmi3.c around a model's fmu_model.h, and lifecycle.c, the call sequence's
+states and the live-instance table every glue keeps)."""
 
 from __future__ import annotations
 
@@ -15,6 +17,8 @@ import platformdirs
 
 from hil.errors import BenchError
 
+GLUE_DIR = Path(__file__).with_name("fmi")  # the FMI 3.0 glue every FMU here shares, and the call sequence's states
+GLUE_SOURCES = tuple(sorted(GLUE_DIR.glob("*.[ch]")))
 CACHE_DIR = "HIL_CACHE_DIR"  # environment variable: where built and unpacked FMUs are kept
 CMAKE_OPTIONS = {
     # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`

@@ -12,6 +12,7 @@ from fmpy.validation import validate_fmu
 
 from hil.plant.build import FMU_SOURCE_DIR, build_fmu, guid, unpacked
 from hil.plant.plant import Plant, vector
+from hil.source_fmu import GLUE_DIR, GLUE_SOURCES
 from tests.conftest import hil, paper_initial_state
 from tests.support.reference_plant import IA, K_M, PAPER_I0, R_W, hold_step, wheel_torque
 
@@ -114,7 +115,7 @@ def test_fmpy_validates_the_fmu(fmi):
     assert validate_fmu(str(fmu)) == []
     names = set(zipfile.ZipFile(fmu).namelist())
     assert {"sources/model.c", "sources/sensors.c", "sources/glue.c", f"sources/fmi{fmi}.c", "sources/model.h",
-            "sources/guid.h"} <= names
+            "sources/guid.h", "sources/lifecycle.c"} <= names
     assert fmi == 2 or "sources/buildDescription.xml" in names
 
 
@@ -150,9 +151,8 @@ def test_only_the_fmi_functions_are_exported(fmu_path):
     assert exported and all(s.startswith("fmi2") for s in exported), sorted(exported - {"fmi2"})
 
 
-@pytest.mark.parametrize("network", [0, 1])
-def test_the_sources_compile_warning_free(tmp_path, network):
-    """Every source, with the ICD's table the build writes, pedantic C11, plain and as the network FMU."""
+def test_the_sources_compile_warning_free(tmp_path):
+    """Every source, with the ICD's table the build writes and the one FMI 3.0 glue, pedantic C11."""
     import fmpy
 
     from hil.plant.network_fmu import icd_sources
@@ -160,10 +160,11 @@ def test_the_sources_compile_warning_free(tmp_path, network):
     (tmp_path / "guid.h").write_text(f'#define MODEL_GUID "{guid()}"\n')
     for name, text in zip(("icd.h", "icd.c"), icd_sources()):
         (tmp_path / name).write_text(text)
-    sources = [*sorted((FMU_SOURCE_DIR / "sources").glob("*.c")), tmp_path / "icd.c"]
+    sources = [*sorted((FMU_SOURCE_DIR / "sources").glob("*.c")), *(p for p in GLUE_SOURCES if p.suffix == ".c"),
+               tmp_path / "icd.c"]
     subprocess.run(["cc", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fsyntax-only",
-                    f"-DSPACECRAFT_NETWORK={network}", "-I", str(Path(fmpy.__file__).parent / "c-code"),
-                    "-I", str(tmp_path), "-I", str(FMU_SOURCE_DIR / "sources"), *map(str, sources)], check=True)
+                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-I", str(tmp_path),
+                    "-I", str(FMU_SOURCE_DIR / "sources"), "-I", str(GLUE_DIR), *map(str, sources)], check=True)
 
 
 def test_build_is_cached(fmu_path):

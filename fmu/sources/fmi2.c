@@ -37,14 +37,14 @@ typedef struct {
     fmi2CallbackFunctions cb;
 } Instance;
 
-static void say(Glue *g, const char *message) {
-    Instance *c = (Instance *)g;
+static void say(Lifecycle *life, const char *message) {
+    Instance *c = (Instance *)life;
     if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Error, "logStatusError", "%s", message);
 }
 
 /* Refused, said to the importer's logger: fmi2Error. */
-#define refuse(c, call, ...) (glue_refuse(&(c)->g, call, __VA_ARGS__), fmi2Error)
-#define allowed(c, call, phases) glue_allowed(c, call, phases)
+#define refuse(c, call, ...) (lifecycle_refuse(&(c)->g.life, call, __VA_ARGS__), fmi2Error)
+#define allowed(c, call, phases) lifecycle_allowed(c, call, phases)
 
 #define ASSERT_STATE(F) \
     Instance *inst = (Instance *)c; \
@@ -67,7 +67,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
     for (size_t k = 0; k < n; k++)
         if (!categories[k] || (strcmp(categories[k], "logAll") != 0 && strcmp(categories[k], "logStatusError") != 0))
             return refuse(inst, "fmi2SetDebugLogging", "unknown log category %s", categories[k] ? categories[k] : "NULL");
-    inst->g.logging = loggingOn;
+    inst->g.life.logging = loggingOn;
     return fmi2OK;
 }
 
@@ -80,8 +80,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     Instance *c = functions->allocateMemory(1, sizeof(Instance));
     if (!c) return NULL;
     c->cb = *functions;
-    c->g.say = say;
-    c->g.logging = loggingOn;
+    c->g.life.say = say;
+    c->g.life.logging = loggingOn;
     char *copy = functions->allocateMemory(strlen(name) + 1, 1);
     if (!copy) {
         functions->freeMemory(c);
@@ -90,11 +90,11 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strcpy(copy, name);
     c->name = copy;
     if (type != fmi2CoSimulation) {
-        glue_refuse(&c->g, "fmi2Instantiate", "only co-simulation is supported");
+        lifecycle_refuse(&c->g.life, "fmi2Instantiate", "only co-simulation is supported");
     } else if (!guid || strcmp(guid, MODEL_GUID) != 0) {
-        glue_refuse(&c->g, "fmi2Instantiate", "GUID %s does not match %s", guid ? guid : "(null)", MODEL_GUID);
+        lifecycle_refuse(&c->g.life, "fmi2Instantiate", "GUID %s does not match %s", guid ? guid : "(null)", MODEL_GUID);
     } else if (!instance_register(c)) {
-        glue_refuse(&c->g, "fmi2Instantiate", "more than %d live instances", MAX_INSTANCES);
+        lifecycle_refuse(&c->g.life, "fmi2Instantiate", "more than %d live instances", MAX_INSTANCES);
     } else {
         glue_start(&c->g);
         return c;
@@ -125,7 +125,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     ASSERT_STATE(fmi2EnterInitializationMode);
-    inst->g.phase = INIT_MODE;
+    inst->g.life.phase = INIT_MODE;
     return fmi2OK;
 }
 
@@ -138,7 +138,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     ASSERT_STATE(fmi2Terminate);
-    inst->g.phase = TERMINATED;
+    inst->g.life.phase = TERMINATED;
     return fmi2OK;
 }
 
@@ -153,25 +153,25 @@ fmi2Status fmi2Reset(fmi2Component c) {
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     ASSERT_STATE(fmi2GetReal);
     ASSERT_ARRAYS(fmi2GetReal, vr, value);
-    EACH(fmi2GetReal, glue_get_real(&inst->g, vr[k], &value[k], why, sizeof(why)));
+    EACH(fmi2GetReal, plant_get_real(&inst->g.model, vr[k], &value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     ASSERT_STATE(fmi2SetReal);
     ASSERT_ARRAYS(fmi2SetReal, vr, value);
-    EACH(fmi2SetReal, glue_set_real(&inst->g, vr[k], value[k], why, sizeof(why)));
+    EACH(fmi2SetReal, plant_set_real(&inst->g.model, inst->g.life.phase == STEP_MODE, vr[k], value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     ASSERT_STATE(fmi2GetInteger);
     ASSERT_ARRAYS(fmi2GetInteger, vr, value);
-    EACH(fmi2GetInteger, glue_get_seed(&inst->g, vr[k], &value[k], why, sizeof(why)));
+    EACH(fmi2GetInteger, plant_get_seed(&inst->g.model, vr[k], &value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     ASSERT_STATE(fmi2SetInteger);
     ASSERT_ARRAYS(fmi2SetInteger, vr, value);
-    EACH(fmi2SetInteger, glue_set_seed(&inst->g, vr[k], value[k], why, sizeof(why)));
+    EACH(fmi2SetInteger, plant_set_seed(&inst->g.model, vr[k], value[k], why, sizeof(why)));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
@@ -180,7 +180,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t k = 0; k < nvr; k++) {
         bool b = false;
         char why[200];
-        if (glue_get_boolean(&inst->g, vr[k], &b, why, sizeof(why))) return refuse(inst, "fmi2GetBoolean", "%s", why);
+        if (plant_get_boolean(&inst->g.model, vr[k], &b, why, sizeof(why))) return refuse(inst, "fmi2GetBoolean", "%s", why);
         value[k] = b;
     }
     return fmi2OK;
@@ -211,7 +211,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 static fmi2Status unsupported(fmi2Component c, const char *call) {
     Instance *inst = (Instance *)c;
-    if (inst && instance_is_live(inst)) glue_refuse(&inst->g, call, "not supported by this FMU");
+    if (inst && instance_is_live(inst)) lifecycle_refuse(&inst->g.life, call, "not supported by this FMU");
     return fmi2Error;
 }
 
@@ -283,7 +283,7 @@ fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelSt
 
 static fmi2Status no_status(fmi2Component c, const char *call) {
     Instance *inst = (Instance *)c;
-    if (inst && instance_is_live(inst)) glue_refuse(&inst->g, call, "doStep never runs asynchronously");
+    if (inst && instance_is_live(inst)) lifecycle_refuse(&inst->g.life, call, "doStep never runs asynchronously");
     return fmi2Discard;
 }
 

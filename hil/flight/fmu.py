@@ -1,7 +1,7 @@
 """Build `SpacecraftFlight.fmu`, the flight computer as an FMI-LS-BUS CAN network FMU (FMI 3.0
-co-simulation): the C glue `fmu/flight.c` around the bench's Python flight software, configured for one
-scenario (shipped in its resources), with the same bus terminal as the plant's network FMU. Cached by a
-hash of what it is made of."""
+co-simulation): `fmu/flight.c`, the bench's Python flight software as a model of the one FMI 3.0 glue,
+configured for one scenario (shipped in its resources), with the same bus terminal as the plant's
+network FMU. Cached by a hash of what it is made of."""
 
 from __future__ import annotations
 
@@ -16,10 +16,10 @@ from pathlib import Path
 
 from hil.flight.network_node import SCENARIO
 from hil.icd import lsbus
-from hil.source_fmu import FmuBuildError, cache_dir, compile_and_pack
+from hil.source_fmu import GLUE_SOURCES, FmuBuildError, cache_dir, compile_and_pack
 
 MODEL_IDENTIFIER = "SpacecraftFlight"
-GLUE = Path(__file__).with_name("fmu") / "flight.c"
+MODEL = Path(__file__).with_name("fmu") / "flight.c"  # the flight computer as a model of the one FMI 3.0 glue
 
 
 def build_flight_fmu(scenario: Path, force: bool = False, announce: Callable[[], None] | None = None) -> Path:
@@ -27,7 +27,8 @@ def build_flight_fmu(scenario: Path, force: bool = False, announce: Callable[[],
     (`announce()` is called when it builds)."""
     text = scenario.read_text()
     digest = hashlib.sha256()
-    for part in (GLUE.read_bytes(), Path(__file__).read_bytes(), Path(lsbus.__file__).read_bytes(), text.encode()):
+    for part in (*(path.read_bytes() for path in (MODEL, *GLUE_SOURCES)), Path(__file__).read_bytes(),
+                 Path(lsbus.__file__).read_bytes(), text.encode()):
         digest.update(part + b"\0")
     key = digest.hexdigest()[:16]
     target = cache_dir() / f"flight-{key}" / f"{MODEL_IDENTIFIER}.fmu"
@@ -47,7 +48,8 @@ def build_flight_fmu(scenario: Path, force: bool = False, announce: Callable[[],
             (unzipdir / folder).mkdir(parents=True)
         (unzipdir / "modelDescription.xml").write_text(model_description(token))
         (unzipdir / "sources" / "buildDescription.xml").write_text(build_description())
-        (unzipdir / "sources" / GLUE.name).write_bytes(GLUE.read_bytes())
+        for path in (MODEL, *GLUE_SOURCES):
+            (unzipdir / "sources" / path.name).write_bytes(path.read_bytes())
         (unzipdir / "sources" / "guid.h").write_text(f'/* Written by the build. */\n#define MODEL_GUID "{token}"\n')
         (unzipdir / "resources" / SCENARIO).write_text(text)
         lsbus.write_terminal(unzipdir)
@@ -79,6 +81,7 @@ def build_description() -> str:
     root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
     files = ET.SubElement(ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": MODEL_IDENTIFIER}),
                           "SourceFileSet", {"language": "C11"})
-    ET.SubElement(files, "SourceFile", {"name": GLUE.name})
+    for name in (MODEL.name, "fmi3.c", "lifecycle.c"):
+        ET.SubElement(files, "SourceFile", {"name": name})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -17,7 +17,7 @@ from importlib.metadata import version
 from importlib.resources import files
 from pathlib import Path
 
-from hil.source_fmu import cache_dir, compile_and_pack
+from hil.source_fmu import GLUE_SOURCES, cache_dir, compile_and_pack
 
 FMU_SOURCE_DIR = Path(str(files("hil.plant.fmu")))
 MODEL_IDENTIFIER = "Spacecraft"
@@ -25,7 +25,8 @@ FMI_VERSIONS = {2: "fmi2", 3: "fmi3"}  # an FMI version's folder in the cache
 
 
 def source_files() -> list[Path]:
-    return [FMU_SOURCE_DIR / "modelDescription.xml", *sorted((FMU_SOURCE_DIR / "sources").glob("*.[ch]"))]
+    return [FMU_SOURCE_DIR / "modelDescription.xml", *sorted((FMU_SOURCE_DIR / "sources").glob("*.[ch]")),
+            *GLUE_SOURCES]
 
 
 def source_hash() -> str:

@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 COPIED = ("name", "valueReference", "description", "causality", "variability", "initial")
-GLUE = {"fmi2.c": "fmi3.c"}  # the FMI 2.0 build's sources, with its glue swapped for FMI 3.0's
+GLUE = "fmi3.c"  # the one FMI 3.0 glue, in place of the FMI 2.0 build's fmi2.c
 
 
 def model_description(fmi2: str) -> str:
@@ -53,8 +53,9 @@ def model_description(fmi2: str) -> str:
 
 def build_description(fmi2: str, network: str | None = None) -> str:
     """sources/buildDescription.xml for the FMI 3.0 build of the model an FMI 2.0 description gives: its
-    source files, with fmi3.c for fmi2.c, and the plant's CAN node's (idle in the plain build); `network`:
-    the model identifier of the network build (SPACECRAFT_NETWORK defined), instead of the plain one."""
+    source files, with the one FMI 3.0 glue for fmi2.c and the plant as its model (plant3.c); `network`:
+    the model identifier of the network build, whose model is the plant behind its CAN node (network3.c
+    and the node's sources) instead."""
     from hil.plant.network_fmu import NETWORK_SOURCES
 
     old = ET.fromstring(fmi2)
@@ -64,11 +65,9 @@ def build_description(fmi2: str, network: str | None = None) -> str:
     files = ET.SubElement(ET.SubElement(root, "BuildConfiguration",
                                         {"modelIdentifier": network or cs.attrib["modelIdentifier"]}),
                           "SourceFileSet", {"language": "C11"})
-    for listed in cs.iterfind("SourceFiles/File"):
-        ET.SubElement(files, "SourceFile", {"name": GLUE.get(listed.attrib["name"], listed.attrib["name"])})
-    for name in NETWORK_SOURCES:
+    names = [GLUE if listed.attrib["name"] == "fmi2.c" else listed.attrib["name"]
+             for listed in cs.iterfind("SourceFiles/File")]
+    for name in [*names, *(("network3.c", *NETWORK_SOURCES) if network else ("plant3.c",))]:
         ET.SubElement(files, "SourceFile", {"name": name})
-    if network:
-        ET.SubElement(files, "PreprocessorDefinition", {"name": "SPACECRAFT_NETWORK", "value": "1"})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -2,7 +2,8 @@
 co-simulation, network abstraction): the ICD's frame table in C (icd.h, icd.c) from the one DBC, and the
 model description with its node's parameters (hil.icd.lsbus writes the bus terminal, its terminals file
 and the layered standard's manifest, as for every network FMU here). The C side (can_node.c, lsbus.c,
-canframe.c) is the plant's own CAN node; fmi3.c serves it when built with SPACECRAFT_NETWORK."""
+canframe.c) is the plant's own CAN node; network3.c makes the plant behind it a model of the one FMI 3.0
+glue (hil/fmi/fmi3.c)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from hil.icd.database import E2E_SUFFIXES, RIG, database, frame_ids
 from hil.icd.lsbus import terminal_variables
 
 MODEL_IDENTIFIER = "SpacecraftCAN"
-NETWORK_SOURCES = ("icd.c", "canframe.c", "lsbus.c", "can_node.c")  # beside the model and fmi3.c, in both FMI 3 builds
+NETWORK_SOURCES = ("icd.c", "canframe.c", "lsbus.c", "can_node.c")  # beside network3.c and the FMI 3.0 glue
 COUNTER_START, CRC_START = 52, 56  # where every frame of the ICD keeps its E2E counter and CRC
 HEADER = "/* Written by the build from hil/icd/spacecraft.dbc (the one ICD): do not edit. */\n"
 

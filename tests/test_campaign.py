@@ -29,7 +29,7 @@ from hil.campaign.results import JOURNAL, read_journal, read_table
 from hil.campaign.runner import differences, run_campaign
 from hil.campaign.statistics import wilson
 from hil.summary import MACHINE, base
-from tests.conftest import hil
+from tests.support.bench import hil
 from tests.support.processes import wait_until
 
 pytestmark = pytest.mark.slow

@@ -145,7 +145,7 @@ def test_final_momentum_is_what_the_wheels_hold_at_rest_at_the_target():
 def test_a_dispersion_axis_says_its_unit():
     from hil.campaign.plots import dispersed_scalar
     from hil.scenario.library import load_scenario
-    from tests.conftest import PAPER_FILE
+    from tests.support.bench import PAPER_FILE
 
     base = load_scenario(PAPER_FILE)
     assert dispersed_scalar("motor.k_m", {"motor.k_m": 0.04}, base)[0] == "motor.k_m (N m/A)"

@@ -16,7 +16,7 @@ from hil import __version__
 from hil.cli import main
 from hil.icd.database import bus_load_percent
 from hil.log.reader import read_run
-from tests.conftest import PAPER_FILE, autopilot_frames, hil, rig_frames
+from tests.support.bench import PAPER_FILE, autopilot_frames, hil, rig_frames
 from tests.support.processes import frames_so_far, interruptible, wait_until
 
 SHORT_SLEW = ("duration = {duration}\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_deg = 10.0\n[manoeuvre]\n"

@@ -3,7 +3,7 @@
 import pytest
 
 from hil.reviewing.comparison import summary_differences
-from tests.conftest import hil
+from tests.support.bench import hil
 
 
 @pytest.fixture(scope="module")

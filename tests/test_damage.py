@@ -3,7 +3,6 @@ and hostile logs through every reading path (inspect, replay, export, the firmwa
 reader), and generated scenario files through run and suite. Property-based (hypothesis) as well as
 by name."""
 
-import contextlib
 import io
 import json
 import math
@@ -18,11 +17,11 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from hil.cli import main
 from hil.log.reader import read_run
 from hil.log.record import LogError
 from hil.running.runner import run_scenario
-from tests.conftest import PAPER_FILE, autopilot_frames, rig_frames, short
+from tests.support.bench import PAPER_FILE, autopilot_frames, rig_frames, short
+from tests.support.cli import cli
 
 DOCUMENTED = {0, 1, 2}  # of 0/1/2/3/130/143, what a reading or a refusal may give; 3 would be a bug of the bench
 
@@ -36,14 +35,6 @@ def base(tmp_path_factory, fmu_path) -> bytes:
     return (out / "run.mcap").read_bytes()
 
 
-def hil(*args) -> tuple[int, str, str]:
-    """The CLI in this process: (exit code, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in args])
-    return code, out.getvalue(), err.getvalue()
-
-
 def every_reader(path: Path, work: Path) -> dict[str, tuple[int, str]]:
     """Each reading verb on one file: its exit code and what it said on stderr."""
     results = {}
@@ -52,7 +43,7 @@ def every_reader(path: Path, work: Path) -> dict[str, tuple[int, str]]:
                        "export asc": ["export", path, "--out", work / "x.asc"],
                        "export blf": ["export", path, "--out", work / "x.blf"],
                        "check-firmware": ["replay", path, "--check-firmware"]}.items():
-        code, _, err = hil(*args)
+        code, _, err = cli(*args)
         results[verb] = (code, err)
     return results
 
@@ -158,7 +149,7 @@ def test_every_reader_meets_a_damaged_log_with_one_line(base, tmp_path, damage):
 def test_a_log_cut_short_reads_as_far_as_it_is_whole(base, tmp_path):
     path = tmp_path / "cut.mcap"
     path.write_bytes(base[:len(base) * 99 // 100])
-    code, out, err = hil("inspect", path, "--json")
+    code, out, err = cli("inspect", path, "--json")
     facts = json.loads(out)
     assert code == 2 and "is damaged or cut short" in err
     whole = rig_frames(30) + autopilot_frames(30)
@@ -254,7 +245,7 @@ def test_fuzz_generated_scenarios_through_run_and_suite(fmu_path, tmp_path, monk
     folder.mkdir(exist_ok=True)
     (folder / "probe.toml").write_text(text)
     for args in (["run", folder / "probe.toml", "--out", tmp_path / "run"], ["suite", folder, "--out", tmp_path / "s"]):
-        code, _, err = hil(*args)
+        code, _, err = cli(*args)
         event(f"{args[0]} exit {code}")
         assert code in DOCUMENTED, (args[0], code, err, text)
         assert "Traceback" not in err, (text, err)
@@ -299,7 +290,7 @@ def test_fuzz_flyable_scenarios_fly_to_a_verdict(fmu_path, tmp_path, monkeypatch
     """Scenarios inside every documented bound: each flies to a verdict (0 pass, 1 a criterion failed),
     with its summary and log; a refusal (2) must name a field, and the bench never fails (3)."""
     (tmp_path / "probe.toml").write_text(text)
-    code, _, err = hil("run", tmp_path / "probe.toml", "--out", tmp_path / "run")
+    code, _, err = cli("run", tmp_path / "probe.toml", "--out", tmp_path / "run")
     event(f"run exit {code}")
     assert code in DOCUMENTED and "Traceback" not in err, (code, err, text)
     if code == 2:
@@ -366,6 +357,6 @@ def test_fuzz_generated_campaign_files_are_loaded_or_refused_in_one_line(tmp_pat
     except ScenarioError as error:
         event("refused")
         assert str(path) in str(error) and "\n" not in str(error), (text, error)
-        code, _, err = hil("campaign", path, "--out", tmp_path / "out")
+        code, _, err = cli("campaign", path, "--out", tmp_path / "out")
         assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, (text, err)
         assert not (tmp_path / "out").exists()

@@ -11,7 +11,7 @@ from pydantic import BaseModel
 
 from hil.campaign.spec import KINDS
 from hil.scenario.schema import Scenario
-from tests.conftest import ROOT
+from tests.support.bench import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
@@ -61,7 +61,7 @@ def test_every_summary_key_and_scenario_number_has_its_unit_documented(tmp_path)
     from hil.scenario.library import load_scenario
     from hil.scenario.schema import FIELD_UNITS
     from hil.summary import NOT_MEASURED, UNITS
-    from tests.conftest import LIBRARY, short
+    from tests.support.bench import LIBRARY, short
 
     paper = load_scenario(LIBRARY["vadali_junkins_100deg"])
     keys = set()

@@ -16,7 +16,7 @@ from hil.icd.codec import Codec
 from hil.icd.database import AP_TIMING, database, machine_frame_ids
 from hil.log.reader import read_run
 from hil.running.runner import run_scenario
-from tests.conftest import FIX_TAKEN_AS_TRUE, PAPER_FILE, short
+from tests.support.bench import FIX_TAKEN_AS_TRUE, PAPER_FILE, short
 from tests.support.reference_plant import PAPER_BETA, PAPER_OMEGA
 
 TUMBLE = np.asarray(PAPER_OMEGA) / np.linalg.norm(PAPER_OMEGA) * 0.12  # rad/s: the user's big tumble
@@ -77,7 +77,7 @@ def test_no_control_step_plans_more_than_its_slice(paper):
 
 def test_the_wait_is_said_flown_as_braking_and_a_late_plan_counted():
     from hil.scenario.library import load_scenario
-    from tests.conftest import LIBRARY
+    from tests.support.bench import LIBRARY
 
     config = dataclasses.replace(autopilot_config(load_scenario(LIBRARY["vadali_junkins_100deg"])), plan_deadline=0.5)
     autopilot = Autopilot(config)

@@ -24,7 +24,7 @@ from firmware_model.linearization import to_physical, to_transformed, torque_to_
 from firmware_model.planner import TORQUE_MARGIN, Planner, halfway
 from firmware_model.terminal import CommandGenerator, SampledTerminalPlan, discrete_terminal_input, singularity_test
 from firmware_model.wheels import WheelModel
-from tests.conftest import FIX_TAKEN_AS_TRUE
+from tests.support.bench import FIX_TAKEN_AS_TRUE
 from tests.support.reference_plant import (
     I_MAX,
     IA,

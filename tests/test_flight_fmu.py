@@ -24,7 +24,7 @@ from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
 from hil.running.runner import run_scenario
-from tests.conftest import PAPER_FILE
+from tests.support.bench import PAPER_FILE
 
 RX_DATA, RX_CLOCK, TX_DATA, TX_CLOCK = 1001, 1002, 1003, 1004
 

@@ -15,7 +15,7 @@ import pytest
 
 from hil.flight.fmu import build_flight_fmu
 from hil.plant.build import build_fmu
-from tests.conftest import PAPER_FILE, ROOT
+from tests.support.bench import PAPER_FILE, ROOT
 
 FMI2 = """
     from fmpy.fmi2 import FMU2Slave, fmi2Error

@@ -134,7 +134,7 @@ def test_a_tumble_whose_stop_cannot_be_slewed_from_is_braked_from_further_along_
 def test_the_library_guidance_scenarios_keep_their_documented_figures():
     """docs/results.md: the saturation reset and the detumble scenarios, through the bench."""
     from hil.scenario.library import load_scenario
-    from tests.conftest import LIBRARY
+    from tests.support.bench import LIBRARY
 
     reset = run_scenario(load_scenario(LIBRARY["saturation_reset"]), None, log="none").summary
     assert reset["planned_arrival_s"] == pytest.approx(75.0, abs=0.1)  # moved from 40 s when planned

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from tests.conftest import hil
+from tests.support.bench import hil
 from tests.support.processes import interruptible, listening, wait_until
 
 pytestmark = pytest.mark.slow

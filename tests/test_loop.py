@@ -23,7 +23,7 @@ from hil.plant.plant import Plant
 from hil.plant.rig import Rig, RigSettings
 from hil.running.outdir import PARTIAL_LOG
 from hil.running.runner import run_scenario
-from tests.conftest import ROOT, autopilot_frames, rig_frames, short
+from tests.support.bench import ROOT, autopilot_frames, rig_frames, short
 from tests.support.processes import alive, descendants, frames_so_far, wait_until
 
 

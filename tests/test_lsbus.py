@@ -31,7 +31,7 @@ from hil.plant.build import build_fmu
 from hil.reviewing.comparison import first_frame_difference
 from hil.running.runner import run_scenario
 from hil.summary import UNCOMPARED
-from tests.conftest import LIBRARY, hil, short
+from tests.support.bench import LIBRARY, hil, short
 
 VOLTS = (1.0, -0.5, 0.25)
 

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from tests.conftest import PAPER_FILE
+from tests.support.bench import PAPER_FILE
 from tests.support.cli import cli, tree_digest
 
 

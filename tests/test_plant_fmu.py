@@ -13,7 +13,7 @@ from fmpy.validation import validate_fmu
 from hil.plant.build import FMU_SOURCE_DIR, build_fmu, guid, unpacked
 from hil.plant.plant import Plant, vector
 from hil.source_fmu import GLUE_DIR, GLUE_SOURCES
-from tests.conftest import hil, paper_initial_state
+from tests.support.bench import hil, paper_initial_state
 from tests.support.reference_plant import IA, K_M, PAPER_I0, R_W, hold_step, wheel_torque
 
 

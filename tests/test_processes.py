@@ -17,7 +17,7 @@ import pytest
 from hil.icd.bus import BusSetupError, open_bus
 from hil.icd.bus_server import confined_bus
 from hil.log.reader import read_run
-from tests.conftest import PAPER_FILE, rig_frames
+from tests.support.bench import PAPER_FILE, rig_frames
 from tests.support.processes import (
     alive,
     command_line,
@@ -133,7 +133,7 @@ def test_sigkill_half_way_keeps_a_readable_log_of_frames_that_were_on_the_bus(tm
     bus, kills the rig with SIGKILL half-way and reads back. Killed alone, the rig leaves its MCAP
     writer to finish the file; killed with its writer, the file ends at its last flushed chunk. How many
     frames the writer had received by then depends on the machine's load; what it wrote does not (the
-    writer's own guarantee is tested by construction in test_log_format)."""
+    writer's own guarantee is tested by construction in test_python_can_format)."""
     with confined_bus() as config:
         env = {**os.environ, "CAN_INTERFACE": "remote", "CAN_CHANNEL": str(config["channel"])}
         counter_bus = open_bus(config)

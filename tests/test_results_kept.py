@@ -18,7 +18,7 @@ import pytest
 from hil.cli import main
 from hil.log.reader import read_run
 from hil.running.outdir import PARTIAL_LOG, STAGING
-from tests.conftest import LIBRARY, hil
+from tests.support.bench import LIBRARY, hil
 from tests.support.processes import frames_so_far, interruptible, wait_until
 
 TINY_CAMPAIGN = ('base = "{base}"\nruns = 2\nseed = 7\nduration_margin_s = 0.0\n[set]\n"manoeuvre.t_final" = 1.0\n'

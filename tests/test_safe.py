@@ -9,7 +9,7 @@ import pytest
 import firmware_model.planner
 from firmware_model.terminal import GuidanceRefusedError
 from hil.running.runner import run_scenario
-from tests.conftest import PAPER_FILE
+from tests.support.bench import PAPER_FILE
 
 AT_REST = 1e-4  # rad/s: the rest SAFE must reach
 

@@ -7,7 +7,7 @@ its objects frozen."""
 import subprocess
 import sys
 
-from tests.conftest import ROOT
+from tests.support.bench import ROOT
 
 
 def modules_after(code: str) -> set[str]:

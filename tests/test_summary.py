@@ -5,7 +5,7 @@ be added to by hand."""
 import ast
 
 from hil.summary import KEYS, NOT_MEASURED
-from tests.conftest import ROOT
+from tests.support.bench import ROOT
 
 # the schema, and the code that produces a summary (its dict literals) or judges it (the criteria's table)
 PRODUCERS = {"hil/summary.py", "hil/running/runner.py", "hil/judging/estimation.py", "hil/judging/score.py"}
@@ -42,7 +42,7 @@ def test_a_twin_of_the_schema_is_found():
 def test_a_runs_summary_holds_the_schemas_keys(fmu_path):
     from hil.running.runner import run_scenario
     from hil.scenario.library import load_scenario
-    from tests.conftest import PAPER_FILE, short
+    from tests.support.bench import PAPER_FILE, short
 
     summary = run_scenario(short(load_scenario(PAPER_FILE), 0.3), None, log="none").summary
     assert set(summary) - set(KEYS) == set()

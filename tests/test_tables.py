@@ -7,7 +7,7 @@ import json
 import pytest
 
 from hil.cli.tables import Column, show
-from tests.conftest import PAPER_FILE
+from tests.support.bench import PAPER_FILE
 from tests.support.cli import cli, row, shows, widest
 
 WIDTH = 80

@@ -1,5 +1,5 @@
 """Build `SpacecraftFlight.fmu`, the flight computer as an FMI-LS-BUS CAN network FMU (FMI 3.0
-co-simulation): `fmu/flight.c`, the bench's Python flight software as a model of the one FMI 3.0 glue,
+co-simulation): `flight.c`, the bench's Python flight software as a model of the one FMI 3.0 glue,
 configured for one scenario (shipped in its resources), with the same bus terminal as the plant's
 network FMU. Cached by a hash of what it is made of."""
 
@@ -19,7 +19,7 @@ from hil.icd import lsbus
 from hil.source_fmu import GLUE_SOURCES, FmuBuildError, cache_dir, compile_and_pack
 
 MODEL_IDENTIFIER = "SpacecraftFlight"
-MODEL = Path(__file__).with_name("fmu") / "flight.c"  # the flight computer as a model of the one FMI 3.0 glue
+MODEL = Path(__file__).with_name("flight.c")  # the flight computer as a model of the one FMI 3.0 glue
 
 
 def build_flight_fmu(scenario: Path, force: bool = False, announce: Callable[[], None] | None = None) -> Path:

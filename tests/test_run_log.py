@@ -23,7 +23,7 @@ from hil.log.record import LogError
 from hil.log.replay import play
 from hil.log.writer_process import RecorderError, RecorderProcess
 from hil.running.runner import run_scenario
-from tests.conftest import PAPER_FILE, autopilot_frames, hil, rig_frames, short
+from tests.support.bench import PAPER_FILE, autopilot_frames, hil, rig_frames, short
 from tests.support.processes import alive, children, command_line, wait_until
 
 

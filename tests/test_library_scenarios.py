@@ -5,7 +5,7 @@ import pytest
 
 from hil.running.runner import run_scenario
 from hil.scenario.library import load_scenario
-from tests.conftest import LIBRARY
+from tests.support.bench import LIBRARY
 
 
 @pytest.mark.slow

@@ -20,7 +20,7 @@ from hil.icd.bus_server import confined_bus
 from hil.log import record
 from hil.log.reader import McapReader, read_run
 from hil.log.writer import McapWriter
-from tests.conftest import PAPER_FILE, autopilot_frames, rig_frames
+from tests.support.bench import PAPER_FILE, autopilot_frames, rig_frames
 from tests.support.processes import cpu_ticks, interruptible, wait_settled
 
 
@@ -264,7 +264,7 @@ def test_python_cans_size_rotation_rotates_mcap(tmp_path):
 def test_can_player_replays_our_file_onto_a_bus(tmp_path, fmu_path):
     from hil.running.runner import run_scenario
     from hil.scenario.library import load_scenario
-    from tests.conftest import short
+    from tests.support.bench import short
 
     run_scenario(short(load_scenario(PAPER_FILE), 5.0), tmp_path)
     expected = len(list(can.LogReader(str(tmp_path / "run.mcap"))))

@@ -15,14 +15,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from firmware_model.attitude import inertial_momentum, reduced_attitude, relative_to_target, rotation_angle, scalar_part
+from firmware_model.commanding import Commanding
 from firmware_model.config import AutopilotConfig, Guidance
 from firmware_model.detumble import braking_torque
 from firmware_model.estimator import AttitudeEstimator, Estimate, Measurement
 from firmware_model.linearization import to_transformed
-from firmware_model.modes import Mode, Planning, Purpose, Transition, Waiting
+from firmware_model.modes import Commanded, Mode, Planning, Purpose, Transition, Waiting
 from firmware_model.planner import Flight, Leg, Planner, StorageExceededError
 from firmware_model.safe_handler import SafeHandler
 from firmware_model.saturation import SaturationPolicy
+from firmware_model.telecommand import Answer, Result
 from firmware_model.terminal import GuidanceRefusedError
 from firmware_model.tracking import ZERO, Tracking
 from firmware_model.work import Task, Work
@@ -54,8 +56,7 @@ class Command:
     u_nominal: np.ndarray = field(default_factory=_zero)
     u_correction: np.ndarray = field(default_factory=_zero)
     events: list[str] = field(default_factory=list)
-
-
+    answers: list[Answer] = field(default_factory=list)  # TC_ACK: this cycle's telecommands answered
 
 
 class Autopilot:
@@ -77,6 +78,8 @@ class Autopilot:
         self.late_plans = 0
         self._brake_at = -np.inf  # a detumble coasts until then
         self.safe = SafeHandler(config)
+        self.commanding = Commanding()
+        self.answers: list[Answer] = []
         self._Omega = np.zeros(3)  # the wheel speeds last estimated: zero torque without a fresh estimate
 
     @property
@@ -99,12 +102,18 @@ class Autopilot:
     def note(self, time: float, message: str) -> None:
         self.events.append(f"t={time:.3f} s {message}")
 
+    def retarget(self, config: AutopilotConfig) -> None:
+        """The manoeuvre in force (its target and arrival) as a telecommand changed it, or restored."""
+        self.config = self.planner.config = self.tracking.config = self.safe.config = config
+
     def _command(self, **values: object) -> Command:
         events, self.events = self.events, []
+        answers, self.answers = self.answers, []
         return Command(mode=self.mode, replans=self.replans, t_final=self.t_final,
                        arrival_moved=self.t_final > self.config.t_final + 1e-6,
                        saturated=self.saturation.saturated.copy(),
                        planning=self.planning is not None, late_plans=self.late_plans, events=events,
+                       answers=answers,
                        **values)  # type: ignore[arg-type]
 
     def _blind_safe(self, time: float, reason: str) -> Command:
@@ -124,6 +133,9 @@ class Autopilot:
             self.note(m.time, f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
                       f"{self.config.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
                       f" arcsec from the prediction ({self.estimator.filter.rejected} refused so far)")
+        if self.estimator.silent or estimate is None:
+            for tc in m.telecommands:
+                self.commanding.take(self, tc, None, m.time)
         if self.estimator.silent:
             return self._blind_safe(m.time, f"no valid gyro or tachometer data for {self.estimator.missing} cycles")
         if estimate is None:
@@ -131,10 +143,13 @@ class Autopilot:
         self._Omega = estimate.Omega
         if self.safe.start_rate is None:
             self.safe.start_rate = float(np.linalg.norm(estimate.omega))
-        if self.planning is not None:
+        under_way = self.planning
+        for tc in m.telecommands:  # answered in this cycle, before the plan under way takes its slice
+            self._apply(self.commanding.take(self, tc, estimate, m.time), m.time)
+        if self.planning is not None and self.planning is under_way:
             self._apply(self._work_on_plan(estimate), estimate.time)
-            if self.planning is not None:
-                return self._wait(estimate)
+        if self.planning is not None:
+            return self._wait(estimate)
         return self._fly(estimate)
 
     def _fly(self, e: Estimate) -> Command:
@@ -149,13 +164,14 @@ class Autopilot:
                 return self._wait(e)
             self._apply(step, e.time)
 
-    def acquire(self, e: Estimate, brake_at: float | None = None, waiting: Waiting | None = None) -> Transition | None:
-        """Plan the manoeuvre from the estimated state (the first time, or as SAFE's retry): the transition
-        when the plan was made in this step (or refused outside SAFE)."""
+    def acquire(self, e: Estimate, brake_at: float | None = None, waiting: Waiting | None = None, context: str = "",
+                commanded: Commanded | None = None) -> Transition | None:
+        """Plan the manoeuvre from the estimated state (the first time, as SAFE's retry, or as a telecommand
+        asked): the transition when the plan was made in this step (or refused outside SAFE)."""
         cfg = self.config
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         self.h_inertial = inertial_momentum(gamma, e.omega, e.Omega, cfg.I0, cfg.wheels.IA * np.ones(3))  # Eq. 13
-        requested, extended = self.t_final, ""
+        requested, extended = self.t_final, context
         if requested - e.time < 2 * cfg.period:
             requested = e.time + max(10.0, 2 * cfg.period)
             extended = f" (target time extended to {requested:.2f} s: no time left after re-acquisition)"
@@ -163,13 +179,14 @@ class Autopilot:
         if waiting is None:
             waiting = Waiting.BRAKE if tumbling and brake_at is None else Waiting.COAST
         return self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self.saturation.margin,
-                                                   brake_at=brake_at), requested, Purpose.MANOEUVRE, extended, waiting)
+                                                   brake_at=brake_at), requested, Purpose.MANOEUVRE, extended, waiting,
+                          commanded)
 
     def _plan(self, e: Estimate, work: Work[Flight], requested: float, purpose: Purpose, context: str,
-              waiting: Waiting) -> Transition | None:
+              waiting: Waiting, commanded: Commanded | None = None) -> Transition | None:
         """Start making a plan in the background, and do this step's slice of it."""
         self.planning = Planning(Task(work), e.time, purpose, context, waiting, requested,
-                                 retry=self.mode == Mode.SAFE)
+                                 retry=self.mode == Mode.SAFE and commanded is None, commanded=commanded)
         transition = self._work_on_plan(e)
         if self.planning is not None and not self.planning.retry:
             self.note(e.time, f"planning {purpose.value} in the background; {waiting.value} meanwhile")
@@ -194,30 +211,36 @@ class Autopilot:
         if e.time > planning.asked + 1e-9 and not (planning.retry and task.error is not None):
             self.note(e.time, f"{planning.purpose.value} planned in {e.time - planning.asked:.2f} s ({task.units} "
                       "units of work)")
-        if isinstance(task.error, GuidanceRefusedError):
-            if planning.retry:
-                self.safe.retry_refused(self, e, task.error)
-                return None
-            if isinstance(task.error, StorageExceededError):
-                self.safe.unstorable = task.error.momentum
-            return Transition(Mode.SAFE, f"guidance refused: {task.error}")
-        if task.error is not None:
-            raise task.error
-        flight = task.result
+        error, flight = task.error, task.result
+        if error is None and flight is not None and flight.brake_at is not None and flight.brake_at < e.time - 1e-9:
+            error = GuidanceRefusedError(f"the plan was made {e.time - flight.brake_at:.2f} s after its detumble was "
+                                         "to start braking")  # the stop it predicts is gone
+        if isinstance(error, GuidanceRefusedError):
+            return self._refused(planning, e, error)
+        if error is not None:
+            raise error
         assert flight is not None
-        if flight.brake_at is not None and flight.brake_at < e.time - 1e-9:  # the stop it predicts is gone
-            late = GuidanceRefusedError(f"the plan was made {e.time - flight.brake_at:.2f} s after its detumble was "
-                                        "to start braking")
-            if planning.retry:
-                self.safe.retry_refused(self, e, late)
-                return None
-            return Transition(Mode.SAFE, f"guidance refused: {late}")
+        if planning.commanded is not None and not self.commanding.taken(self, planning, e, flight):
+            return None
         self.safe.unstorable = None
         self.legs = flight.legs
         if flight.arrival > planning.requested + 1e-6:
             self.note(e.time, f"arrival moved from {planning.requested:.2f} s to {flight.arrival:.2f} s: {flight.why}")
         self.t_final = flight.arrival
         return self._taken_up(planning, e, flight)
+
+    def _refused(self, planning: Planning, e: Estimate, error: GuidanceRefusedError) -> Transition | None:
+        """A plan refused: a telecommand's answered, the manoeuvre in force kept; SAFE's retry tried again
+        later; any other: SAFE."""
+        if planning.commanded is not None:
+            self.commanding.refused(self, planning, e, Result.PLAN_REFUSED, e.time, str(error))
+            return None
+        if planning.retry:
+            self.safe.retry_refused(self, e, error)
+            return None
+        if isinstance(error, StorageExceededError):
+            self.safe.unstorable = error.momentum
+        return Transition(Mode.SAFE, f"guidance refused: {error}")
 
     def _taken_up(self, planning: Planning, e: Estimate, flight: Flight) -> Transition | None:
         """What a plan made is for: the manoeuvre (DETUMBLE or SLEW), the slew after a detumble, or a re-plan

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from firmware_model.mekf import GyroStellarFilter, SensorBelief, Update
+from firmware_model.telecommand import Telecommand
 
 
 @dataclass(frozen=True)
@@ -20,6 +21,7 @@ class Measurement:
     gyro: np.ndarray | None
     tach: np.ndarray | None
     attitude: np.ndarray | None  # a fresh star-tracker quaternion, scalar first
+    telecommands: tuple[Telecommand, ...] = ()  # what the ground sent this cycle (TC_* frames)
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,16 @@
 """The mode machine's vocabulary: the modes, a transition between them, what is flown while a plan is
-made, and a plan being made in the background with what it is for."""
+made, and a plan being made in the background with what it is for (and the telecommand that asked)."""
 
 from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
 
+import numpy as np
+
+from firmware_model.config import AutopilotConfig
 from firmware_model.planner import Flight
+from firmware_model.telecommand import Order
 from firmware_model.work import Task
 
 
@@ -43,6 +47,17 @@ class Purpose(enum.Enum):
 
 
 @dataclass
+class Commanded:
+    """A plan a telecommand asked for, with the manoeuvre in force before it (kept if the plan fails)."""
+
+    seq: int
+    order: Order
+    config: AutopilotConfig
+    h_inertial: np.ndarray | None
+    t_final: float
+
+
+@dataclass
 class Planning:
     """A plan being made in the background, a bounded slice of it each control step."""
 
@@ -54,3 +69,4 @@ class Planning:
     requested: float  # the arrival asked for
     retry: bool = False  # SAFE trying again: its start and its refusal are SAFE's own events
     late: bool = False
+    commanded: Commanded | None = None

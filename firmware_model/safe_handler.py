@@ -28,6 +28,7 @@ class SafeHandler:
         self.reacquire = False  # SAFE was entered blind: plan again at the first estimate
         self.entered_from = Mode.ACQUIRE
         self.unstorable: np.ndarray | None = None  # the momentum a storage refusal was for: no retry while it holds
+        self.commanded = False  # SAFE by telecommand: at rest, no retry, until RESUME
 
     def entered(self, mode: Mode) -> None:
         """SAFE entered from `mode`: its law begins afresh at its first estimate."""
@@ -82,7 +83,8 @@ class SafeHandler:
                     "measured state")
             if (transition := ap.acquire(e)) is not None:
                 return transition
-        elif e.time >= safe.next_retry and safe.phase != Phase.DAMPING and not self.unstorable_still(ap.h_inertial):
+        elif e.time >= safe.next_retry and safe.phase != Phase.DAMPING and not self.commanded and \
+                not self.unstorable_still(ap.h_inertial):
             safe.retries += 1
             coasting = safe.phase == Phase.COASTING
             brake_at = e.time + cfg.coast_lead if coasting else None
@@ -102,7 +104,7 @@ class SafeHandler:
         tumbling = bool(np.linalg.norm(e.omega) > cfg.detumbled_rate)
         # only a plan with its fallback brakes after a coast
         coast = tumbling and self.entered_from == Mode.ACQUIRE and cfg.fallback and cfg.coast_lead > 0 and \
-            cfg.safe_coast_limit > 0 and self.unstorable is None
+            cfg.safe_coast_limit > 0 and self.unstorable is None and not self.commanded
         safe = SafeMode(e.time, e.omega, e.Omega, cfg.J, cfg.wheels, ap.saturation.margin,
                         self.start_rate if coast else None)
         if coast and not safe.coastable(e.omega, cfg.J):
@@ -120,6 +122,8 @@ class SafeHandler:
                 f"wheels, {bound}; then holding the attitude reached; " + self.retries_said())
 
     def retries_said(self) -> str:
+        if self.commanded:
+            return "no retry: SAFE was commanded, and holds until RESUME"
         if self.unstorable is not None:
             return ("no retry: the wheels cannot store the momentum at rest at the target until an external torque "
                     "changes it")

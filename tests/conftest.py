@@ -25,6 +25,17 @@ def fmu_path() -> Path:
     return build_fmu()
 
 
+@pytest.fixture(scope="session")
+def paper_3s(tmp_path_factory, fmu_path) -> Path:
+    """The first 3 s of the paper's slew, flown once for the tests that only read a finished run (it fails
+    its terminal criteria, as 3 s of a 100 s slew should)."""
+    from hil.cli import main
+
+    out = tmp_path_factory.mktemp("paper_3s") / "run"
+    assert main(["run", str(PAPER_FILE), "--duration", "3", "--out", str(out)]) == 1
+    return out
+
+
 @pytest.fixture
 def paper() -> Scenario:
     return load_scenario(PAPER_FILE)

@@ -24,11 +24,8 @@ SHORT_SLEW = ("duration = {duration}\n[initial]\naxis = [0.0, 0.0, 1.0]\nangle_d
 
 
 @pytest.fixture(scope="module")
-def short_log(tmp_path_factory, fmu_path):
-    out = tmp_path_factory.mktemp("short")
-    run = hil("run", "vadali_junkins_100deg", "--duration", "3", "--out", out)
-    assert run.returncode == 1, run.stderr  # 3 s of a 100 s slew: a criterion fails, as it should
-    return out / "run.mcap"
+def short_log(paper_3s):
+    return paper_3s / "run.mcap"
 
 
 def test_version_and_python_dash_m():

@@ -19,20 +19,15 @@ from mcap.writer import CompressionType, Writer
 
 from hil.log.reader import read_run
 from hil.log.record import LogError
-from hil.running.runner import run_scenario
-from tests.support.bench import PAPER_FILE, autopilot_frames, rig_frames, short
+from tests.support.bench import autopilot_frames, rig_frames
 from tests.support.cli import cli
 
 DOCUMENTED = {0, 1, 2}  # of 0/1/2/3/130/143, what a reading or a refusal may give; 3 would be a bug of the bench
 
 
 @pytest.fixture(scope="module")
-def base(tmp_path_factory, fmu_path) -> bytes:
-    from hil.scenario.library import load_scenario
-
-    out = tmp_path_factory.mktemp("base")
-    run_scenario(short(load_scenario(PAPER_FILE), 3.0), out, source=PAPER_FILE)
-    return (out / "run.mcap").read_bytes()
+def base(paper_3s) -> bytes:
+    return (paper_3s / "run.mcap").read_bytes()
 
 
 def every_reader(path: Path, work: Path) -> dict[str, tuple[int, str]]:

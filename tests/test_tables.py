@@ -28,7 +28,7 @@ def paper_run(tmp_path_factory, fmu_path):
     return out, printed
 
 
-PROSE = ("t=", "FAIL", "ERROR", "wrote ", "runs in ", "A: ", "B: ", "  A: 0x", "  B: 0x", "frames: ")
+PROSE = ("t=", "FAIL", "ERROR", "wrote ", "runs in ", "A: ", "B: ", "  A: 0x", "  B: 0x", "frames: ", "/")  # "/": a path
 
 
 def assert_whole(text: str) -> None:
@@ -140,3 +140,21 @@ def test_a_table_too_wide_for_the_terminal_becomes_records_with_every_number_who
     assert widest(printed) <= width and "…" not in printed
     cells = row(printed, "terminal_attitude_error_rad", ["A", "B", "B - A", "other"])
     assert all(shows(cells[h], v, 9) for h, v in zip(("A", "B", "B - A", "other"), values)), cells
+
+
+def test_a_title_wider_than_its_table_is_wrapped_between_words_a_path_whole():
+    """A path in a title (hil inspect's) folded at 80 columns could not be copied; found when a test's
+    temporary directory grew by four letters."""
+    import io
+
+    from rich.console import Console
+
+    from hil.cli.tables import Column, show
+
+    path = "/tmp/" + "a-long-directory-name/" * 2 + "run.mcap:"
+    title = f"{path} 2.903 s simulated in 0.033 s of wall clock, complete"
+    out = io.StringIO()
+    show(title, [Column("topic", right=False), Column("messages")], [("/can", 66)],
+         console=Console(file=out, width=WIDTH))
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith(path) and " ".join(lines[:2]) == title and widest(out.getvalue()) <= WIDTH

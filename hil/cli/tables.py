@@ -4,6 +4,7 @@ each row is printed as a record: its first cell, then `column value` pairs, wrap
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -49,6 +50,7 @@ def show(title: str, columns: Sequence[Column | str], rows: Iterable[Sequence[ob
     """Print a table titled `title`; a column given as a string is a prose column (labels, keys)."""
     from rich import box
     from rich.console import Console
+    from rich.measure import Measurement
     from rich.table import Table
 
     console = console or Console()
@@ -61,6 +63,10 @@ def show(title: str, columns: Sequence[Column | str], rows: Iterable[Sequence[ob
     for row in texts:
         table.add_row(*row)
     if _least_width(spec, texts) <= console.width:
+        if len(title) > min(console.width, Measurement.get(console, console.options, table).maximum):
+            table.title = None  # wider than its table: wrapped between words at the console's width, a path whole
+            wrapped = textwrap.fill(title, console.width, break_long_words=False, break_on_hyphens=False)
+            console.print(wrapped, highlight=False, markup=False, soft_wrap=True)
         console.print(table)
         return
     console.print(title, highlight=False, markup=False)

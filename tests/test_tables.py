@@ -28,7 +28,8 @@ def paper_run(tmp_path_factory, fmu_path):
     return out, printed
 
 
-PROSE = ("t=", "FAIL", "ERROR", "wrote ", "runs in ", "A: ", "B: ", "  A: 0x", "  B: 0x", "frames: ", "/")  # "/": a path
+PROSE = ("t=", "FAIL", "ERROR", "wrote ", "runs in ", "A: ", "B: ", "  A: 0x", "  B: 0x", "frames: ",
+         "/")  # "/": a title beginning with a path, wrapped between words
 
 
 def assert_whole(text: str) -> None:

@@ -72,7 +72,8 @@ def _cmake_on_path():
 
 def compile_and_pack(unzipdir: Path, work: Path, target: Path, name: str, c_flags: str = "") -> None:
     """The binary built into `unzipdir` (its sources and descriptions in place) and the whole packed into
-    `target`, which appears whole or not at all; `c_flags` beside the warnings-are-errors ones."""
+    `target`, which appears whole or not at all (`work` is on the target's file system); `c_flags` beside the
+    warnings-are-errors ones."""
     from fmpy.build import build_platform_binary
 
     build_dir = work / "cmake"
@@ -85,7 +86,7 @@ def compile_and_pack(unzipdir: Path, work: Path, target: Path, name: str, c_flag
             build_platform_binary(unzipdir, build_dir=build_dir, cmake_options=options)
     except (subprocess.CalledProcessError, OSError) as error:
         raise FmuBuildError(f"building {name} failed ({error}):\n{log.read_text()}") from error
-    partial = target.with_suffix(".partial")
+    partial = work / name  # this build's own: another process building the same FMU packs beside it
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
         for path in sorted(unzipdir.rglob("*")):
             if path.is_file():

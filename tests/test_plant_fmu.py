@@ -1,5 +1,6 @@
 """The plant FMU against an independent scipy integration, conservation laws, FMI validation and a C host."""
 
+import os
 import subprocess
 import sys
 import zipfile
@@ -217,3 +218,17 @@ def test_fmu_manipulation_toolbox_finds_it_conform(fmi):
     said = run.stdout + run.stderr
     assert run.returncode == 0 and f"seems to be compliant with FMI-{fmi}.0" in said, said
     assert f"No semantic error against the FMI-{fmi} standard" in said and "ERROR" not in said
+
+
+@pytest.mark.slow
+def test_two_processes_building_the_same_fmu_at_once_both_get_it(tmp_path):
+    """Both packed to one shared partial name, and the second rename failed (found when two runs started
+    together after a change to the DBC)."""
+    script = "from hil.plant.build import build_fmu; print(build_fmu())"
+    env = {**os.environ, "HIL_CACHE_DIR": str(tmp_path / "cache")}
+    builds = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env=env) for _ in range(2)]
+    done = [b.communicate(timeout=300) for b in builds]
+    assert [b.returncode for b in builds] == [0, 0], done
+    paths = {out.strip() for out, _ in done}
+    assert len(paths) == 1 and zipfile.ZipFile(paths.pop()).testzip() is None

@@ -18,12 +18,16 @@ from hil.icd.database import (
     AUTOPILOT,
     DBC_PATH,
     FRAME_BITS_WORST,
+    GROUND,
+    ON_EVENT,
     RIG,
+    TC_ACK,
     bus_load_percent,
     database,
     frames_per_cycle,
     payload_signals,
     sensor_frames,
+    sent_by,
 )
 
 
@@ -103,11 +107,11 @@ def test_frames_per_cycle_follow_from_the_dbc():
 def test_the_dbc_says_what_tools_read():
     db = database()
     assert db.dbc.attributes["BusType"].value == "CAN" and db.dbc.attributes["Baudrate"].value == 1_000_000
-    assert {n.name for n in db.nodes} == {RIG, AUTOPILOT}
+    assert {n.name for n in db.nodes} == {RIG, AUTOPILOT, GROUND}
     names = [s.name for m in db.messages for s in m.signals]
     assert len(names) == len(set(names)), "signal names must be unique across the database"
     for m in db.messages:
-        assert m.cycle_time == 100 and m.send_type in ("Cyclic", "CyclicIfActive")
+        assert (m.cycle_time, m.send_type) in ((100, "Cyclic"), (100, "CyclicIfActive"), (None, ON_EVENT)), m.name
         for s in m.signals:
             if s.name in payload_signals(m) and (s.scale != 1 or s.unit):
                 assert s.unit, f"{m.name}.{s.name} is physical and has no unit"
@@ -118,10 +122,25 @@ def test_the_dbc_says_what_tools_read():
         "RUNNING", "WATCHDOG"}
 
 
+def test_the_telecommands_value_tables_are_the_firmwares():
+    """TC_ACK.result and .ack_command, TC_MODE.command: the numbers the firmware answers with."""
+    from firmware_model.telecommand import Order, Result
+
+    ack = database().get_message_by_name(TC_ACK)
+    for signal, enum in (("result", Result), ("ack_command", Order)):
+        assert {int(k): str(v) for k, v in ack.get_signal_by_name(signal).choices.items()} == \
+            {m.value: m.name for m in enum}
+    mode = database().get_message_by_name("TC_MODE").get_signal_by_name("command").choices
+    assert {int(k): str(v) for k, v in mode.items()} == {m.value: m.name for m in Order if m != Order.SLEW}
+    assert ack.get_signal_by_name("ack_mode").choices == database().get_message_by_name(
+        "AP_STATUS").get_signal_by_name("mode").choices
+    assert frames_per_cycle(AUTOPILOT, True) == len(sent_by(AUTOPILOT)) - 1  # TC_ACK only when answering
+
+
 def test_cantools_dump_shows_cycle_times_and_mode_names():
     dump = subprocess.run([sys.executable, "-m", "cantools", "dump", str(DBC_PATH)], capture_output=True, text=True,
                           check=True).stdout
-    assert dump.count("Cycle time:     100 ms") == len(database().messages)
+    assert dump.count("Cycle time:     100 ms") == sum(m.send_type != ON_EVENT for m in database().messages)
     assert all(name in dump for name in ("ACQUIRE", "SLEW", "HOLD", "SAFE", "WATCHDOG"))
 
 

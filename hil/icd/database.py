@@ -12,9 +12,12 @@ import cantools
 from cantools.database.can import Database, Message
 
 DBC_PATH = Path(str(files("hil.icd") / "spacecraft.dbc"))
-RIG, AUTOPILOT = "RIG", "AUTOPILOT"
+RIG, AUTOPILOT, GROUND = "RIG", "AUTOPILOT", "GROUND"
 SYNC, RIG_STATUS, WHEEL_CMD, AP_STATUS, AP_TIMING = "SYNC", "RIG_STATUS", "WHEEL_CMD", "AP_STATUS", "AP_TIMING"
 ONLY_WITH_A_FIX = "CyclicIfActive"  # GenMsgSendType of the frames sent only when the star tracker sampled
+ON_EVENT = "OnEvent"  # GenMsgSendType of the frames sent when something happens (telecommands and their answers)
+TELECOMMANDS = ("TC_SLEW_1", "TC_SLEW_2", "TC_MODE")
+TC_ACK = "TC_ACK"
 E2E_SUFFIXES = ("_counter", "_crc")
 # An 8-byte classic frame with an 11-bit id: 44 bits of framing + 64 of data, worst-case bit stuffing of the
 # 98 bits that are stuffed, and the 3-bit interframe space.
@@ -45,7 +48,7 @@ def mode_number(name: str) -> int:
 
 
 def sent_by(node: str) -> tuple[Message, ...]:
-    """The frames the ICD gives `node` (RIG or AUTOPILOT) to send, in DBC order."""
+    """The frames the ICD gives `node` (RIG, AUTOPILOT or GROUND) to send, in DBC order."""
     return tuple(m for m in database().messages if node in m.senders)
 
 
@@ -78,8 +81,10 @@ def sensor_frames() -> tuple[str, ...]:
 
 
 def frames_per_cycle(node: str, star_tracker_fix: bool) -> int:
-    """Frames `node` sends in one control cycle; the attitude frames only in a cycle with a fresh fix."""
-    return sum(1 for m in sent_by(node) if star_tracker_fix or m.send_type != ONLY_WITH_A_FIX)
+    """Frames `node` sends in every control cycle; the attitude frames only in a cycle with a fresh fix (a
+    frame sent on an event, a telecommand's answer, is not counted)."""
+    return sum(1 for m in sent_by(node)
+               if m.send_type != ON_EVENT and (star_tracker_fix or m.send_type != ONLY_WITH_A_FIX))
 
 
 def signals(m: Message, data: bytes) -> dict[str, float]:

@@ -18,6 +18,8 @@ class Shape(enum.Enum):
     VECTOR = "vector"  # one number an axis
     SPREAD = "spread"  # p50, p99 and max over the run
     COUNTS = "counts"  # a count by name
+    BY_ID = "by id"  # a value per requirement, by its id
+    RECORDS = "records"  # a record per requirement: its verdict, worst value and when, its windows
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,8 @@ KEYS: dict[str, Key] = {
     "estimation_error_rad": Key("rad", shape=SPREAD), "nees_mean": Key("1"),
     "gyro_bias_error_rad_s": Key("rad/s", shape=VECTOR), "gyro_bias_within_3sigma": Key("true/false"),
     "fixes_rejected": Key(COUNT),
+    "requirements": Key(TEXT, shape=Shape.RECORDS),
+    "requirement_verdicts": Key(TEXT, "requirement", shape=Shape.BY_ID),
     NOT_MEASURED: Key(TEXT),
 }
 UNITS = {name: key.unit for name, key in KEYS.items()}

@@ -33,7 +33,7 @@ def test_the_intact_tree_keeps_every_contract(tmp_path):
 
 
 @pytest.mark.parametrize(("module", "line", "contract"), [
-    ("hil/reporting/plots.py", "import firmware_model.attitude", "Only the flight side's node and configuration"),
+    ("hil/reporting/plots.py", "import firmware_model.attitude", "Only the flight side's node, its uplink"),
     ("hil/campaign/exploration.py", "from firmware_model.planner import TORQUE_MARGIN", "Only the flight side's node"),
     ("firmware_model/attitude.py", "import socket", "The firmware model is pure"),
     ("firmware_model/planner.py", "import threading", "The firmware model is pure"),

@@ -44,9 +44,9 @@ def test_the_run_table_reads_back_as_the_summary(paper_run):
     summary = json.loads((out / "summary.json").read_text())
     checked = 0
     for key, value in summary.items():
-        if key in ("failures", "rejected_by_reason", "passed", "status") or key.endswith("_p50_p99_max") \
-                or key.startswith("firmware_step_") and isinstance(value, list):
-            continue
+        if key in ("failures", "rejected_by_reason", "passed", "status", "requirements", "requirement_verdicts") \
+                or key.endswith("_p50_p99_max") or key.startswith("firmware_step_") and isinstance(value, list):
+            continue  # tables of their own (the requirements' is read back in test_requirements)
         shown = row(printed, key, ["value"])["value"]
         if isinstance(value, list):
             cells = shown.strip("[]").split(", ")

@@ -16,6 +16,7 @@ from hil.errors import BadInputError, BenchError
 from hil.icd.bus import parse_bus
 from hil.running.runner import run_scenario
 from hil.scenario.schema import Scenario
+from hil.summary import KEYS, Shape
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,8 @@ def summary_columns(summary: dict[str, Any]) -> dict[str, Any]:
     failures stays a list (and is joined into `reason`)."""
     columns: dict[str, Any] = {}
     for key, value in summary.items():
+        if key in KEYS and KEYS[key].shape == Shape.RECORDS:
+            continue  # a requirement's record: its verdict is a column of its own (requirement_verdicts.ID)
         if isinstance(value, dict):
             columns.update({f"{key}.{k}": v for k, v in sorted(value.items())})
         elif key == "failures":

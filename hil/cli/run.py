@@ -14,6 +14,8 @@ from hil.cli.tables import Column, cell, show
 from hil.log.live import DEFAULT as LIVE_DEFAULT
 from hil.summary import KEYS, TIMING, Shape, label
 
+TABLES_OF_THEIR_OWN = (Shape.COUNTS, Shape.BY_ID, Shape.RECORDS)
+
 
 def add(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="run a scenario through the whole bench")
@@ -110,15 +112,28 @@ def _live(args: argparse.Namespace, pacing: str) -> tuple[str, int] | None:
 def print_run(result, name: str) -> None:
     summary = result.summary
     rows = [(key, value) for key, value in summary.items()
-            if not (KEYS[key].verdict or KEYS[key].shape == Shape.COUNTS or key in TIMING)]
+            if not (KEYS[key].verdict or KEYS[key].shape in TABLES_OF_THEIR_OWN or key in TIMING)]
     show(f"{name}: {summary['status'].upper()}", ["quantity", Column("value")], rows)
     if any(value is None for _, value in rows):
         print("-: not measured in this run")
     _print_timing(summary)
+    print_requirements(summary["requirements"])
     for t, who, text in result.events:
         print(f"t={t:.3f} s [{who}] {text}")
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
+
+
+def print_requirements(verdicts: list[dict]) -> None:
+    """Each requirement's verdict, its worst value and when, and its windows (the first, and how many)."""
+    if not verdicts:
+        return
+    rows = [(v["id"], v["verdict"], v["bound"], v["worst"], v["at"],
+             f"{v['windows'][0][0]:g}-{v['windows'][0][1]:g}" + (f" +{len(v['windows']) - 1}" if len(
+                 v["windows"]) > 1 else "") if v["windows"] else None) for v in verdicts]
+    passed = sum(v["passed"] for v in verdicts)
+    show(f"requirements: {passed} of {len(verdicts)} met", ["id", "verdict", Column("bound"), Column("worst"),
+                                                            Column("at (s)"), "window (s)"], rows, digits=4)
 
 
 def _print_timing(summary: dict) -> None:

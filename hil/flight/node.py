@@ -11,8 +11,9 @@ import can
 import numpy as np
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Measurement
+from hil.flight.uplink import Uplink, acknowledgement
 from hil.icd.codec import Codec
-from hil.icd.database import AP_STATUS, AP_TIMING, AUTOPILOT, SYNC, WHEEL_CMD, sensor_frames
+from hil.icd.database import AP_STATUS, AP_TIMING, AUTOPILOT, SYNC, TC_ACK, TELECOMMANDS, WHEEL_CMD, sensor_frames
 
 SENSOR_FRAMES = frozenset(sensor_frames())
 
@@ -48,6 +49,7 @@ class AutopilotNode:
         self.sent = 0
         self.received = 0
         self._frames: dict[str, dict[str, float]] = {}
+        self._uplink = Uplink()
         self._stop = threading.Event()
         self._drain = True
         self._sync_time, self._frame_seconds = sync_time, frame_seconds
@@ -63,6 +65,8 @@ class AutopilotNode:
             return
         if decoded.name in SENSOR_FRAMES:
             self._frames[decoded.name] = decoded.signals
+        elif decoded.name in TELECOMMANDS:
+            self._uplink.take(decoded.name, decoded.signals)
         elif decoded.name == SYNC:
             self._stamp = message.timestamp
             self._cycle(int(decoded.signals["cycle"]), decoded.signals["period_us"] * 1e-6)
@@ -75,7 +79,7 @@ class AutopilotNode:
                 if "TACH_1" in f and "TACH_2" in f else None)
         attitude = (np.array([f["ATTITUDE_1"]["q0"], f["ATTITUDE_1"]["q1"], f["ATTITUDE_2"]["q2"],
                               f["ATTITUDE_2"]["q3"]]) if "ATTITUDE_1" in f and "ATTITUDE_2" in f else None)
-        return Measurement(time, gyro, tach, attitude)
+        return Measurement(time, gyro, tach, attitude, self._uplink.commands())
 
     def _cycle(self, cycle: int, period: float) -> None:
         measurement = self._measurement(cycle * period)
@@ -97,6 +101,8 @@ class AutopilotNode:
         self._frames = {}
         self.events.extend(command.events)
         self._send(AP_STATUS, self._status(command))
+        for answer in command.answers:  # within the cycle the command came in
+            self._send(TC_ACK, acknowledgement(answer))
         for i in (1, 2, 3):  # each decoupled double integrator: its state, then its input
             self._send(f"AP_TLM_STATE_{i}", {f"x1_{i}": command.x1[i - 1], f"x2_{i}": command.x2[i - 1]}, clamp=True)
         for i in (1, 2, 3):

@@ -44,6 +44,9 @@ def check_bridgeable(s: Scenario, source: str) -> None:
     if injected:
         raise ScenarioError(f"{source}: faults.{injected[0]}: the plain rig injects it, the network FMU (--plant "
                             "lsbus) does not; fly this scenario with --plant fmu")
+    if s.timeline:
+        raise ScenarioError(f"{source}: timeline: the plain rig sends its telecommands and begins its faults, the "
+                            "network FMU's bridge (--plant lsbus) does not yet; fly this scenario with --plant fmu")
 
 
 class NetworkPlant(Plant):

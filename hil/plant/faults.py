@@ -19,38 +19,53 @@ if TYPE_CHECKING:
 LOSSY_FRAMES = frozenset(sensor_frames())
 
 
+def crash_time(s: Scenario) -> float | None:
+    """When the scenario crashes the flight computer: `faults.autopilot_crash_at`, or its timeline's crash."""
+    return next((e.at for e in s.timeline if e.fault == "crash"), s.faults.autopilot_crash_at)
+
+
 class FaultInjector:
     def __init__(self, seed: int, frame_loss: float = 0.0, corrupt_every: int = 0,
-                 st_outage: tuple[float, float] | None = None, st_outlier: tuple[float, float] | None = None) -> None:
+                 st_outages: tuple[tuple[float, float], ...] = (), st_outliers: tuple[tuple[float, float], ...] = (),
+                 loss_windows: tuple[tuple[float, float, float], ...] = ()) -> None:
         self._random = random.Random(seed)
         self.frame_loss, self.corrupt_every = frame_loss, corrupt_every
-        self.st_outage = st_outage  # (start, duration), s
-        self._out = False  # the outage has begun (and was said)
-        self._outlier = st_outlier  # (time, angle in deg): the first fix from then on, turned about body x
+        self.st_outages = st_outages  # (start, duration), s
+        self._out: set[int] = set()  # the outages that have begun (and were said)
+        self._outliers = sorted(st_outliers)  # (time, angle in deg): the first fix from then on, turned about body x
+        self.loss_windows = loss_windows  # (start, end, a sensor frame's chance of loss), s
 
     @classmethod
     def for_scenario(cls, s: Scenario) -> FaultInjector:
+        """The scenario's faults, those of `[faults]` and those its timeline begins at their moments."""
         f = s.faults
-        return cls(s.sensors.seed, f.frame_loss, f.corrupt_every,
-                   None if f.st_outage is None else (f.st_outage.start, f.st_outage.duration),
-                   None if f.st_outlier is None else (f.st_outlier.time, f.st_outlier.angle_deg))
+        outages = [(e.at, e.duration) for e in s.timeline if e.fault == "st_outage" and e.duration]
+        outliers = [(e.at, e.angle_deg) for e in s.timeline if e.fault == "st_outlier" and e.angle_deg]
+        losses = tuple((e.at, e.at + e.duration, e.probability) for e in s.timeline
+                       if e.fault == "frame_loss" and e.duration)
+        if f.st_outage is not None:
+            outages.insert(0, (f.st_outage.start, f.st_outage.duration))
+        if f.st_outlier is not None:
+            outliers.insert(0, (f.st_outlier.time, f.st_outlier.angle_deg))
+        return cls(s.sensors.seed, f.frame_loss, f.corrupt_every, tuple(outages), tuple(outliers), losses)
 
     def star_tracker(self, time: float, fix: np.ndarray) -> tuple[np.ndarray | None, str | None]:
         """The fix the star tracker gives at `time` (None: it is out), and what was done to it, if anything."""
-        if self.st_outage is not None:
-            start, duration = self.st_outage
+        for k, (start, duration) in enumerate(self.st_outages):
             if start - 1e-9 <= time < start + duration - 1e-9:
-                said, self._out = self._out, True
+                said = k in self._out
+                self._out.add(k)
                 return None, None if said else f"star tracker out until t = {start + duration:.3f} s"
-        if self._outlier is not None and time >= self._outlier[0] - 1e-9:
-            angle = self._outlier[1]
-            self._outlier = None
+        if self._outliers and time >= self._outliers[0][0] - 1e-9:
+            angle = self._outliers.pop(0)[1]
             wrong = quaternion.product(quaternion.from_axis_angle((1.0, 0.0, 0.0), angle), fix)
             return wrong, f"star tracker: a wrong fix sent, {angle:g} deg off about the body's x axis"
         return fix, None
 
-    def drop(self, name: str) -> bool:
-        return name in LOSSY_FRAMES and self.frame_loss > 0 and self._random.random() < self.frame_loss
+    def drop(self, name: str, time: float) -> bool:
+        """Is this sensor frame lost: the run's chance of loss, or a window's while it lasts."""
+        chance = next((p for start, end, p in self.loss_windows if start - 1e-9 <= time < end - 1e-9), self.frame_loss)
+        return name in LOSSY_FRAMES and chance > 0 and self._random.random() < chance
 
     def bad_frames(self, cycle: int, codec: Codec) -> list[can.Message]:
         """Every corrupt_every-th cycle: a corrupted, a truncated, an unknown and a replayed frame. (A

@@ -15,8 +15,9 @@ import can
 import numpy as np
 
 from hil.icd.codec import Codec
-from hil.icd.database import AP_STATUS, AP_TIMING, RIG, RIG_STATUS, SYNC, WHEEL_CMD, mode_number
+from hil.icd.database import AP_STATUS, AP_TIMING, RIG, RIG_STATUS, SYNC, TC_ACK, WHEEL_CMD, mode_number
 from hil.plant.faults import FaultInjector
+from hil.plant.ground import Ground
 from hil.plant.plant import Plant, PlantSample
 from hil.scenario.schema import LOCKSTEP
 
@@ -87,12 +88,14 @@ class RigReport:
     firmware_budget: float | None = None  # ms, AP_TIMING.step_budget
     firmware_overruns: int = 0  # AP_TIMING.overruns, the last heard
     fixes_rejected: int = 0  # AP_EST_BIAS_SIGMA.fixes_rejected, the last heard
+    modes: list[tuple[float, int]] = field(default_factory=list)  # (cycle's time, AP_STATUS.mode), each cycle heard
+    answers: list[tuple[float, dict[str, float]]] = field(default_factory=list)  # (cycle's time, TC_ACK's signals)
 
 
 class Rig:
     def __init__(self, bus: can.BusABC, plant: Plant, settings: RigSettings,
-                 faults: FaultInjector | None = None) -> None:
-        self.bus, self.plant, self.settings, self.faults = bus, plant, settings, faults
+                 faults: FaultInjector | None = None, ground: Ground | None = None) -> None:
+        self.bus, self.plant, self.settings, self.faults, self.ground = bus, plant, settings, faults, ground
         self.codec = Codec(RIG)
         self.report = RigReport()
         self.voltages = np.zeros(3)
@@ -116,7 +119,7 @@ class Rig:
 
     def _send(self, name: str, signals: dict[str, float], clamp: bool = False) -> None:
         message = self.codec.encode(name, signals, clamp=clamp, timestamp=self._stamp())
-        if self.faults and self.faults.drop(name):
+        if self.faults and self.faults.drop(name, self.sample.time):
             return
         self.bus.send(message)
         self.report.frames_sent += 1
@@ -147,6 +150,10 @@ class Rig:
                 message.timestamp = self._stamp()
                 self.bus.send(message)
                 self.report.frames_sent += 1
+        for message in self.ground.due(s.time, self.settings.period) if self.ground else ():
+            message.timestamp = self._stamp()  # the ground's telecommands, before SYNC: answered within the cycle
+            self.bus.send(message)
+            self.report.frames_sent += 1
         self._sync_time = time.perf_counter()
         self._send(SYNC, {"cycle": cycle, "period_us": self._period_us})
 
@@ -198,6 +205,8 @@ class Rig:
             report.firmware_budget, report.firmware_overruns = signals["step_budget"], int(signals["overruns"])
         elif name in ESTIMATE_FRAMES:
             estimate_frames[name] = signals
+        elif name == TC_ACK:
+            report.answers.append((self.sample.time, signals))
         elif name.startswith("AP_TLM_STATE"):
             for key, value in signals.items():
                 if key.startswith("x2_"):
@@ -208,6 +217,7 @@ class Rig:
         report = self.report
         report.autopilot_status = status
         mode = int(status["mode"])
+        report.modes.append((self.sample.time, mode))
         if report.planned_arrival is None and mode in (mode_number("SLEW"), mode_number("DETUMBLE")):
             report.planned_arrival = status["t_final"]
         report.detumble_cycles += mode == mode_number("DETUMBLE")

@@ -20,6 +20,8 @@ from hil.flight.node import NodeSummary
 from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
 from hil.judging.estimation import estimation_error, estimation_summary
+from hil.judging.requirements import Flight as RequirementFlight
+from hil.judging.requirements import Sent, judge_all
 from hil.judging.score import (
     ARRIVAL_DEFAULT,
     History,
@@ -33,7 +35,8 @@ from hil.log.record import ESTIMATE, ESTIMATION_ERROR
 from hil.log.writer_process import RecorderProcess
 from hil.plant.bridge import BusBridge, NetworkPlant, check_bridgeable, is_network_fmu
 from hil.plant.build import build_fmu, unpacked
-from hil.plant.faults import FaultInjector
+from hil.plant.faults import FaultInjector, crash_time
+from hil.plant.ground import Ground
 from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant, PlantSample
 from hil.plant.rig import Rig, RigReport, RigSettings
@@ -152,12 +155,12 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         finish = stack.enter_context(_finishing(host))
         settings = RigSettings.for_scenario(s, epoch, spacing)
         rig = BusBridge(rig_bus, plant, settings) if isinstance(plant, NetworkPlant) else \
-            Rig(rig_bus, plant, settings, FaultInjector.for_scenario(s))
+            Rig(rig_bus, plant, settings, FaultInjector.for_scenario(s), Ground.for_scenario(s))
         history = History()
         observe = _observer(history, recorder, s, epoch, rig)
         paced = s.period / speed if lockstep and live is not None else None if lockstep else s.period
         schedule = Schedule(rig, host, Pacing(paced, scored=not lockstep), observe,
-                            lambda: drain(recorder_bus, recorder.on_message_received), s.faults.autopilot_crash_at,
+                            lambda: drain(recorder_bus, recorder.on_message_received), crash_time(s),
                             stop_after_hold=s.stop_after_hold_s)
         recorder.wait_ready()
         started = time.perf_counter()
@@ -319,10 +322,25 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
         arrived / max(s.manoeuvre.t_final, summary["arrival_lower_bound_s"])  # late against the later of the two
     if node.unmeasured:
         summary[NOT_MEASURED] = list(node.unmeasured)  # None there is "cannot say", not a value
-    summary["failures"] = honest(summary) + failed_criteria(s, summary)
+    verdicts = judge_all(s, _flight(s, history, rig), sim_time)
+    summary["requirements"] = verdicts
+    summary["requirement_verdicts"] = {v["id"]: v["verdict"] for v in verdicts}
+    summary["failures"] = honest(summary) + failed_criteria(s, summary) + [
+        f"requirement {v['id']}: {v['verdict']}: {v['why']}" for v in verdicts if not v["passed"]]
     summary["passed"] = not summary["failures"]
     summary["status"] = "pass" if summary["passed"] else "fail"
     return json.loads(json.dumps(summary, default=float))  # plain JSON types: what summary.json will hold
+
+
+def _flight(s: Scenario, history: History, rig: Rig) -> RequirementFlight:
+    """What the requirements are judged on: the truth, the modes and answers heard, the commands sent (the
+    [manoeuvre] as command 0, at t = 0), when the timeline's faults began."""
+    report = rig.report
+    sent = [Sent(0, 0.0, "SLEW", tuple(s.target))]
+    ground = getattr(rig, "ground", None)  # a bridge to the network FMU sends no telecommand
+    sent += [Sent(c.seq, c.time, c.order, c.target) for c in (ground.sent if ground is not None else [])]
+    faults = [e.at for e in s.timeline if not e.is_command]
+    return RequirementFlight(history, report.modes, report.answers, sent, report.planned_arrival, faults, s.period)
 
 
 def _percentiles(seconds: list[float] | np.ndarray) -> list[float]:

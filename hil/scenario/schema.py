@@ -13,14 +13,30 @@ from typing import Annotated, Any, Literal
 
 import can
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+from pydantic import BaseModel, Field, Strict, field_validator, model_validator
 
 from hil import quaternion
 from hil.errors import BadInputError
 from hil.icd.bus import BusChoice, parse_bus
 from hil.icd.database import mode_numbers
-from hil.scenario.limits import PERIOD_LIMIT, SEED_LIMIT, T_FINAL_LIMIT, TACH_LIMIT, VOLTAGE_LIMIT
+from hil.scenario.fields import (
+    Angle,
+    BodyRate,
+    Count,
+    Flag,
+    GyroBias,
+    NonNegative,
+    Real,
+    Section,
+    Text,
+    Time,
+    Torque,
+    Vector,
+    WheelRate,
+)
+from hil.scenario.limits import PERIOD_LIMIT, SEED_LIMIT, TACH_LIMIT, VOLTAGE_LIMIT
 from hil.scenario.messages import ScenarioError, validated
+from hil.scenario.timeline import Requirement, TimelineEntry, check_timeline
 
 LOCKSTEP: Literal["lockstep"] = "lockstep"  # how the bus is paced: in step with the simulation
 REALTIME: Literal["realtime"] = "realtime"  # or with the wall clock
@@ -36,24 +52,6 @@ def plant_defaults() -> dict[str, float]:
 
 def _default(name: str) -> Any:
     return Field(default_factory=lambda: plant_defaults()[name])
-
-
-Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]  # an int is taken as a float; a string is not
-Count = Annotated[int, Strict(), Field(ge=0)]
-Flag = Annotated[bool, Strict()]
-Text = Annotated[str, Strict()]
-Vector = tuple[Real, Real, Real]
-Angle = Annotated[Real, Field(ge=-360, le=360)]  # deg
-BodyRate = Annotated[Real, Field(ge=-10, le=10)]  # rad/s
-WheelRate = Annotated[Real, Field(ge=-TACH_LIMIT, le=TACH_LIMIT)]  # rad/s
-GyroBias = Annotated[Real, Field(ge=-1, le=1)]  # rad/s
-Torque = Annotated[Real, Field(ge=-100, le=100)]  # N m
-Time = Annotated[Real, Field(gt=0, le=T_FINAL_LIMIT)]  # s, within what AP_STATUS can announce
-NonNegative = Annotated[Real, Field(ge=0)]
-
-
-class Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def _default_inertia() -> tuple[Vector, Vector, Vector]:
@@ -314,6 +312,8 @@ class Scenario(Section):
     faults: Faults = Field(default_factory=Faults)
     bus: Bus = Field(default_factory=Bus)
     criteria: PassCriteria = Field(default_factory=PassCriteria)
+    timeline: tuple[TimelineEntry, ...] = ()  # telecommands and faults at their times
+    requirement: tuple[Requirement, ...] = ()  # numbered requirements judged over windows
 
     @field_validator("name")
     @classmethod
@@ -329,6 +329,9 @@ class Scenario(Section):
             raise ValueError("initial.Omega: a wheel starts beyond motor.Omega_max")
         if self.autopilot.I0 is not None:
             check_inertia(np.asarray(self.autopilot.I0), self.spacecraft.IA, "autopilot.I0", "autopilot.I0")
+        check_timeline(self.timeline, self.requirement, self.duration)
+        if self.faults.autopilot_crash_at is not None and any(e.fault == "crash" for e in self.timeline):
+            raise ValueError("timeline: a crash is given both here and as faults.autopilot_crash_at")
         return self
 
     @property

@@ -98,17 +98,41 @@ def exit_code(verdicts: list[Verdict]) -> int:
     return BAD_INPUT if all(v.bad_input for v in verdicts) else INTERNAL_ERROR
 
 
+REQUIREMENT = "requirement "  # how a failed requirement opens its line among a summary's failures
+
+
+def _testcases(verdict: Verdict, suite: str) -> list[tuple[dict[str, str], str | None, str]]:
+    """(attributes, failure or error or None, message) for the scenario's own testcase (its terminal
+    criteria), then one per requirement, named by its id under the scenario."""
+    summary = verdict.summary or {}
+    own = [f for f in summary.get("failures", []) if not f.startswith(REQUIREMENT)]
+    status = verdict.status if verdict.status == ERROR or own else PASS
+    cases = [({"classname": suite, "name": verdict.name, "file": str(verdict.path),
+               "time": f"{verdict.wall_time_s:.3f}"},
+              None if status == PASS else ("failure" if status == FAIL else "error"),
+              "; ".join(own) if verdict.status != ERROR else verdict.message)]
+    for r in summary.get("requirements", []):
+        worst = "" if r["worst"] is None else f"worst {r['worst']:.6g}" + (
+            "" if r["at"] is None else f" at {r['at']:.3f} s") + ": "
+        cases.append(({"classname": f"{suite}.{verdict.name}", "name": r["id"], "file": str(verdict.path),
+                       "time": "0.000"}, None if r["passed"] else "failure",
+                      f"{r['verdict']}: {worst}{r['why']}" if not r["passed"] else ""))
+    return cases
+
+
 def junit_xml(verdicts: list[Verdict], suite: str = "spacecraft-hil") -> str:
-    """The verdicts as a JUnit XML document: one testcase per scenario."""
+    """The verdicts as a JUnit XML document: one testcase per scenario (its terminal criteria, or its error),
+    and one per requirement under it, named by the requirement's id (its failure: the verdict, the worst
+    value and when, why)."""
+    cases = [case for verdict in verdicts for case in _testcases(verdict, suite)]
     root = ET.Element("testsuites")
-    cases = ET.SubElement(root, "testsuite", name=suite, tests=str(len(verdicts)),
-                          failures=str(sum(v.status == FAIL for v in verdicts)),
-                          errors=str(sum(v.status == ERROR for v in verdicts)),
-                          time=f"{sum(v.wall_time_s for v in verdicts):.3f}")
-    for verdict in verdicts:
-        case = ET.SubElement(cases, "testcase", classname=suite, name=verdict.name, file=str(verdict.path),
-                             time=f"{verdict.wall_time_s:.3f}")
-        if verdict.status != PASS:
-            ET.SubElement(case, "failure" if verdict.status == FAIL else "error", message=verdict.message)
+    suite_element = ET.SubElement(root, "testsuite", name=suite, tests=str(len(cases)),
+                                  failures=str(sum(kind == "failure" for _, kind, _ in cases)),
+                                  errors=str(sum(kind == "error" for _, kind, _ in cases)),
+                                  time=f"{sum(v.wall_time_s for v in verdicts):.3f}")
+    for attributes, kind, message in cases:
+        case = ET.SubElement(suite_element, "testcase", attributes)
+        if kind is not None:
+            ET.SubElement(case, kind, message=message)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"

@@ -1,0 +1,146 @@
+"""Numbered requirements over timelines, through the whole bench: the imaging sequence meets every one;
+the same sequence with one re-target's arrival made impossible fails exactly what depends on it, the
+refusal's reason in its answer frame; a flight computer that never answers telecommands fails the answer
+requirements and every window anchored to an answer as never anchored; the worst values agree with an
+independent computation (scipy's rotations) from the log's truth and frames; JUnit names each by its id."""
+
+from __future__ import annotations
+
+import json
+import threading
+import tomllib
+from pathlib import Path
+from xml.etree import ElementTree
+
+import can
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from scipy.spatial.transform import Rotation
+
+from hil.flight.config import autopilot_config
+from hil.flight.node import AutopilotNode
+from hil.icd.bus import BusChoice
+from hil.icd.database import TC_ACK, message, signals
+from hil.log.reader import frames
+from hil.running.runner import run_scenario
+from hil.scenario.library import load_scenario
+from hil.scenario.schema import Scenario, parse_scenario
+from tests.support.bench import LIBRARY, hil
+
+IMAGING = LIBRARY["imaging_sequence"]
+
+
+def variant(path: Path, name: str, old: str, new: str) -> Scenario:
+    text = path.read_text()
+    assert old in text
+    data = tomllib.loads(text.replace(old, new))
+    data["name"] = name
+    return parse_scenario(data, name)
+
+
+def answers(log: Path) -> list[dict[str, float]]:
+    """Every TC_ACK in the log, decoded here from its bytes."""
+    ack = message(TC_ACK)
+    return [signals(ack, bytes(f.data)) for f in frames(str(log)) if f.arbitration_id == ack.frame_id]
+
+
+@pytest.fixture(scope="module")
+def imaging(tmp_path_factory, fmu_path) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("imaging")
+    return out, run_scenario(load_scenario(IMAGING), out, source=IMAGING).summary
+
+
+def test_the_imaging_sequence_meets_every_requirement(imaging):
+    _, summary = imaging
+    assert summary["passed"], summary["failures"]
+    assert summary["requirement_verdicts"] == {r.id: "pass" for r in load_scenario(IMAGING).requirement}
+
+
+def test_an_impossible_retarget_fails_exactly_what_depends_on_it_and_its_answer_says_why(tmp_path, fmu_path):
+    s = variant(IMAGING, "imaging_impossible", "arrival = 230.0", "arrival = 172.0")  # 20 deg in 2 s
+    summary = run_scenario(s, tmp_path).summary
+    failed = {v["id"]: v for v in summary["requirements"] if not v["passed"]}
+    assert set(failed) == {"PNT-012", "CMD-020"}, failed
+    assert failed["PNT-012"]["verdict"] == "never anchored"
+    assert failed["CMD-020"]["why"] == "command 2: ARRIVAL_UNREACHABLE, wanted ACCEPTED"
+    final = [a for a in answers(tmp_path / "run.mcap") if a["ack_seq"] == 2 and a["result"] != 8]
+    assert [int(a["result"]) for a in final] == [4]  # ARRIVAL_UNREACHABLE, on the bus
+    assert final[0]["ack_time"] > 172.0 + 1.0  # the earliest arrival the planner found
+    assert any(f.startswith("requirement CMD-020: fail") for f in summary["failures"]) and not summary["passed"]
+
+
+class Mute(AutopilotNode):
+    """A flight computer that flies but never answers a telecommand: a test double on the bus."""
+
+    def _send(self, name: str, values: dict[str, float], clamp: bool = False) -> None:
+        if name != TC_ACK:
+            super()._send(name, values, clamp)
+
+
+def test_a_flight_computer_that_never_answers_fails_the_answers_and_what_they_anchor(tmp_path, fmu_path):
+    s = load_scenario(LIBRARY["retarget_while_slewing"])
+    bus = can.Bus(interface="virtual", channel="mute-flight-computer")
+    node = Mute(bus, autopilot_config(s), sync_time=True, frame_seconds=0.0)
+    serving = threading.Thread(target=node.run, daemon=True)
+    serving.start()
+    try:
+        summary = run_scenario(s, tmp_path, bus=BusChoice("virtual", {"channel": "mute-flight-computer"}),
+                               external=True).summary
+    finally:
+        node.stop()
+        serving.join(10)
+        bus.shutdown()
+    verdicts = {v["id"]: v for v in summary["requirements"]}
+    assert verdicts["CMD-010"]["verdict"] == "fail" and verdicts["CMD-010"]["why"] == \
+        "command 1: no answer within one cycle"
+    assert verdicts["CMD-020"]["verdict"] == "fail"
+    assert verdicts["MOD-010"]["verdict"] == verdicts["PNT-010"]["verdict"] == "never anchored"
+    assert verdicts["ACT-010"]["verdict"] == "pass"  # what does not hang on an answer is judged as ever
+
+
+def test_the_worst_values_agree_with_the_logs_truth(imaging):
+    """PNT-011 (the dwell at the first commanded target) and PNT-020 (the body rate over each dwell),
+    recomputed from /plant/state and the TC_SLEW frames with scipy's rotations."""
+    out, summary = imaging
+    verdicts = {v["id"]: v for v in summary["requirements"]}
+    with open(out / "run.mcap", "rb") as stream:
+        states = [json.loads(m.data) for _, _, m in make_reader(stream).iter_messages(topics=["/plant/state"])]
+    t = np.array([x["time"] for x in states])
+    beta = np.array([x["beta"] for x in states])
+    omega = np.array([x["omega"] for x in states])
+    sent = {}
+    for f in frames(str(out / "run.mcap")):
+        if f.arbitration_id in (8, 9):
+            sent.update(signals(message("TC_SLEW_1" if f.arbitration_id == 8 else "TC_SLEW_2"), bytes(f.data)))
+            if f.arbitration_id == 9:
+                break  # command 1's two frames
+    v = np.array([sent["target_q1"], sent["target_q2"], sent["target_q3"]])
+    target = Rotation.from_quat([*v, np.sqrt(1 - v @ v)])  # scipy: scalar last
+    (start, end), = verdicts["PNT-011"]["windows"]
+    inside = (t >= start - 1e-9) & (t < end - 1e-9)
+    errors = (target.inv() * Rotation.from_quat(beta[inside][:, [1, 2, 3, 0]])).magnitude()
+    assert verdicts["PNT-011"]["worst"] == pytest.approx(errors.max(), rel=1e-9, abs=1e-12)
+    assert verdicts["PNT-011"]["at"] == pytest.approx(t[inside][np.argmax(errors)])
+    rates = [np.linalg.norm(omega[(t >= a - 1e-9) & (t < b - 1e-9)], axis=1).max()
+             for a, b in verdicts["PNT-020"]["windows"]]
+    assert verdicts["PNT-020"]["worst"] == pytest.approx(max(rates), rel=1e-12)
+
+
+def test_junit_has_a_testcase_per_requirement_named_by_its_id(tmp_path, fmu_path):
+    junit = tmp_path / "junit.xml"
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    (scenarios / "refused.toml").write_text(LIBRARY["refused_command_realtime"].read_text().replace(
+        'pacing = "realtime"', 'pacing = "lockstep"').replace('value = "ARRIVAL_PASSED"', 'value = "ACCEPTED"'))
+    run = hil("suite", scenarios, "--out", tmp_path / "runs", "--junit", junit)
+    assert run.returncode == 1, run.stderr
+    suite = ElementTree.parse(junit).getroot().find("testsuite")
+    cases = {(c.get("classname"), c.get("name")): c for c in suite.iter("testcase")}
+    ids = [r.id for r in load_scenario(scenarios / "refused.toml").requirement]
+    assert set(cases) == {("spacecraft-hil", "refused")} | {("spacecraft-hil.refused", i) for i in ids}
+    assert cases[("spacecraft-hil", "refused")].find("failure") is None  # its terminal criteria: none failed
+    failure = cases[("spacecraft-hil.refused", "CMD-020")].find("failure")
+    assert failure is not None and failure.get("message") == "fail: command 1: ARRIVAL_PASSED, wanted ACCEPTED"
+    assert all(cases[("spacecraft-hil.refused", i)].find("failure") is None for i in ids if i != "CMD-020")
+    assert (suite.get("tests"), suite.get("failures")) == (str(len(ids) + 1), "1")

@@ -10,6 +10,7 @@ from pathlib import Path
 PLOTS = ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_speeds.png", "wheel_voltages.png")
 TIMING_PLOT = "timing.png"
 ESTIMATION_PLOT = "estimation.png"
+REQUIREMENTS_PLOT = "requirements.png"
 UMASK = os.umask(0o022)
 os.umask(UMASK)
 

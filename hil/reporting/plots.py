@@ -18,7 +18,14 @@ import numpy as np
 
 from hil import child_process, quaternion
 from hil.judging.score import History
-from hil.reporting.files import ESTIMATION_PLOT, PLOTS, TIMING_PLOT, write_atomically, write_summary
+from hil.reporting.files import (
+    ESTIMATION_PLOT,
+    PLOTS,
+    REQUIREMENTS_PLOT,
+    TIMING_PLOT,
+    write_atomically,
+    write_summary,
+)
 from hil.reporting.plotter import Plotter, Request
 
 if TYPE_CHECKING:
@@ -32,6 +39,8 @@ def draw(request: Request) -> list[Path]:
                                        request.title))
     if request.history.estimation:
         paths.append(write_estimation_plot(request.history.estimation, request.out_dir, request.title))
+    if request.series:
+        paths.append(write_requirements_plot(request.requirements, request.series, request.out_dir, request.title))
     return paths
 
 
@@ -161,6 +170,37 @@ def write_overlay_plots(runs: list[tuple[str, str, list[dict]]], out_dir: Path) 
     return paths
 
 
+MODE_NAMES = ("ACQUIRE", "SLEW", "HOLD", "SAFE", "DETUMBLE")  # AP_STATUS.mode's value table, for the axis
+
+
+def write_requirements_plot(requirements: list[dict], series: dict[str, tuple[np.ndarray, np.ndarray]],
+                            out_dir: Path, title: str) -> Path:
+    """A panel per quantity judged: its value over the run, each requirement's bound drawn and its windows
+    shaded (green where it was met, red where not)."""
+    fig = figure(9.0, 2.4 * len(series) + 0.6)
+    axes = fig.subplots(len(series), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (quantity, (t, values)) in zip(axes, series.items()):
+        named = quantity == "mode"
+        ax.step(t, values, where="post", linewidth=1.0, color="C0") if named else \
+            ax.semilogy(t, np.maximum(values, 1e-12), linewidth=1.0, color="C0")
+        for r in (r for r in requirements if r["quantity"] == quantity):
+            colour = "C2" if r["passed"] else "C3"
+            for start, end in r["windows"]:
+                ax.axvspan(start, end, color=colour, alpha=0.15, linewidth=0)
+            if not named and r["bound"] is not None:
+                ax.axhline(r["bound"], color=colour, linestyle="--", linewidth=1.0, label=f"{r['id']}: {r['bound']:g}")
+            elif named:
+                ax.axhline(MODE_NAMES.index(r["bound"]), color=colour, linestyle="--", linewidth=1.0, label=r["id"])
+        if named:
+            ax.set_yticks(range(len(MODE_NAMES)), MODE_NAMES, fontsize=7)
+        ax.set_ylabel(quantity.replace("_", " "), fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=4, loc="upper right")
+    axes[0].set_title(f"{title}: requirements, their windows (green met, red not) and bounds", fontsize=9)
+    axes[-1].set_xlabel("t (s)")
+    return save(fig, out_dir / REQUIREMENTS_PLOT)
+
+
 def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: Plotter | None = None) -> None:
     """Everything a run leaves beside its run.mcap: summary.json, the plots, and for a real-time run
     its timing. With a plotter the plots are under way on return (`plotter.finish()` waits for them)."""
@@ -168,7 +208,7 @@ def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: P
     if not plots:
         return
     request = Request(result.history, scenario.target, out_dir, scenario.name, scenario.period, result.pacing.jitter,
-                      result.rig.latencies)
+                      result.rig.latencies, result.summary["requirements"], result.requirement_series)
     if plotter is not None:
         plotter.send(request)
     else:

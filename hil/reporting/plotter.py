@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pickle
 import subprocess
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -29,6 +29,8 @@ class Request:
     period: float
     jitter: list[float]
     latencies: list[float]
+    requirements: list[dict] = field(default_factory=list)  # summary.json's verdicts
+    series: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # each judged quantity's
 
 
 class Plotter:

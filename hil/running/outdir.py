@@ -19,12 +19,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hil.errors import BadInputError
-from hil.reporting.files import ESTIMATION_PLOT, PLOTS, TIMING_PLOT
+from hil.reporting.files import ESTIMATION_PLOT, PLOTS, REQUIREMENTS_PLOT, TIMING_PLOT
 
 RUN_LOG = "run.mcap"
 PARTIAL_LOG = "run.partial.mcap"  # the log as it streams, and what an unfinished run leaves
 STAGING = ".hil-staging"
-ARTEFACTS = (RUN_LOG, PARTIAL_LOG, "summary.json", *PLOTS, TIMING_PLOT, ESTIMATION_PLOT)
+ARTEFACTS = (RUN_LOG, PARTIAL_LOG, "summary.json", *PLOTS, TIMING_PLOT, ESTIMATION_PLOT, REQUIREMENTS_PLOT)
 CAMPAIGN_MARKS = ("spec.json", "cases.jsonl")  # a directory holding these is a campaign's
 RUN_MARKS = (RUN_LOG, "summary.json")
 

@@ -8,7 +8,7 @@ import importlib.metadata
 import json
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeAlias
 
@@ -21,7 +21,7 @@ from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
 from hil.judging.estimation import estimation_error, estimation_summary
 from hil.judging.requirements import Flight as RequirementFlight
-from hil.judging.requirements import Sent, judge_all
+from hil.judging.requirements import Sent, judge_all, series
 from hil.judging.score import (
     ARRIVAL_DEFAULT,
     History,
@@ -61,6 +61,7 @@ class RunResult:
     rig: RigReport
     pacing: Pacing
     log: bytes | None = None  # the MCAP log, when it was kept in memory and the policy kept it
+    requirement_series: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # for the plot
 
 def truth_payload(sample: PlantSample, voltages: np.ndarray, external_torque: np.ndarray,
                   target: np.ndarray) -> dict:
@@ -175,12 +176,15 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         recorder.stop()  # the file is finished, every frame written, before the clock stops
         wall = time.perf_counter() - started
     summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
+    flight = _flight(s, history, rig)
+    judged = dict.fromkeys(r.quantity for r in s.requirement if r.quantity not in ("answer", "answer_latency"))
+    plotted = {quantity: series(quantity, s, flight) for quantity in judged}
     kept = None
     if not isinstance(recorder, RecorderProcess) and (log == ALL or (log == FAILURES and not summary["passed"])):
         kept = recorder.log()
         if out_dir is not None:
             write_atomically(out_dir / "run.mcap", kept)
-    return RunResult(summary, history, events, rig.report, schedule.pacing, kept)
+    return RunResult(summary, history, events, rig.report, schedule.pacing, kept, plotted)
 
 
 def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float, rig: Rig):

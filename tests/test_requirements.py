@@ -144,3 +144,32 @@ def test_junit_has_a_testcase_per_requirement_named_by_its_id(tmp_path, fmu_path
     assert failure is not None and failure.get("message") == "fail: command 1: ARRIVAL_PASSED, wanted ACCEPTED"
     assert all(cases[("spacecraft-hil.refused", i)].find("failure") is None for i in ids if i != "CMD-020")
     assert (suite.get("tests"), suite.get("failures")) == (str(len(ids) + 1), "1")
+
+
+def test_the_firmware_check_covers_the_telecommands(imaging):
+    """The ground's TC_* frames are inputs of the log like the rig's: the replayed firmware answers them
+    with the recorded TC_ACKs, bit for bit."""
+    out, _ = imaging
+    run = hil("replay", out / "run.mcap", "--check-firmware")
+    assert run.returncode == 0 and run.stdout.startswith("PASS: all "), run.stdout + run.stderr
+    assert len([a for a in answers(out / "run.mcap")]) == 3  # one answer a command, checked with the rest
+
+
+def test_a_campaign_gives_each_requirements_pass_rate_and_judges_its_criteria(tmp_path):
+    from hil.campaign.loading import load_campaign
+    from hil.campaign.statistics import wilson
+    from hil.campaign.verdict import campaign_summary
+
+    campaign, _, _ = load_campaign("imaging_dispersed")
+    rows = [{"case": k, "status": "pass" if k < 36 else "fail",
+             "requirement_verdicts.PNT-010": "pass" if k < 36 else "never anchored",
+             "requirement_verdicts.CMD-010": "pass"} for k in range(40)]
+    summary = campaign_summary(campaign, rows, 1.0)
+    assert summary["requirements"]["PNT-010"] == {"cases": 40, "met": 36, "rate": 0.9, "rate_95": list(wilson(36, 40)),
+                                                  "never_anchored": 4, "not_measured": 0}
+    assert summary["failures"] == [f"requirement PNT-010: 36 of 40 cases met it, the 95 % lower bound "
+                                   f"{wilson(36, 40)[0]:.4f} below 0.9"]  # CMD-010's 40 of 40 show 0.91
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "imaging_sequence"\nruns = 10\nseed = 1\n[criteria.requirements]\n"PNT-099" = 0.5\n')
+    with pytest.raises(Exception, match=r"criteria.requirements: the base scenario has no requirement 'PNT-099'"):
+        load_campaign(bad)

@@ -48,7 +48,7 @@ def load_campaign(path: str | Path) -> tuple[Campaign, Scenario, Path]:
             raise ScenarioError(f"{path}: dispersion.{d.kind}: {d.field} has no value in the base scenario "
                                 "to disperse about; give normal.mean or set it")
         _check_components(d, value, f"{path}: dispersion")
-    _check_criteria(campaign, f"{path}: criteria")
+    _check_criteria(campaign, base, f"{path}: criteria")
     try:
         case(campaign, base, 0)
     except (ScenarioError, ValueError, OverflowError) as error:
@@ -73,17 +73,25 @@ def _check_components(d: Dispersion, value: Any, where: str) -> None:
             raise ScenarioError(f"{where}.{name}: {d.field} is {wanted}, got {numbers!r}")
 
 
-def _check_criteria(campaign: Campaign, where: str) -> None:
-    """Criteria the campaign can meet: percentiles of numbers a summary has; a success rate its run count
-    can show (judged on the Wilson lower bound, which is below 1 even when every case passes)."""
+def _check_criteria(campaign: Campaign, base: Scenario, where: str) -> None:
+    """Criteria the campaign can meet: percentiles of numbers a summary has; success rates (the campaign's,
+    a requirement's of the base scenario) its run count can show (judged on the Wilson lower bound, which
+    is below 1 even when every case passes)."""
     for limit in campaign.criteria.percentiles:
         if unit_of(limit.key) in (None, TEXT):
             numbers = sorted(k for k, u in UNITS.items() if u != TEXT)
             raise ScenarioError(f"{where}.percentiles.key: no summary has a number {limit.key!r} (one of: "
                                 f"{', '.join(numbers)}; a vector's component as name[1])")
-    rate = campaign.criteria.min_success_rate
+    ids = [r.id for r in base.requirement]
+    for requirement in campaign.criteria.requirements:
+        if requirement not in ids:
+            raise ScenarioError(f"{where}.requirements: the base scenario has no requirement {requirement!r} (it has: "
+                                f"{', '.join(ids) or 'none'})")
     bound = wilson(campaign.runs, campaign.runs)[0]
-    if rate is not None and bound < rate:
-        needs = f"it needs runs >= {runs_needed(rate)}" if rate < 1 else "no run count can show 1"
-        raise ScenarioError(f"{where}.min_success_rate: {rate:g} cannot be shown with {campaign.runs} runs (all "
-                            f"passing gives a 95 % lower bound of {bound:.4f}); {needs}")
+    rates = [("min_success_rate", campaign.criteria.min_success_rate),
+             *((f"requirements.{k}", v) for k, v in campaign.criteria.requirements.items())]
+    for name, rate in rates:
+        if rate is not None and bound < rate:
+            needs = f"it needs runs >= {runs_needed(rate)}" if rate < 1 else "no run count can show 1"
+            raise ScenarioError(f"{where}.{name}: {rate:g} cannot be shown with {campaign.runs} runs (all "
+                                f"passing gives a 95 % lower bound of {bound:.4f}); {needs}")

@@ -103,6 +103,8 @@ class Percentile(Section):
 class CampaignCriteria(Section):
     min_success_rate: Annotated[Real, Field(ge=0, le=1)] | None = None  # judged on the lower 95 % Wilson bound
     percentiles: list[Percentile] = []
+    # by requirement id: the least share of cases meeting it, judged on the lower 95 % Wilson bound
+    requirements: dict[str, Annotated[Real, Field(ge=0, le=1)]] = {}
 
 
 class Campaign(Section):

@@ -45,6 +45,7 @@ def campaign_summary(campaign: Campaign, rows: list[dict[str, Any]], wall_s: flo
         "success_rate": counts["pass"] / len(rows) if rows else None,
         "success_rate_95": [low, high],
         "percentiles": {key: spread(rows, key) for key in CAMPAIGN},
+        "requirements": requirement_rates(rows),
         "criteria": campaign.criteria.model_dump(mode="json"),  # what the verdict below was judged on
         "wall_time_s": wall_s,
     }
@@ -55,6 +56,25 @@ def campaign_summary(campaign: Campaign, rows: list[dict[str, Any]], wall_s: flo
     return summary
 
 
+VERDICT_COLUMN = "requirement_verdicts."  # a case's verdict on a requirement: requirement_verdicts.<id>
+
+
+def requirement_rates(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """By requirement id, over the cases that flew: how many met it, the share, its 95 % Wilson interval,
+    and how many were never anchored or not measured (neither is a pass)."""
+    ids = dict.fromkeys(key[len(VERDICT_COLUMN):] for row in rows for key in row if key.startswith(VERDICT_COLUMN))
+    rates = {}
+    for requirement in ids:
+        said = [row.get(VERDICT_COLUMN + requirement) for row in rows if row.get("status") != ERROR]
+        judged = [v for v in said if v is not None]
+        met = sum(v == "pass" for v in judged)
+        rates[requirement] = {"cases": len(judged), "met": met, "rate": met / len(judged) if judged else None,
+                              "rate_95": list(wilson(met, len(judged))),
+                              "never_anchored": sum(v == "never anchored" for v in judged),
+                              "not_measured": sum(v == "not measured" for v in judged)}
+    return rates
+
+
 def _failures(campaign: Campaign, rows: list[dict[str, Any]], low: float) -> list[str]:
     criteria, failures = campaign.criteria, []
     if len(rows) < campaign.runs:
@@ -62,11 +82,19 @@ def _failures(campaign: Campaign, rows: list[dict[str, Any]], low: float) -> lis
     if criteria.min_success_rate is not None:
         if low < criteria.min_success_rate:
             failures.append(f"success rate: its 95 % lower bound {low:.4f} is below {criteria.min_success_rate}")
-    elif not criteria.percentiles:
+    elif not criteria.percentiles and not criteria.requirements:
         bad = [row for row in rows if row["status"] != "pass"]
         if bad:
             failures.append(f"{len(bad)} of {len(rows)} cases did not pass (first: case {bad[0]['case']}: "
                             f"{bad[0].get('reason') or bad[0]['status']})")
+    rates = requirement_rates(rows)
+    for requirement, least in criteria.requirements.items():
+        rate = rates.get(requirement)
+        if rate is None or not rate["cases"]:
+            failures.append(f"requirement {requirement}: no case judged it")
+        elif rate["rate_95"][0] < least:
+            failures.append(f"requirement {requirement}: {rate['met']} of {rate['cases']} cases met it, the 95 % "
+                            f"lower bound {rate['rate_95'][0]:.4f} below {least}")
     for limit in criteria.percentiles:
         values = finite(rows, limit.key)
         if not values.size:

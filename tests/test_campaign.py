@@ -107,7 +107,7 @@ def test_the_local_cluster_runs_every_case_once_with_a_verdict_and_pictures(loca
     passed = sum(row["status"] == "pass" for row in rows)
     assert (summary["finished"], summary["passed_cases"]) == (SMOKE_RUNS, passed)
     assert summary["success_rate_95"] == pytest.approx(list(wilson(passed, SMOKE_RUNS)))
-    assert summary["criteria"] == {"min_success_rate": 0.5, "percentiles": []}  # what the verdict was judged on
+    assert summary["criteria"] == {"min_success_rate": 0.5, "percentiles": [], "requirements": {}}  # judged on these
     errors = [row["terminal_attitude_error_rad"] for row in rows]
     assert summary["percentiles"]["terminal_attitude_error_rad"]["p90"] == pytest.approx(np.percentile(errors, 90))
     assert summary["percentiles"]["terminal_attitude_error_rad"]["max"] == max(errors)

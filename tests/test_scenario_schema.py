@@ -165,3 +165,38 @@ def test_the_cli_says_it_in_one_line_and_exits_2(tmp_path, capsys, content, said
     err = capsys.readouterr().err
     assert code == 2, err
     assert said in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+SLEW = {"at": 2.0, "slew": {"target_axis": [0.0, 0.0, 1.0], "target_angle_deg": 10.0, "arrival": 8.0}}
+PNT = {"id": "PNT-010", "quantity": "pointing_error", "bound": 1e-5}
+
+
+@pytest.mark.parametrize(("data", "named"), [
+    (with_(timeline=[SLEW, {"at": 2.0}]), "timeline[2] an entry is one of slew, mode or fault, got none"),
+    (with_(timeline=[{**SLEW, "mode": "SAFE"}]), "an entry is one of slew, mode or fault, got slew, mode"),
+    (with_(timeline=[{"at": 2.0, "mode": "RESUME"}]), "timeline[1].arrival RESUME needs one"),
+    (with_(timeline=[{"at": 2.0, "mode": "PAUSE"}]), "timeline[1].mode must be 'SAFE', 'RESUME' or 'HOLD'"),
+    (with_(timeline=[{"at": 2.0, "fault": "frame_loss"}]), "timeline[1].duration frame_loss and st_outage need one"),
+    (with_(timeline=[{"at": 2.0, "fault": "st_outlier"}]), "timeline[1].angle_deg st_outlier needs one"),
+    (with_(timeline=[{**SLEW, "at": 12.0}]), "timeline entry 1 at 12 s is not within the run's duration 10 s"),
+    (with_(timeline=[{"at": 2.0, "fault": "crash"}], faults={"autopilot_crash_at": 3.0}),
+     "a crash is given both here and as faults.autopilot_crash_at"),
+    (with_(timeline=[SLEW], requirement=[{**PNT, "bound": None}]),
+     "requirement[1].bound pointing_error is judged against a bound (rad)"),
+    (with_(requirement=[{"id": "MOD-1", "quantity": "mode", "value": "HLD"}]),
+     "requirement[1].value mode is judged against one of ACQUIRE, SLEW, HOLD, SAFE, DETUMBLE, got 'HLD'"),
+    (with_(requirement=[PNT, PNT]), "requirement id PNT-010 is given twice"),
+    (with_(requirement=[{**PNT, "window": {"anchor": "arrival", "command": 2}}]),
+     "requirement PNT-010: window.command 2: the timeline has 0"),
+    (with_(requirement=[{**PNT, "window": {"anchor": "mode"}}]),
+     "requirement[1].window.mode the anchor \"mode\" needs one"),
+    (with_(requirement=[{**PNT, "window": {"start": 5.0, "end": 2.0}}]),
+     "requirement[1].window.end must come after window.start"),
+    (with_(requirement=[{**PNT, "quantity": "answer_latency"}]), "answer_latency is judged for commands sent"),
+    (with_(requirement=[{**PNT, "id": "no spaces"}]), "requirement[1].id must be a letter, then letters"),
+    (with_(requirement=[{**PNT, "windw": {}}]), "unknown key requirement[1].windw (expected one of: bound, id"),
+])
+def test_a_bad_timeline_or_requirement_is_refused_naming_the_field(data, named):
+    with pytest.raises(ScenarioError) as refused:
+        parse_scenario(data, "probe.toml")
+    assert str(refused.value).startswith("probe.toml: ") and named in str(refused.value), str(refused.value)

@@ -19,8 +19,17 @@ class ScenarioError(BadInputError):
     """A scenario file that cannot be run; the message names the file and the field."""
 
 
-def _where(loc: tuple) -> str:
-    return ".".join(str(part) for part in loc if not isinstance(part, int))
+def _where(loc: tuple, entry: bool = False) -> str:
+    """A field's dotted name; an entry of a list of tables numbered from 1 (`timeline[2].arrival`; with
+    `entry`, the last part is such an entry), a vector's component left out (its message says how many
+    it must have)."""
+    said = ""
+    for k, part in enumerate(loc):
+        if not isinstance(part, int):
+            said += ("." if said else "") + str(part)
+        elif entry or (k + 1 < len(loc) and not isinstance(loc[k + 1], int)):
+            said += f"[{part + 1}]"
+    return said
 
 
 _BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
@@ -52,6 +61,7 @@ def _explain(error: dict, section: type[BaseModel], components: int = 3) -> str:
         return f"{field} " + _KINDS[kind].format(given=given, expected=ctx.get("expected"), actual=ctx.get(
             "actual_length"), length=ctx.get("max_length", ctx.get("min_length")))
     if kind == "value_error":
+        field = _where(loc, entry=True)  # a table's own check: the entry it is of a list of tables
         text = str(ctx.get("error", error["msg"]))
         inner, colon, reason = text.partition(": ")
         if colon and re.fullmatch(r"[A-Za-z_]\w*(\.\w+)*", inner):

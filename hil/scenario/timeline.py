@@ -5,10 +5,11 @@ judges from plant truth and the bus over windows anchored to a time or to what h
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from hil.icd.database import mode_numbers
 from hil.scenario.fields import Angle, Count, Real, Section, Text, Time, Vector
@@ -22,7 +23,7 @@ NUMBERS = {"pointing_error": "rad", "body_rate": "rad/s", "wheel_speed": "rad/s"
            "estimation_error": "rad", "answer_latency": "s"}  # a quantity judged against a bound, and its unit
 NAMED = {"mode": MODES, "answer": RESULTS}  # a quantity judged against a name
 ANCHORS = ("start", "sent", "answered", "arrival", "mode", "fault")
-ID = r"^[A-Za-z][A-Za-z0-9_.-]{0,39}$"
+ID = r"[A-Za-z][A-Za-z0-9_.-]{0,39}"
 MAX_COMMANDS = 255  # the ICD's sequence numbers
 
 
@@ -72,13 +73,21 @@ class Window(Section):
 
 
 class Requirement(Section):
-    id: Annotated[Text, Field(pattern=ID)]
+    id: Text
     text: Text = ""
     quantity: Literal[tuple(NUMBERS) + tuple(NAMED)]  # type: ignore[valid-type]
     bound: Annotated[Real, Field(ge=0)] | None = None  # the most the quantity may be
     value: Text | None = None  # the name it must have (a mode, an answer)
     kind: Literal["always", "within"] = "always"  # throughout the window, or at some moment within it
     window: Window = Window()
+
+    @field_validator("id")
+    @classmethod
+    def _id(cls, given: str) -> str:
+        if not re.fullmatch(ID, given):
+            raise ValueError("must be a letter, then letters, digits, '_', '.' or '-', at most 40 (it names a JUnit "
+                             f"test case), got {given!r}")
+        return given
 
     @model_validator(mode="after")
     def _judged(self) -> Requirement:

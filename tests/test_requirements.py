@@ -165,8 +165,9 @@ def test_a_campaign_gives_each_requirements_pass_rate_and_judges_its_criteria(tm
              "requirement_verdicts.PNT-010": "pass" if k < 36 else "never anchored",
              "requirement_verdicts.CMD-010": "pass"} for k in range(40)]
     summary = campaign_summary(campaign, rows, 1.0)
-    assert summary["requirements"]["PNT-010"] == {"cases": 40, "met": 36, "rate": 0.9, "rate_95": list(wilson(36, 40)),
-                                                  "never_anchored": 4, "not_measured": 0}
+    assert summary["requirement_rates"]["PNT-010"] == {"cases": 40, "met": 36, "rate": 0.9,
+                                                       "rate_95": list(wilson(36, 40)), "never_anchored": 4,
+                                                       "not_measured": 0}
     assert summary["failures"] == [f"requirement PNT-010: 36 of 40 cases met it, the 95 % lower bound "
                                    f"{wilson(36, 40)[0]:.4f} below 0.9"]  # CMD-010's 40 of 40 show 0.91
     bad = tmp_path / "bad.toml"

@@ -45,7 +45,7 @@ def campaign_summary(campaign: Campaign, rows: list[dict[str, Any]], wall_s: flo
         "success_rate": counts["pass"] / len(rows) if rows else None,
         "success_rate_95": [low, high],
         "percentiles": {key: spread(rows, key) for key in CAMPAIGN},
-        "requirements": requirement_rates(rows),
+        "requirement_rates": requirement_rates(rows),
         "criteria": campaign.criteria.model_dump(mode="json"),  # what the verdict below was judged on
         "wall_time_s": wall_s,
     }

@@ -115,11 +115,11 @@ def print_campaign_summary(summary: dict) -> None:
     rows = [(label(key), *(spread[c] for c in columns))
             for key, spread in summary["percentiles"].items()]
     show(title, ["quantity", *map(Column, columns)], rows, digits=4)
-    if summary.get("requirements"):
+    if summary.get("requirement_rates"):
         show("requirements: the cases meeting each", ["id", *map(Column, ("met", "cases", "rate", "95 % low",
                                                                            "never anchored", "not measured"))],
              [(name, r["met"], r["cases"], r["rate"], r["rate_95"][0], r["never_anchored"], r["not_measured"])
-              for name, r in summary["requirements"].items()], digits=4)
+              for name, r in summary["requirement_rates"].items()], digits=4)
     for failure in summary["failures"]:
         print(f"FAIL: {failure}")
 

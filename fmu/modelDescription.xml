@@ -131,6 +131,9 @@
     <ScalarVariable name="saturated[2]" valueReference="301" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
     <ScalarVariable name="saturated[3]" valueReference="302" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
     <ScalarVariable name="st_valid" valueReference="303" causality="output" variability="discrete" description="a new star tracker sample was taken at the end of the last step"><Boolean/></ScalarVariable>
+    <ScalarVariable name="driver[1]" valueReference="7" causality="input" variability="continuous" description="the share of i_max wheel 1's driver gives (1: whole, 0: failed open, no current)"><Real unit="1" start="1.0"/></ScalarVariable>
+    <ScalarVariable name="driver[2]" valueReference="8" causality="input" variability="continuous" description="the share of i_max wheel 2's driver gives (1: whole, 0: failed open, no current)"><Real unit="1" start="1.0"/></ScalarVariable>
+    <ScalarVariable name="driver[3]" valueReference="9" causality="input" variability="continuous" description="the share of i_max wheel 3's driver gives (1: whole, 0: failed open, no current)"><Real unit="1" start="1.0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

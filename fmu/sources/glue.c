@@ -10,7 +10,7 @@ static const char *unknown(unsigned vr, char *why, int why_size) {
     return why;
 }
 
-static bool is_input(unsigned vr) { return vr >= VR_V && vr < VR_T_EXT + 3; }
+static bool is_input(unsigned vr) { return vr >= VR_V && vr < VR_DRIVER + 3; }
 static bool is_parameter(unsigned vr) { return vr >= VR_BETA0_INIT && vr <= VR_H_STEP; }
 
 const char *plant_get_real(const Model *m, unsigned vr, double *value, char *why, int why_size) {
@@ -29,6 +29,10 @@ const char *plant_set_real(Model *m, bool initialized, unsigned vr, double value
     }
     if (!isfinite(value)) {
         snprintf(why, (size_t)why_size, "%s must be finite, got %g", name, value);
+        return why;
+    }
+    if (vr >= VR_DRIVER && vr < VR_DRIVER + 3 && !(value >= 0.0 && value <= 1.0)) {
+        snprintf(why, (size_t)why_size, "%s must be within [0, 1] (a share of i_max), got %g", name, value);
         return why;
     }
     m->real[vr] = value;

@@ -8,7 +8,7 @@
 
 const char *model_variable_name(unsigned vr, char *out, int n) {
     static const struct { unsigned first, count; const char *name; } groups[] = {
-        {VR_V, 3, "V"}, {VR_T_EXT, 3, "T_ext"}, {VR_BETA0_INIT, 1, "beta0_init"}, {VR_BETA_INIT, 3, "beta_init"},
+        {VR_V, 3, "V"}, {VR_T_EXT, 3, "T_ext"}, {VR_DRIVER, 3, "driver"}, {VR_BETA0_INIT, 1, "beta0_init"}, {VR_BETA_INIT, 3, "beta_init"},
         {VR_OMEGA_INIT, 3, "omega_init"}, {VR_WHEEL_INIT, 3, "Omega_init"}, {VR_IA, 3, "IA"}, {VR_K_M, 1, "k_m"},
         {VR_R, 1, "R"}, {VR_I_MAX, 1, "i_max"}, {VR_V_BUS, 1, "V_bus"}, {VR_FRICTION_C, 1, "friction_coulomb"},
         {VR_FRICTION_V, 1, "friction_viscous"}, {VR_FRICTION_W, 1, "friction_speed"},
@@ -44,6 +44,7 @@ void model_set_defaults(Model *m) {
     const double I0[9] = {87.212, -0.2237, -0.2237, -0.2237, 86.067, -0.2237, -0.2237, -0.2237, 114.562};
     for (int k = 0; k < 9; k++) R(VR_I0 + k) = I0[k];
     for (int i = 0; i < 3; i++) R(VR_IA + i) = 0.05;
+    for (int i = 0; i < 3; i++) R(VR_DRIVER + i) = 1.0;  /* every driver whole */
     /* HR16-class wheel on a 28 V bus: 0.2 N m at 5 A, back-EMF 25.1 V at 6000 rpm,
        full torque up to 4300 rpm, then falling to 0.058 N m at 6000 rpm. */
     R(VR_K_M) = 0.04;
@@ -141,11 +142,12 @@ const char *model_initialize(Model *m, double start_time, char *why, int why_siz
 
 typedef struct { double i, V, tau, friction; bool clamped; } WheelDrive;
 
-/* The driver clamps voltage to the bus, current to its limit, and cuts any
- * current that would speed a wheel beyond its limit. The applied voltage is
- * what the bridge actually delivers, so energy balances exactly. */
-static WheelDrive drive(const Model *m, double V_cmd, double Omega) {
-    double km = R(VR_K_M), Rw = R(VR_R), i_max = R(VR_I_MAX), V_bus = R(VR_V_BUS);
+/* Wheel i's driver clamps voltage to the bus, current to its limit (the share of
+ * i_max it gives: 0, failed open, gives none), and cuts any current that would
+ * speed a wheel beyond its limit. The applied voltage is what the bridge
+ * actually delivers, so energy balances exactly. */
+static WheelDrive drive(const Model *m, int i, double V_cmd, double Omega) {
+    double km = R(VR_K_M), Rw = R(VR_R), i_max = R(VR_I_MAX) * R(VR_DRIVER + i), V_bus = R(VR_V_BUS);
     WheelDrive d = {0};
     double V = fmin(fmax(V_cmd, -V_bus), V_bus);
     d.clamped = V != V_cmd;
@@ -184,7 +186,7 @@ static void derivatives(Model *m, const double *x, double *dx) {
     double tau[3], I0w[3], h[3], hxw[3], rhs[3];
     dx[X_E_ELEC] = dx[X_E_RES] = dx[X_E_FRIC] = 0.0;
     for (int i = 0; i < 3; i++) {
-        WheelDrive d = drive(m, R(VR_V + i), W[i]);
+        WheelDrive d = drive(m, i, R(VR_V + i), W[i]);
         m->saturated[i] = m->saturated[i] || d.clamped;
         tau[i] = d.tau;
         dx[X_E_ELEC] += d.V * d.i;
@@ -238,7 +240,7 @@ void model_update_outputs(Model *m) {
     momentum(m, w, W, I0w, &R(VR_H_BODY));
     for (int k = 0; k < 4; k++) R(VR_BETA0 + k) = m->x[X_BETA + k];
     for (int i = 0; i < 3; i++) {
-        WheelDrive d = drive(m, R(VR_V + i), W[i]);
+        WheelDrive d = drive(m, i, R(VR_V + i), W[i]);
         R(VR_OMEGA + i) = w[i];
         R(VR_WHEEL + i) = W[i];
         R(VR_TAU + i) = d.tau;

@@ -14,6 +14,7 @@
 typedef enum {
     VR_V = 1,              /* V[1..3]            input, V          */
     VR_T_EXT = 4,          /* T_ext[1..3]        input, N m        */
+    VR_DRIVER = 7,         /* driver[1..3]       input: the share of i_max wheel i's driver gives (0: failed open) */
     VR_BETA0_INIT = 10,
     VR_BETA_INIT = 11,     /* beta_init[1..3]                      */
     VR_OMEGA_INIT = 14,    /* omega_init[1..3]   rad/s             */

@@ -27,13 +27,15 @@ def crash_time(s: Scenario) -> float | None:
 class FaultInjector:
     def __init__(self, seed: int, frame_loss: float = 0.0, corrupt_every: int = 0,
                  st_outages: tuple[tuple[float, float], ...] = (), st_outliers: tuple[tuple[float, float], ...] = (),
-                 loss_windows: tuple[tuple[float, float, float], ...] = ()) -> None:
+                 loss_windows: tuple[tuple[float, float, float], ...] = (),
+                 drivers: tuple[tuple[float, int | None, float], ...] = ()) -> None:
         self._random = random.Random(seed)
         self.frame_loss, self.corrupt_every = frame_loss, corrupt_every
         self.st_outages = st_outages  # (start, duration), s
         self._out: set[int] = set()  # the outages that have begun (and were said)
         self._outliers = sorted(st_outliers)  # (time, angle in deg): the first fix from then on, turned about body x
         self.loss_windows = loss_windows  # (start, end, a sensor frame's chance of loss), s
+        self._drivers = sorted(drivers, key=lambda d: d[0])  # (time, wheel or None: all, the share of i_max)
 
     @classmethod
     def for_scenario(cls, s: Scenario) -> FaultInjector:
@@ -47,7 +49,20 @@ class FaultInjector:
             outages.insert(0, (f.st_outage.start, f.st_outage.duration))
         if f.st_outlier is not None:
             outliers.insert(0, (f.st_outlier.time, f.st_outlier.angle_deg))
-        return cls(s.sensors.seed, f.frame_loss, f.corrupt_every, tuple(outages), tuple(outliers), losses)
+        drivers = tuple((e.at, e.wheel, 0.0 if e.fault == "driver_failure" else float(e.current or 0.0))
+                        for e in s.timeline if e.fault in ("driver_degradation", "driver_failure"))
+        return cls(s.sensors.seed, f.frame_loss, f.corrupt_every, tuple(outages), tuple(outliers), losses, drivers)
+
+    def drivers_at(self, time: float) -> list[tuple[tuple[int, ...], float, str]]:
+        """The wheel drivers that change in the step from `time`: (the wheels, the share of i_max each
+        gives from now, what happened)."""
+        changes: list[tuple[tuple[int, ...], float, str]] = []
+        while self._drivers and self._drivers[0][0] < time + 1e-9:
+            _, wheel, share = self._drivers.pop(0)
+            said = f"wheel {wheel}'s driver" if wheel else "every wheel's driver"
+            said += " failed open: no current" if share == 0 else f" degraded to {share:g} of its current limit"
+            changes.append(((wheel,) if wheel else (1, 2, 3), share, said))
+        return changes
 
     def star_tracker(self, time: float, fix: np.ndarray) -> tuple[np.ndarray | None, str | None]:
         """The fix the star tracker gives at `time` (None: it is out), and what was done to it, if anything."""

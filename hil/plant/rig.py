@@ -256,6 +256,10 @@ class Rig:
             self.report.events.append((t, "valid commands again: watchdog released"))
 
     def step(self) -> PlantSample:
+        for wheels, share, said in self.faults.drivers_at(self.sample.time) if self.faults else ():
+            for wheel in wheels:  # the plant's own drivers, from this step on
+                self.plant.set_real(f"driver[{wheel}]", share)
+            self.report.events.append((self.sample.time, said))
         self.sample = self.plant.step(self.voltages, self.external_torque)
         self.report.cycles += 1
         return self.sample

@@ -16,7 +16,7 @@ from hil.scenario.fields import Angle, Count, Real, Section, Text, Time, Vector
 
 MODES = tuple(mode_numbers())
 ORDERS = ("SAFE", "RESUME", "HOLD")
-FAULTS = ("frame_loss", "st_outage", "st_outlier", "crash")
+FAULTS = ("frame_loss", "st_outage", "st_outlier", "crash", "driver_degradation", "driver_failure")
 RESULTS = ("ACCEPTED", "MALFORMED", "INCOMPLETE", "ARRIVAL_PASSED", "ARRIVAL_UNREACHABLE", "ARRIVAL_BEYOND_ICD",
            "NOT_ALLOWED", "PLAN_REFUSED", "PLANNING")  # TC_ACK.result's value table
 NUMBERS = {"pointing_error": "rad", "body_rate": "rad/s", "wheel_speed": "rad/s", "wheel_torque": "N m",
@@ -42,6 +42,8 @@ class TimelineEntry(Section):
     duration: Annotated[Real, Field(gt=0)] | None = None  # s: frame_loss, st_outage
     probability: Annotated[Real, Field(gt=0, le=1)] = 1.0  # frame_loss: a sensor frame's chance of loss
     angle_deg: Annotated[Real, Field(gt=0, le=180)] | None = None  # st_outlier
+    wheel: Annotated[int, Field(ge=1, le=3)] | None = None  # driver_failure's; driver_degradation's (none: all)
+    current: Annotated[Real, Field(gt=0, le=1)] | None = None  # driver_degradation: the share of i_max left
 
     @model_validator(mode="after")
     def _one_thing(self) -> TimelineEntry:
@@ -56,6 +58,11 @@ class TimelineEntry(Section):
             raise ValueError("duration: frame_loss and st_outage need one, and only they take one")
         if (self.angle_deg is not None) != (self.fault == "st_outlier"):
             raise ValueError("angle_deg: st_outlier needs one, and only it takes one")
+        if (self.current is not None) != (self.fault == "driver_degradation"):
+            raise ValueError("current: driver_degradation needs one, and only it takes one")
+        if (self.wheel is None and self.fault == "driver_failure") or \
+                (self.wheel is not None and self.fault not in ("driver_failure", "driver_degradation")):
+            raise ValueError("wheel: driver_failure needs one, and only the driver faults take one")
         return self
 
     @property

@@ -174,3 +174,21 @@ def test_a_campaign_gives_each_requirements_pass_rate_and_judges_its_criteria(tm
     bad.write_text('base = "imaging_sequence"\nruns = 10\nseed = 1\n[criteria.requirements]\n"PNT-099" = 0.5\n')
     with pytest.raises(Exception, match=r"criteria.requirements: the base scenario has no requirement 'PNT-099'"):
         load_campaign(bad)
+
+
+def test_the_live_view_gets_each_window_as_it_opens_and_closes(imaging):
+    """/bench/requirement_windows: each window said open when the run enters it and closed when it leaves,
+    at those moments (the windows summary.json evaluates, each once)."""
+    out, summary = imaging
+    with open(out / "run.mcap", "rb") as stream:
+        said = [(m.log_time, json.loads(m.data)) for _, _, m in make_reader(stream).iter_messages(
+            topics=["/bench/requirement_windows"])]
+    start = min(t for t, _ in said) / 1e9  # the first window opens at t = 0 (ACT-010's)
+    opened = {(w["id"], w["start"], w["end"]) for _, w in said if w["state"] == "open"}
+    expected = {(v["id"], a, b) for v in summary["requirements"] if v["quantity"] not in ("answer", "answer_latency")
+                for a, b in v["windows"]}
+    assert opened == expected
+    for t, w in said:
+        assert t / 1e9 - start == pytest.approx(w["start"] if w["state"] == "open" else w["end"], abs=1e-6)
+    assert {w["id"] for _, w in said if w["state"] == "closed"} == {"PNT-010", "PNT-011", "PNT-012", "PNT-020",
+                                                                   "MOD-010", "EST-010"}  # the rest open to the end

@@ -220,8 +220,14 @@ def test_the_foxglove_layout_shows_what_a_run_logs(paper_log):
     log = read_run(paper_log[0])
     topics = ("/plant/state", "/can/AP_STATUS", "/can/RIG_STATUS", "/can/AP_TIMING", "/bench/estimation_error")
     first = {topic: json.loads(messages(paper_log[0], topic)[0][2].data) for topic in topics}
+    from hil.log.record import REQUIREMENT_WINDOWS
+    from hil.log.writer import RECORD_SCHEMAS
+
     for path in paths:
         topic, _, field = path.partition(".")
+        if topic == REQUIREMENT_WINDOWS:  # only in a run with requirements (tests/test_requirements.py)
+            assert field in RECORD_SCHEMAS[topic]["properties"], path
+            continue
         assert log.topic_counts[topic] > 0, path
         if field:
             name, _, index = field.partition("[")

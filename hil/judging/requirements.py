@@ -246,3 +246,43 @@ def _mode_name(number: float) -> str:
 
 def judge_all(s: Scenario, flight: Flight, end: float) -> list[dict[str, Any]]:
     return [judge(r, s, flight, end) for r in s.requirement]
+
+
+class WindowWatch:
+    """The requirements' windows as the run goes: each anchored as soon as its anchor happens (a command
+    sent or answered, its arrival accepted, a mode entered, a fault begun), then said open when the run
+    enters it and closed when it leaves it, for the live view. The verdicts are judged at the end."""
+
+    def __init__(self, s: Scenario, flight: Flight, end: float) -> None:
+        self.s, self.flight, self.end = s, flight, end
+        self._known: set[tuple[str, float]] = set()
+        self._pending: list[tuple[float, float, Requirement]] = []  # (start, end, requirement), not yet open
+        self._open: list[tuple[float, float, Requirement]] = []
+        self._heard: tuple[int, int, int, float | None] = (-1, -1, -1, None)
+
+    def update(self, time: float) -> list[dict[str, Any]]:
+        """The windows that opened or closed by `time` (s): a record each."""
+        f = self.flight
+        heard = (len(f.sent), len(f.answers), len(f.modes), f.planned_arrival)
+        if heard != self._heard:  # something an anchor hangs on was heard: anchor what can be
+            self._heard = heard
+            for r in self.s.requirement:
+                for anchor in anchors(r, f) if r.quantity not in ("answer", "answer_latency") else ():
+                    if (r.id, anchor) not in self._known:
+                        self._known.add((r.id, anchor))
+                        stop = self.end if r.window.end is None else min(self.end, anchor + r.window.end)
+                        self._pending.append((anchor + r.window.start, stop, r))
+        said = []
+        for window in [w for w in self._pending if w[0] <= time + 1e-9]:
+            self._pending.remove(window)
+            self._open.append(window)
+            said.append(_window_record(window, "open"))
+        for window in [w for w in self._open if w[1] <= time + 1e-9 and w[1] < self.end]:
+            self._open.remove(window)
+            said.append(_window_record(window, "closed"))
+        return said
+
+
+def _window_record(window: tuple[float, float, Requirement], state: str) -> dict[str, Any]:
+    start, end, r = window
+    return {"id": r.id, "text": r.text, "quantity": r.quantity, "state": state, "start": start, "end": end}

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-from hil.log.record import ATTITUDE, ESTIMATION_ERROR, EVENTS, TRUTH
+from hil.log.record import ATTITUDE, ESTIMATION_ERROR, EVENTS, REQUIREMENT_WINDOWS, TRUTH
 
 LAYOUT_PATH = Path(str(files("hil.log") / "foxglove_layout.json"))
 
@@ -48,8 +48,14 @@ def layout() -> fl.Layout:
                                   fl.PlotSeries(value=f"{ESTIMATION_ERROR}.attitude_3sigma[0]", label="+3 sigma"),
                                   fl.PlotSeries(value=f"{ESTIMATION_ERROR}.attitude_norm", label="|error|")],
                                   show_legend=True))
+    windows = fl.StateTransitionsPanel(title=f"Requirement windows as they open and close ({REQUIREMENT_WINDOWS})",
+                                       config=fl.StateTransitionsConfig(paths=[
+                                           fl.StateTransitionsSeries(value=f"{REQUIREMENT_WINDOWS}.id",
+                                                                     label="requirement"),
+                                           fl.StateTransitionsSeries(value=f"{REQUIREMENT_WINDOWS}.state",
+                                                                     label="window")]))
     side = _split("column", attitude, _plot("Wheel speeds Omega_i", "Omega", "rad/s"), modes, timing, estimation,
-                  fl.LogPanel(title="Events", config=fl.LogConfig(topic_to_render=EVENTS)))
+                  windows, fl.LogPanel(title="Events", config=fl.LogConfig(topic_to_render=EVENTS)))
     return fl.Layout(content=_split("row", figures, side))
 
 

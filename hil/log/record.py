@@ -17,6 +17,7 @@ from hil.icd.database import sender_of
 # the topics of a run log
 FRAMES, REJECTED, TRUTH, ATTITUDE, EVENTS = "/can/frames", "/can/rejected", "/plant/state", "/plant/attitude", "/events"
 ESTIMATE, ESTIMATION_ERROR = "/flight/estimate", "/bench/estimation_error"
+REQUIREMENT_WINDOWS = "/bench/requirement_windows"  # a requirement's window as it opens and closes, live
 FRAME, TRUTH_ITEM, EVENT, RECORD = 0, 1, 2, 3  # the kinds of item a recorder hands the log's writer
 
 # field: its JSON schema type; the order is that of the tuples handed to the writer process

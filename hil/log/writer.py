@@ -68,6 +68,13 @@ RECORD_SCHEMAS = {  # the bench's other JSON topics: each record's schema
         "bias_3sigma": {**_NUMBERS, "description": "rad/s"},
         "nees": {"type": "number", "description": "the attitude error's normalised squared size (3 degrees of "
                                                   "freedom, the estimator's per-axis sigmas)"}}},
+    record.REQUIREMENT_WINDOWS: {"type": "object", "title": "bench.RequirementWindow", "properties": {
+        "id": {"type": "string", "description": "the requirement's number"},
+        "text": {"type": "string"},
+        "quantity": {"type": "string"},
+        "state": {"type": "string", "description": "open (the run entered the window) or closed (it left it)"},
+        "start": {"type": "number", "description": "s, simulated"},
+        "end": {"type": "number", "description": "s, simulated; the run's end for a window open to it"}}},
 }
 REJECTED_SCHEMA = {"type": "object", "title": "can.Rejected", "properties": {
     "timestamp": {"type": "number"}, "arbitration_id": {"type": "integer"}, "name": {"type": "string"},

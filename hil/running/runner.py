@@ -21,7 +21,7 @@ from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
 from hil.judging.estimation import estimation_error, estimation_summary
 from hil.judging.requirements import Flight as RequirementFlight
-from hil.judging.requirements import Sent, judge_all, series
+from hil.judging.requirements import Sent, WindowWatch, judge_all, series
 from hil.judging.score import (
     ARRIVAL_DEFAULT,
     History,
@@ -31,7 +31,7 @@ from hil.judging.score import (
     honest,
     peak,
 )
-from hil.log.record import ESTIMATE, ESTIMATION_ERROR
+from hil.log.record import ESTIMATE, ESTIMATION_ERROR, REQUIREMENT_WINDOWS
 from hil.log.writer_process import RecorderProcess
 from hil.plant.bridge import BusBridge, NetworkPlant, check_bridgeable, is_network_fmu
 from hil.plant.build import build_fmu, unpacked
@@ -192,10 +192,20 @@ def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float, r
     and what the flight computer estimated this cycle with its error against the truth."""
     lockstep = s.bus.pacing == LOCKSTEP
 
+    flight = _flight(s, history, rig)
+    watch = WindowWatch(s, flight, s.cycles * s.period) if s.requirement else None
+    ground = getattr(rig, "ground", None)
+
     def observe(sample: PlantSample, voltages: np.ndarray, torque: np.ndarray) -> None:
         history.add(sample, voltages)
         stamp = epoch + sample.time if lockstep else time.time()
         recorder.write_truth(stamp, truth_payload(sample, voltages, torque, s.target))
+        if watch is not None:
+            flight.planned_arrival = rig.report.planned_arrival
+            if ground is not None and len(flight.sent) != len(ground.sent) + 1:
+                flight.sent = _sent(s, rig)  # the commands the ground sent this cycle
+            for window in watch.update(sample.time):
+                recorder.write_record(stamp, REQUIREMENT_WINDOWS, window)
         e = rig.estimate
         if e is None:
             return
@@ -340,11 +350,16 @@ def _flight(s: Scenario, history: History, rig: Rig) -> RequirementFlight:
     """What the requirements are judged on: the truth, the modes and answers heard, the commands sent (the
     [manoeuvre] as command 0, at t = 0), when the timeline's faults began."""
     report = rig.report
-    sent = [Sent(0, 0.0, "SLEW", tuple(s.target))]
-    ground = getattr(rig, "ground", None)  # a bridge to the network FMU sends no telecommand
-    sent += [Sent(c.seq, c.time, c.order, c.target) for c in (ground.sent if ground is not None else [])]
     faults = [e.at for e in s.timeline if not e.is_command]
-    return RequirementFlight(history, report.modes, report.answers, sent, report.planned_arrival, faults, s.period)
+    return RequirementFlight(history, report.modes, report.answers, _sent(s, rig), report.planned_arrival, faults,
+                             s.period)
+
+
+def _sent(s: Scenario, rig: Rig) -> list[Sent]:
+    """The commands sent so far: the [manoeuvre] as command 0, then the ground's."""
+    ground = getattr(rig, "ground", None)  # a bridge to the network FMU sends no telecommand
+    return [Sent(0, 0.0, "SLEW", tuple(s.target)),
+            *(Sent(c.seq, c.time, c.order, c.target) for c in (ground.sent if ground is not None else []))]
 
 
 def _percentiles(seconds: list[float] | np.ndarray) -> list[float]:

@@ -1,5 +1,7 @@
-"""What one frame costs the codec: encode and decode through cantools with the E2E counter and CRC, and
-the CRC itself table-driven (ours) beside crccheck's Crc8SaeJ1850 on the same bytes, in one run."""
+"""What one frame costs the codec: encode and decode (E2E counter and CRC included) with the packer built
+from the DBC (hil.icd.packing, the hot path) beside cantools' own encode and decode of the same frames
+(the oracle, what the codec used before), and the CRC itself table-driven (ours) beside crccheck's
+Crc8SaeJ1850 on the same bytes, all in one run, each the best of five."""
 
 import random
 import time
@@ -7,6 +9,7 @@ import time
 from crccheck.crc import Crc8SaeJ1850
 
 from hil.icd.codec import Codec, frame_crc
+from hil.icd.database import message, signals
 
 N = 20_000
 
@@ -18,19 +21,29 @@ def per_call_us(function, items) -> float:
     return (time.perf_counter() - start) / len(items) * 1e6
 
 
+def best(function, items) -> float:
+    return min(per_call_us(function, items) for _ in range(5))
+
+
 def main() -> None:
     rng = random.Random(1)
     payloads = [bytes(rng.randrange(256) for _ in range(8)) for _ in range(N)]
-    ours = min(per_call_us(lambda p: frame_crc(0x20, p), payloads) for _ in range(5))
-    theirs = min(per_call_us(lambda p: Crc8SaeJ1850.calc(b"\x20\x00" + p[:7]), payloads) for _ in range(5))
-    tx, rx = Codec(), Codec()
-    signals = [{"rate_x": rng.uniform(-0.5, 0.5), "rate_y": rng.uniform(-0.5, 0.5)} for _ in range(N)]
-    frames = []
-    encode = min(per_call_us(lambda s: frames.append(tx.encode("GYRO_1", s)), signals) for _ in range(1))
-    decode = per_call_us(rx.decode, frames)
+    ours = best(lambda p: frame_crc(0x20, p), payloads)
+    theirs = best(lambda p: Crc8SaeJ1850.calc(b"\x20\x00" + p[:7]), payloads)
+    gyro = message("GYRO_1")
+    values = [{"rate_x": rng.uniform(-0.5, 0.5), "rate_y": rng.uniform(-0.5, 0.5)} for _ in range(N)]
+    tx = Codec()
+    frames = [tx.encode("GYRO_1", v) for v in values]
+    encode = best(lambda v: tx.encode("GYRO_1", v), values)
+    decode = min(per_call_us(Codec().decode, frames) for _ in range(5))  # a receiver each pass: counters in order
+    with_counter = [{**v, "GYRO_1_counter": 0, "GYRO_1_crc": 0} for v in values]
+    cantools_encode = best(lambda v: frame_crc(gyro.frame_id, gyro.encode(v, scaling=True, padding=False,
+                                                                           strict=False)), with_counter)
+    cantools_decode = best(lambda f: signals(gyro, bytes(f.data)), frames)
     print(f"CRC-8 SAE J1850 of a frame: table {ours:.2f} us, crccheck {theirs:.2f} us ({theirs / ours:.0f}x); "
           f"three per frame (sender, receiver, recorder)")
-    print(f"encode {encode:.1f} us, decode {decode:.1f} us per frame (cantools, E2E included)")
+    print(f"codec encode {encode:.2f} us, decode (checks included) {decode:.2f} us per frame, with the packer")
+    print(f"cantools alone: encode + CRC {cantools_encode:.2f} us, decode {cantools_decode:.2f} us")
 
 
 if __name__ == "__main__":

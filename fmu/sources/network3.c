@@ -41,12 +41,8 @@ static const char *not_terminal(unsigned vr, const char *what, char *why, int wh
 
 FmuModel *fmu_new(const char *resource_path, char *why, int why_size) {
     (void)resource_path;
-    (void)why;
-    (void)why_size;
     FmuModel *m = calloc(1, sizeof(FmuModel));
-    if (!m) return NULL;
-    model_set_defaults(&m->model);
-    node_start(&m->node);
+    if (m) fmu_reset(m, why, why_size);
     return m;
 }
 

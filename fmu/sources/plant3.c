@@ -17,10 +17,8 @@ static bool initialized(Phase phase) { return !(phase & (INSTANTIATED | INIT_MOD
 
 FmuModel *fmu_new(const char *resource_path, char *why, int why_size) {
     (void)resource_path;
-    (void)why;
-    (void)why_size;
     FmuModel *m = calloc(1, sizeof(FmuModel));
-    if (m) model_set_defaults(&m->model);
+    if (m) fmu_reset(m, why, why_size);
     return m;
 }
 

@@ -1,5 +1,6 @@
-"""The protocol codec: every frame encoded and decoded through cantools from the one DBC, with an
-E2E alive counter and CRC-8 SAE J1850 (as in AUTOSAR E2E profile 1) checked on receive."""
+"""The protocol codec: every frame encoded and decoded from the one DBC (packed from a table built out of it,
+cantools' encoding to the bit: hil.icd.packing), with an E2E alive counter and CRC-8 SAE J1850 (as in
+AUTOSAR E2E profile 1) checked on receive."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from dataclasses import dataclass, field
 import can
 import cantools
 
-from hil.icd.database import database, frame_ids, payload_signals, signals
+from hil.icd.database import database, frame_ids, payload_signals
+from hil.icd.packing import pack, unpack
 
 FRAME_BYTES = 8
 COUNTER_MODULO = 16
@@ -145,7 +147,7 @@ class Codec:
                 self.clamped[signal] += 1
             values[signal] = value
         frame_id = layout.definition.frame_id
-        payload = layout.definition.encode(values, scaling=True, padding=False, strict=False)
+        payload = pack(frame_id, values)  # cantools' encoding to the bit, from a table (hil.icd.packing)
         payload = payload[: FRAME_BYTES - 1] + bytes([frame_crc(frame_id, payload)])
         self._tx_counter[name] += 1
         frame = Frame(timestamp=timestamp, arbitration_id=frame_id, data=payload, is_extended_id=False)
@@ -172,7 +174,7 @@ class Codec:
         if reason is not None:
             return reason
         layout = _layouts()[message.arbitration_id]
-        values = signals(layout.definition, bytes(message.data))
+        values = unpack(message.arbitration_id, bytes(message.data))  # as cantools decodes it
         bad = [name for name, minimum, maximum in layout.ranges
                if not (math.isfinite(values[name]) and minimum - 1e-9 <= values[name] <= maximum + 1e-9)]
         if bad:

@@ -59,14 +59,16 @@ def frame_crc(frame_id: int, payload: bytes) -> int:
 
 class Frame(can.Message):
     """A can.Message whose deep copy (python-can's virtual bus makes one per receiver) copies the data
-    bytes directly instead of through the generic reduce protocol: the same copy at a third of the cost."""
+    bytes directly instead of through the generic reduce protocol, and shares a channel that cannot change
+    (a name, a number or none) instead of copying it too: the same copy at a fraction of the cost."""
 
     __slots__ = ()
 
     def __deepcopy__(self, memo: dict | None) -> can.Message:
+        channel = self.channel if isinstance(self.channel, str | int | None) else copy.deepcopy(self.channel, memo)
         return can.Message(timestamp=self.timestamp, arbitration_id=self.arbitration_id,
                            is_extended_id=self.is_extended_id, is_remote_frame=self.is_remote_frame,
-                           is_error_frame=self.is_error_frame, channel=copy.deepcopy(self.channel, memo),
+                           is_error_frame=self.is_error_frame, channel=channel,
                            dlc=self.dlc, data=bytearray(self.data), is_fd=self.is_fd, is_rx=self.is_rx,
                            bitrate_switch=self.bitrate_switch, error_state_indicator=self.error_state_indicator)
 

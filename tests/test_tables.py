@@ -79,7 +79,7 @@ def test_the_suite_table_reads_back_as_each_runs_summary(tmp_path, fmu_path):
     assert code == 1
     assert_whole(printed)
     assert printed.startswith("angle, rate: the terminal errors") and "2 scenarios: 0 passed" in printed
-    headers = ["verdict", "angle", "rate", "torque", "step", "wall"]
+    headers = ["verdict", "angle", "rate", "torque", "step", "reqs", "wall"]
     summary = json.loads((tmp_path / "runs" / short.stem / "summary.json").read_text())
     flown = row(printed, short.stem, headers)
     assert flown["verdict"] == "FAIL"
@@ -89,6 +89,7 @@ def test_the_suite_table_reads_back_as_each_runs_summary(tmp_path, fmu_path):
         assert shows(flown[header], value, 3), (header, flown, value)
     broken = row(printed, "broken", headers)
     assert broken["verdict"] == "ERROR" and broken["angle"] == broken["torque"] == "-"
+    assert flown["reqs"] == "-"  # no numbered requirement in it: none measured (test_requirements has them)
 
 
 def test_one_scenario_is_one_scenario(tmp_path, fmu_path):

@@ -23,8 +23,9 @@ def add(commands: argparse._SubParsersAction) -> None:
     suite.set_defaults(run=_suite)
 
 
-SUITE_UNITS = ("angle, rate: the terminal errors (rad, rad/s); torque: the peak wheel torque (N m); step: the "
-               "longest control step (ms); wall: the run's wall time (s); -: not measured")
+SUITE_UNITS = ("angle, rate: the terminal errors (rad, rad/s; to [manoeuvre]'s target); torque: the peak wheel torque "
+               "(N m); step: the longest control step (ms); reqs: the numbered requirements met; wall: the run's "
+               "wall time (s); -: not measured")
 
 
 def _suite(args: argparse.Namespace, context: Context) -> int:
@@ -62,12 +63,13 @@ def _suite(args: argparse.Namespace, context: Context) -> int:
     rows = []
     for v in verdicts:
         s = v.summary or {}
-        step = s.get("firmware_step_ms")
+        step, judged = s.get("firmware_step_ms"), s.get("requirements") or []
+        met = f"{sum(r['passed'] for r in judged)}/{len(judged)}" if judged else None
         rows.append((v.name, v.status.upper(), s.get("terminal_attitude_error_rad"), s.get("terminal_rate_error_rad_s"),
-                     s.get("max_wheel_torque_nm"), step[2] if step else None, v.wall_time_s))
+                     s.get("max_wheel_torque_nm"), step[2] if step else None, met, v.wall_time_s))
     show(f"{plural(len(verdicts), 'scenario')}: {passed} passed",
          [Column("scenario", right=False), Column("verdict", right=False), *map(Column, ("angle", "rate", "torque",
-                                                                                        "step", "wall"))],
+                                                                                        "step", "reqs", "wall"))],
          rows, digits=3)
     for v in verdicts:
         if v.message:

@@ -139,6 +139,22 @@ def test_check_firmware_refuses_a_log_of_another_icd(paper_log):
         check_firmware(log)
 
 
+def test_check_firmware_takes_a_log_of_an_icd_that_has_only_gained_frames_since(paper_log):
+    """A log recorded before the telecommands (its DBC without the GROUND frames and TC_ACK) is still checked:
+    every frame it holds means on the wire what it meant."""
+    import re
+
+    log = read_run(paper_log[0])
+    icd = log.attachments["spacecraft.dbc"].decode()
+    older = re.sub(r"BO_ (8|9|10|72) TC_\w+: 8 \w+\n( SG_ [^\n]*\n)+\n", "", icd)
+    older = "\n".join(line for line in older.split("\n")  # and what the DBC says of those frames
+                      if not re.match(r"(CM_ (BO_|SG_)|BA_ \"\w+\" BO_|VAL_) (8|9|10|72) ", line))
+    assert "TC_ACK" not in older.split("CM_")[0] and older != icd
+    log.attachments["spacecraft.dbc"] = older.encode()
+    compared, difference = check_firmware(log)
+    assert difference is None and compared > 0
+
+
 def test_check_firmware_refuses_a_log_with_no_autopilot_frames(paper_log):
     log = read_run(paper_log[0])
     log.frames = [f for f in log.frames if f.arbitration_id < 0x30]

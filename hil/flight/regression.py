@@ -79,13 +79,15 @@ def _check_icd(log: RunLog) -> None:
         return
     try:
         recorded_icd = cantools.database.load_string(log.attachments["spacecraft.dbc"].decode(), database_format="dbc")
-        same = _layout(recorded_icd) == _layout(database())  # type: ignore[arg-type]
+        # the same where the recording has frames: an ICD that only gained frames since (the telecommands) still
+        # means on the wire what the recorded frames meant
+        same = _layout(recorded_icd) <= _layout(database())  # type: ignore[arg-type]
     except Exception as error:  # cantools raises many kinds on a damaged DBC
         raise LogError(f"{log.path}: its spacecraft.dbc attachment is not a readable DBC ({type(error).__name__})") \
             from None
     if not same:
         raise LogError(f"{log.path}: recorded with another ICD (its spacecraft.dbc lays frames out differently from "
-                       "this bench's); check it with the bench version that recorded it")
+                       "this bench's, beyond the frames added since); check it with the bench version that recorded it")
 
 
 def check_firmware(log: RunLog, on_bus: list[can.Message] | None = None) -> tuple[int, Difference | None]:

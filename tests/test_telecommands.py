@@ -61,7 +61,8 @@ def answered(flown: Flown, seq: int, sent: float) -> Answer:
     plan took longer than the cycle, and then only the last says the outcome)."""
     (when, first), *later = flown.answers[seq]
     assert when == pytest.approx(sent), (when, sent)
-    assert all(a.result == Result.PLANNING for a in [first] if later) and len(later) <= 1
+    if later:
+        assert first.result == Result.PLANNING and len(later) == 1
     return (later or [(when, first)])[-1][1]
 
 

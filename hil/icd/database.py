@@ -42,6 +42,13 @@ def mode_numbers() -> dict[str, int]:
     return {str(text): int(value) for value, text in (choices or {}).items()}
 
 
+@functools.cache
+def answer_results() -> dict[str, int]:
+    """A telecommand's answers by name, as TC_ACK.result numbers them in the ICD's value table."""
+    choices = message(TC_ACK).get_signal_by_name("result").choices
+    return {str(text): int(value) for value, text in (choices or {}).items()}
+
+
 def mode_number(name: str) -> int:
     """The AP_STATUS.mode value of a flight mode."""
     return mode_numbers()[name]

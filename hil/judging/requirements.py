@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hil import quaternion
-from hil.icd.database import mode_numbers
+from hil.icd.database import answer_results, mode_numbers
 
 if TYPE_CHECKING:
     from hil.judging.score import History
@@ -27,14 +27,14 @@ if TYPE_CHECKING:
     from hil.scenario.timeline import Requirement
 
 PASS, FAIL, NEVER, UNMEASURED = "pass", "fail", "never anchored", "not measured"
-RESULT_NAMES = ("ACCEPTED", "MALFORMED", "INCOMPLETE", "ARRIVAL_PASSED", "ARRIVAL_UNREACHABLE", "ARRIVAL_BEYOND_ICD",
-                "NOT_ALLOWED", "PLAN_REFUSED", "PLANNING")
-ACCEPTED, PLANNING = 0, 8
+RESULT_NAMES = {number: name for name, number in answer_results().items()}  # TC_ACK.result's value table
+ACCEPTED, PLANNING = answer_results()["ACCEPTED"], answer_results()["PLANNING"]
 
 
 @dataclass(frozen=True)
 class Sent:
-    """A command as the ground sent it (hil.plant.ground.Uplinked, or the `[manoeuvre]` as command 0)."""
+    """A command as the ground sent it (hil.plant.ground, the target as its frames carry it), or the
+    `[manoeuvre]` as command 0."""
 
     seq: int
     time: float

@@ -5,14 +5,15 @@ SYNC so that the flight computer can answer within that cycle."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import can
+import numpy as np
 
 from hil import quaternion
 from hil.icd.codec import Codec
 from hil.icd.database import GROUND, message, signals
+from hil.judging.requirements import Sent
 
 if TYPE_CHECKING:
     from hil.scenario.schema import Scenario
@@ -20,24 +21,12 @@ if TYPE_CHECKING:
 ORDER_NUMBERS = {"SAFE": 1, "RESUME": 2, "HOLD": 3}  # TC_MODE.command's value table
 
 
-@dataclass(frozen=True)
-class Uplinked:
-    """A command as the ground sent it: its number, when, what (SLEW or the mode command), and for a slew
-    the target as its frames carry it."""
-
-    seq: int
-    time: float
-    order: str
-    target: tuple[float, float, float, float] | None = None
-    arrival: float | None = None
-
-
 class Ground:
     def __init__(self, commands: list[tuple[float, str, dict[str, dict[str, float]]]]) -> None:
         """`commands`: (time, order, {frame: signals}) in sequence order, numbered from 1."""
         self.codec = Codec(GROUND)
         self._due = [(t, seq, order, frames) for seq, (t, order, frames) in enumerate(commands, start=1)]
-        self.sent: list[Uplinked] = []
+        self.sent: list[Sent] = []  # what the requirements are judged by
 
     @classmethod
     def for_scenario(cls, s: Scenario) -> Ground:
@@ -66,13 +55,11 @@ class Ground:
         return frames
 
     @staticmethod
-    def _uplinked(seq: int, time: float, order: str, frames: Mapping[str, can.Message]) -> Uplinked:
-        """What the frames carry, read back as the flight computer reads them."""
+    def _uplinked(seq: int, time: float, order: str, frames: Mapping[str, can.Message]) -> Sent:
+        """The command as its frames carry it, read back as the flight computer reads them."""
         read = {name: signals(message(name), bytes(frame.data)) for name, frame in frames.items()}
         if "TC_SLEW_1" not in read:
-            return Uplinked(seq, time, order, arrival=read["TC_MODE"]["resume_arrival"] or None)
-        first, second = read["TC_SLEW_1"], read["TC_SLEW_2"]
-        v = (first["target_q1"], first["target_q2"], second["target_q3"])
-        scalar = max(0.0, 1.0 - sum(x * x for x in v)) ** 0.5
-        norm = (scalar * scalar + sum(x * x for x in v)) ** 0.5
-        return Uplinked(seq, time, order, (scalar / norm, *(x / norm for x in v)), second["arrival"])
+            return Sent(seq, time, order)
+        v = np.array([read["TC_SLEW_1"]["target_q1"], read["TC_SLEW_1"]["target_q2"], read["TC_SLEW_2"]["target_q3"]])
+        target = quaternion.normalized(np.r_[np.sqrt(max(0.0, 1.0 - float(v @ v))), v])
+        return Sent(seq, time, order, (float(target[0]), float(target[1]), float(target[2]), float(target[3])))

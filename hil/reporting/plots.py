@@ -40,7 +40,8 @@ def draw(request: Request) -> list[Path]:
     if request.history.estimation:
         paths.append(write_estimation_plot(request.history.estimation, request.out_dir, request.title))
     if request.series:
-        paths.append(write_requirements_plot(request.requirements, request.series, request.out_dir, request.title))
+        paths.append(write_requirements_plot(request.requirements, request.series, request.mode_names,
+                                             request.out_dir, request.title))
     return paths
 
 
@@ -170,11 +171,8 @@ def write_overlay_plots(runs: list[tuple[str, str, list[dict]]], out_dir: Path) 
     return paths
 
 
-MODE_NAMES = ("ACQUIRE", "SLEW", "HOLD", "SAFE", "DETUMBLE")  # AP_STATUS.mode's value table, for the axis
-
-
 def write_requirements_plot(requirements: list[dict], series: dict[str, tuple[np.ndarray, np.ndarray]],
-                            out_dir: Path, title: str) -> Path:
+                            mode_names: tuple[str, ...], out_dir: Path, title: str) -> Path:
     """A panel per quantity judged: its value over the run, each requirement's bound drawn and its windows
     shaded (green where it was met, red where not)."""
     fig = figure(9.0, 2.4 * len(series) + 0.6)
@@ -190,9 +188,9 @@ def write_requirements_plot(requirements: list[dict], series: dict[str, tuple[np
             if not named and r["bound"] is not None:
                 ax.axhline(r["bound"], color=colour, linestyle="--", linewidth=1.0, label=f"{r['id']}: {r['bound']:g}")
             elif named:
-                ax.axhline(MODE_NAMES.index(r["bound"]), color=colour, linestyle="--", linewidth=1.0, label=r["id"])
+                ax.axhline(mode_names.index(r["bound"]), color=colour, linestyle="--", linewidth=1.0, label=r["id"])
         if named:
-            ax.set_yticks(range(len(MODE_NAMES)), MODE_NAMES, fontsize=7)
+            ax.set_yticks(range(len(mode_names)), mode_names, fontsize=7)
         ax.set_ylabel(quantity.replace("_", " "), fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4, loc="upper right")
@@ -207,8 +205,11 @@ def write_report(result, scenario, out_dir: Path, plots: bool = True, plotter: P
     write_summary(result.summary, out_dir)
     if not plots:
         return
+    from hil.icd.database import mode_numbers  # the bench's process: the plotter's stays without cantools
+
+    modes = tuple(sorted(mode_numbers(), key=mode_numbers().__getitem__))
     request = Request(result.history, scenario.target, out_dir, scenario.name, scenario.period, result.pacing.jitter,
-                      result.rig.latencies, result.summary["requirements"], result.requirement_series)
+                      result.rig.latencies, result.summary["requirements"], result.requirement_series, modes)
     if plotter is not None:
         plotter.send(request)
     else:

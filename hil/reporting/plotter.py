@@ -31,6 +31,7 @@ class Request:
     latencies: list[float]
     requirements: list[dict] = field(default_factory=list)  # summary.json's verdicts
     series: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # each judged quantity's
+    mode_names: tuple[str, ...] = ()  # AP_STATUS.mode's value table, by number, for a mode's axis
 
 
 class Plotter:

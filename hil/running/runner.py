@@ -175,8 +175,8 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
                                  text)
         recorder.stop()  # the file is finished, every frame written, before the clock stops
         wall = time.perf_counter() - started
-    summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall)
-    flight = _flight(s, history, rig)
+    flight = _flight(s, history, rig)  # what the requirements are judged on, now that the run is over
+    summary = _summary(s, history, rig, node, node_sent, recorder, schedule, wall, flight)
     judged = dict.fromkeys(r.quantity for r in s.requirement if r.quantity not in ("answer", "answer_latency"))
     plotted = {quantity: series(quantity, s, flight) for quantity in judged}
     kept = None
@@ -271,9 +271,8 @@ def _events(rig: RigReport, node: NodeSummary, schedule: Schedule, s: Scenario) 
     return sorted(events, key=lambda e: e[0])
 
 
-def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_sent: int,
-             recorder: Recorder,
-             schedule: Schedule, wall: float) -> dict:
+def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_sent: int, recorder: Recorder,
+             schedule: Schedule, wall: float, flight: RequirementFlight) -> dict:
     report, pacing = rig.report, schedule.pacing
     sent = report.frames_sent + node_sent
     sim_time = history.time[-1] if history.time else 0.0
@@ -336,7 +335,7 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
         arrived / max(s.manoeuvre.t_final, summary["arrival_lower_bound_s"])  # late against the later of the two
     if node.unmeasured:
         summary[NOT_MEASURED] = list(node.unmeasured)  # None there is "cannot say", not a value
-    verdicts = judge_all(s, _flight(s, history, rig), sim_time)
+    verdicts = judge_all(s, flight, sim_time)
     summary["requirements"] = verdicts
     summary["requirement_verdicts"] = {v["id"]: v["verdict"] for v in verdicts}
     summary["failures"] = honest(summary) + failed_criteria(s, summary) + [
@@ -358,8 +357,7 @@ def _flight(s: Scenario, history: History, rig: Rig) -> RequirementFlight:
 def _sent(s: Scenario, rig: Rig) -> list[Sent]:
     """The commands sent so far: the [manoeuvre] as command 0, then the ground's."""
     ground = getattr(rig, "ground", None)  # a bridge to the network FMU sends no telecommand
-    return [Sent(0, 0.0, "SLEW", tuple(s.target)),
-            *(Sent(c.seq, c.time, c.order, c.target) for c in (ground.sent if ground is not None else []))]
+    return [Sent(0, 0.0, "SLEW", tuple(s.target)), *(ground.sent if ground is not None else [])]
 
 
 def _percentiles(seconds: list[float] | np.ndarray) -> list[float]:

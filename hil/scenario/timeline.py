@@ -11,14 +11,13 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from hil.icd.database import mode_numbers
+from hil.icd.database import answer_results, mode_numbers
 from hil.scenario.fields import Angle, Count, Real, Section, Text, Time, Vector
 
 MODES = tuple(mode_numbers())
 ORDERS = ("SAFE", "RESUME", "HOLD")
 FAULTS = ("frame_loss", "st_outage", "st_outlier", "crash", "driver_degradation", "driver_failure")
-RESULTS = ("ACCEPTED", "MALFORMED", "INCOMPLETE", "ARRIVAL_PASSED", "ARRIVAL_UNREACHABLE", "ARRIVAL_BEYOND_ICD",
-           "NOT_ALLOWED", "PLAN_REFUSED", "PLANNING")  # TC_ACK.result's value table
+RESULTS = tuple(answer_results())  # TC_ACK.result's value table
 NUMBERS = {"pointing_error": "rad", "body_rate": "rad/s", "wheel_speed": "rad/s", "wheel_torque": "N m",
            "estimation_error": "rad", "answer_latency": "s"}  # a quantity judged against a bound, and its unit
 NAMED = {"mode": MODES, "answer": RESULTS}  # a quantity judged against a name

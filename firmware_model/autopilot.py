@@ -165,9 +165,10 @@ class Autopilot:
             self._apply(step, e.time)
 
     def acquire(self, e: Estimate, brake_at: float | None = None, waiting: Waiting | None = None, context: str = "",
-                commanded: Commanded | None = None) -> Transition | None:
+                commanded: Commanded | None = None, horizon: float | None = None) -> Transition | None:
         """Plan the manoeuvre from the estimated state (the first time, as SAFE's retry, or as a telecommand
-        asked): the transition when the plan was made in this step (or refused outside SAFE)."""
+        asked), arriving by `horizon` at the latest (default the planning horizon): the transition when the
+        plan was made in this step (or refused outside SAFE)."""
         cfg = self.config
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         self.h_inertial = inertial_momentum(gamma, e.omega, e.Omega, cfg.I0, cfg.wheels.IA * np.ones(3))  # Eq. 13
@@ -179,7 +180,8 @@ class Autopilot:
         if waiting is None:
             waiting = Waiting.BRAKE if tumbling and brake_at is None else Waiting.COAST
         return self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self.saturation.margin,
-                                                   brake_at=brake_at), requested, Purpose.MANOEUVRE, extended, waiting,
+                                                   brake_at=brake_at, horizon=horizon),
+                          requested, Purpose.MANOEUVRE, extended, waiting,
                           commanded)
 
     def _plan(self, e: Estimate, work: Work[Flight], requested: float, purpose: Purpose, context: str,
@@ -198,6 +200,7 @@ class Autopilot:
         retry_period. Not made by plan_deadline: late, said once and counted."""
         planning, cfg = self.planning, self.config
         assert planning is not None
+        self.planner.now = e
         self.planning_units += planning.task.advance(cfg.planning_slice - self.planning_units)
         task = planning.task
         if not task.done:

@@ -39,7 +39,10 @@ class AutopilotConfig:
     period: float = 0.1
     target: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     t_final: float = 100.0  # the requested arrival; the planner moves it later when the wheels cannot meet it
-    latest_arrival: float = 1000.0  # s: no plan ends later (what telemetry can announce)
+    latest_arrival: float = 1000.0  # s: what telemetry can announce: no plan ends later
+    # s: no plan ends later but SAFE's retries from rest, which take any route to latest_arrival (a slow route
+    # beats none; a faster one is looked for first, by SAFE's coasting retries)
+    planning_horizon: float = 1000.0
     waypoints: tuple[tuple[float, np.ndarray], ...] = ()  # (time, quaternion): path following
     guidance: Guidance = Guidance.OPEN_LOOP
     regulator: bool = False

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -84,6 +84,7 @@ class StorageExceededError(GuidanceRefusedError):
 class Planner:
     def __init__(self, config: AutopilotConfig) -> None:
         self.config = config
+        self.now: Estimate | None = None  # the state of the step the planning works in (set by the mode machine)
 
     def momentum_in(self, frame: np.ndarray, h_target: np.ndarray) -> np.ndarray:
         """The momentum, known in the target's frame, in another frame (Eq. 15 for the frames' relation)."""
@@ -106,7 +107,7 @@ class Planner:
         torque over `margin` times what it can give at its speed, and of (its speed over the speed margin)
         squared, both scaling about as 1/T^2 with the plan's duration T. At most 1: the wheels can fly it.
         Infinite where gamma0 falls to min_gamma0, which no stretching mends."""
-        return self.excess_at(plan, np.linspace(plan.start, plan.end, SAMPLES), h, margin)
+        return self.excess_at(plan, sample_times(plan), h, margin)
 
     def excess_at(self, plan: Plan, times: np.ndarray, h: np.ndarray, margin: float) -> float:
         """The excess over the given samples, all at once: Eqs. 22-23, 15, 24 and 2 on arrays of samples
@@ -132,12 +133,12 @@ class Planner:
         return float(max(np.max(np.abs(tau) / available) / margin, np.max(speed * speed)))
 
     def earliest(self, make: Callable[[float], Plan], start: float, wanted: float, h: np.ndarray,
-                 margin: float) -> Work[Plan | None]:
+                 margin: float, horizon: float) -> Work[Plan | None]:
         """make(end) at the wanted end if the wheels can fly it, else at the earliest end found that they
         can, to within ARRIVAL_TOLERANCE. Torque and speed scale about as 1/T^2 with the duration T, so a plan too short
         by an excess e is stretched by about sqrt(e); the bracket so found is closed by probing where that
         law puts the end (just beyond it, or just short of the shortest plan that fits), and by bisection
-        after GUIDED_PROBES of those. A unit of work per plan made and checked."""
+        after GUIDED_PROBES of those; None past the horizon. A unit of work per plan made and checked."""
         T, short, short_excess = max(wanted - start, 2 * self.config.period), None, math.inf
         while True:
             yield
@@ -145,7 +146,7 @@ class Planner:
             excess = math.inf if plan is None else self.excess(plan, h, margin)
             if excess <= 1.0:
                 break
-            if not math.isfinite(excess) or start + T > self.config.latest_arrival:
+            if not math.isfinite(excess) or start + T > horizon:
                 return None
             short, short_excess, T = T, excess, T * min(3.0, max(1.05, 1.02 * math.sqrt(excess)))
         probes = 0
@@ -172,23 +173,59 @@ class Planner:
             return None
 
     def plan(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
-             margin: float = TORQUE_MARGIN, detumble: bool = True, brake_at: float | None = None) -> Flight:
-        """`planning`, done at once."""
+             margin: float = TORQUE_MARGIN, detumble: bool = True, brake_at: float | None = None,
+             horizon: float | None = None) -> Flight:
+        """`planning`, done at once (in the step of the estimate)."""
+        self.now = estimate
         return finished(self.planning(estimate, h_target, requested, smooth=smooth, margin=margin,
-                                      detumble=detumble, brake_at=brake_at))
+                                      detumble=detumble, brake_at=brake_at, horizon=horizon))
 
     def planning(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
-                 margin: float = TORQUE_MARGIN, detumble: bool = True,
-                 brake_at: float | None = None) -> Work[Flight]:
+                 margin: float = TORQUE_MARGIN, detumble: bool = True, brake_at: float | None = None,
+                 horizon: float | None = None) -> Work[Flight]:
         """The manoeuvre from the estimated state to rest at the target, arriving at `requested` or at
         the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation);
-        `brake_at`: a tumble's detumble starts then, the body coasting until then (default: at once).
-        Background work (firmware_model.work): raises GuidanceRefusedError when no manoeuvre fits."""
+        `brake_at`: a tumble's detumble starts then, the body coasting until then (default: at once);
+        `horizon`: no route arrives later (default the configuration's planning horizon). Background
+        work (firmware_model.work): raises GuidanceRefusedError when no manoeuvre fits. A flight that
+        begins with Eq. 27 from the estimated state begins from the state of the step it is made in
+        (`now`)."""
+        horizon = self.config.planning_horizon if horizon is None else horizon
+        flight = yield from self._planned(estimate, h_target, requested, smooth, margin, detumble, brake_at, horizon)
+        return (yield from self._from_now(flight, estimate.time, margin, horizon))
+
+    def _from_now(self, flight: Flight, asked: float, margin: float, horizon: float) -> Work[Flight]:
+        """A flight whose first leg is Eq. 27 from the state it was asked in, made again from the state of
+        the step it is taken up in when that is later: meanwhile the body turned under the wait's command
+        (a tumble braked, as a detumble would have begun), and the guidance would take up the difference
+        beyond the torque margin. Each unit makes the leg from its own step's state, at the leg's end or
+        later by the 1/T^2 law, until the wheels can fly it; the legs after it move with it."""
+        first = flight.legs[0]
+        if flight.detumble or not isinstance(first.plan, CommandGenerator) or first.plan.start > asked + 1e-9:
+            return flight
+        end = first.end
+        while self.now is not None and self.now.time > first.plan.start + 1e-9 and end <= horizon:
+            yield
+            now = self.now
+            x1, x2 = to_transformed(reduced_attitude(relative_to_target(now.attitude, first.frame)), now.omega)
+            plan = CommandGenerator(x1, x2, now.time, end)
+            excess = self.excess(plan, first.h, margin)
+            if excess <= 1.0:
+                later = [shifted(leg, end - first.end) for leg in flight.legs[1:]]
+                return replace(flight, legs=(Leg(first.frame, first.h, plan), *later))
+            if not math.isfinite(excess):
+                break
+            stretch = max(1 + ARRIVAL_TOLERANCE, math.sqrt(excess) * (1 + ARRIVAL_TOLERANCE / 4))
+            end = now.time + (end - now.time) * stretch
+        return flight
+
+    def _planned(self, estimate: Estimate, h_target: np.ndarray, requested: float, smooth: bool, margin: float,
+                 detumble: bool, brake_at: float | None, horizon: float) -> Work[Flight]:
         cfg = self.config
         self.check_storage(h_target)
         if cfg.waypoints:
-            return (yield from self._path(estimate, h_target, requested, margin))
-        direct = yield from self._direct(estimate, h_target, requested, smooth, margin)
+            return (yield from self._path(estimate, h_target, requested, margin, horizon))
+        direct = yield from self._direct(estimate, h_target, requested, smooth, margin, horizon)
         if direct is not None and direct.end <= requested + 1e-9:
             return Flight((direct,))
         flights = [] if direct is None else [Flight((direct,), why="the wheels cannot give the torques an earlier "
@@ -198,10 +235,10 @@ class Planner:
             if not tumbling:
                 stop: Stop | None = Stop(estimate.time, estimate.attitude, estimate.omega, estimate.Omega)
             else:
-                stop = (yield from self._stop(estimate, margin, brake_at)) if detumble else None
+                stop = (yield from self._stop(estimate, margin, brake_at, horizon)) if detumble else None
             reserve = DETUMBLE_RESERVE if tumbling else 1.0
-            legs = (yield from self._from_rest(stop, h_target, requested, margin * reserve)) if stop is not None \
-                else ()
+            legs = () if stop is None else (yield from self._from_rest(stop, h_target, requested, margin * reserve,
+                                                                        horizon))
             if legs:
                 why = "the tumble is braked first" if tumbling else "the wheels cannot give the torques an earlier " \
                     "arrival asks"
@@ -211,62 +248,65 @@ class Planner:
                                       brake_at=brake_at if tumbling else None))
         if not flights:
             raise GuidanceRefusedError(f"no manoeuvre within the wheels' torque and speed limits reaches the target "
-                                       f"by {cfg.latest_arrival:.0f} s" + ("" if cfg.fallback else
+                                       f"by {horizon:.0f} s" + ("" if cfg.fallback else
                                                                           " (the direct slew alone: no fallback)"))
         return min(flights, key=lambda f: f.arrival)
 
-    def _stop(self, e: Estimate, margin: float, brake_at: float | None) -> Work[Stop | None]:
+    def _stop(self, e: Estimate, margin: float, brake_at: float | None, horizon: float) -> Work[Stop | None]:
         """Where the detumble, started at once or after a coast to `brake_at`, brings the body to rest."""
         cfg = self.config
         start = Stop(e.time, e.attitude, e.omega, e.Omega)
         if brake_at is not None and brake_at > e.time:
             start = yield from predict_coast(start, brake_at, cfg.I0, cfg.J, cfg.wheels, cfg.period)
         return (yield from predict_stop(start, cfg.I0, cfg.J, cfg.wheels, cfg.period, margin, cfg.detumbled_rate,
-                                        cfg.latest_arrival))
+                                        horizon))
 
-    def _direct(self, e: Estimate, h: np.ndarray, requested: float, smooth: bool, margin: float) -> Work[Leg | None]:
+    def _direct(self, e: Estimate, h: np.ndarray, requested: float, smooth: bool, margin: float,
+                horizon: float) -> Work[Leg | None]:
         """Eq. 27 from the estimated state (Appendix C holds where every sample keeps gamma0 above its
         limit), or for a restart the minimum-jerk profile from zero torque, as the paper advises."""
         cfg = self.config
         if not smooth:
-            return (yield from self._slew_to(e.time, e.attitude, e.omega, cfg.target, h, requested, margin))
+            return (yield from self._slew_to(e.time, e.attitude, e.omega, cfg.target, h, requested, margin, horizon))
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         x1, x2 = to_transformed(gamma, e.omega)
         start_u = torque_to_u(gamma, e.omega, np.zeros(3), cfg.J, h)
         zero = np.zeros(3)
         plan = yield from self.earliest(
             lambda end: Trajectory((quintic(e.time, end, (x1, x2, start_u), (zero, zero, zero)),)), e.time, requested,
-            h, margin)
+            h, margin, horizon)
         return None if plan is None else Leg(cfg.target, h, plan)
 
     def _slew_to(self, time: float, attitude: np.ndarray, omega: np.ndarray, frame: np.ndarray,
-                 h_target: np.ndarray, wanted: float, margin: float) -> Work[Leg | None]:
+                 h_target: np.ndarray, wanted: float, margin: float, horizon: float) -> Work[Leg | None]:
         """Eq. 27 from the state to rest at `frame`, at the wanted time or the earliest the wheels allow."""
         h = self.momentum_in(frame, h_target)
         x1, x2 = to_transformed(reduced_attitude(relative_to_target(attitude, frame)), omega)
-        plan = yield from self.earliest(lambda end: CommandGenerator(x1, x2, time, end), time, wanted, h, margin)
+        plan = yield from self.earliest(lambda end: CommandGenerator(x1, x2, time, end), time, wanted, h, margin,
+                                        horizon)
         return None if plan is None else Leg(frame, h, plan)
 
-    def _from_rest(self, stop: Stop, h_target: np.ndarray, requested: float,
-                   margin: float) -> Work[tuple[Leg, ...]]:
+    def _from_rest(self, stop: Stop, h_target: np.ndarray, requested: float, margin: float,
+                   horizon: float) -> Work[tuple[Leg, ...]]:
         """From (nearly) at rest: straight to the target, or through the attitude half-way along the
         rotation to it (each leg then turns at most 90 deg, gamma0 >= 0.7), whichever arrives first."""
         cfg = self.config
         options: list[tuple[Leg, ...]] = []
         direct = yield from self._slew_to(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested,
-                                          margin)
+                                          margin, horizon)
         if direct is not None:
             options.append((direct,))
         middle = halfway(stop.attitude, cfg.target)
         first = yield from self._slew_to(stop.time, stop.attitude, stop.omega, middle, h_target,
-                                         stop.time + (requested - stop.time) / 2, margin)
+                                         stop.time + (requested - stop.time) / 2, margin, horizon)
         if first is not None:
-            second = yield from self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin)
+            second = yield from self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin,
+                                              horizon)
             if second is not None:
                 options.append((first, second))
         return min(options, key=lambda legs: legs[-1].end) if options else ()
 
-    def _path(self, e: Estimate, h: np.ndarray, requested: float, margin: float) -> Work[Flight]:
+    def _path(self, e: Estimate, h: np.ndarray, requested: float, margin: float, horizon: float) -> Work[Flight]:
         """Eq. 25 through the waypoints still ahead, the whole schedule stretched if the wheels need it."""
         cfg = self.config
         x1, x2 = to_transformed(reduced_attitude(relative_to_target(e.attitude, cfg.target)), e.omega)
@@ -278,11 +318,26 @@ class Planner:
             return path_trajectory(x1, x2, e.time, [(e.time + (t - e.time) * k, g) for t, g in ahead], end,
                                    cfg.min_gamma0)
 
-        plan = yield from self.earliest(make, e.time, requested, h, margin)
+        plan = yield from self.earliest(make, e.time, requested, h, margin, horizon)
         if plan is None:
             raise GuidanceRefusedError(f"no schedule through the waypoints within the wheels' limits by "
-                                       f"{cfg.latest_arrival:.0f} s")
+                                       f"{horizon:.0f} s")
         return Flight((Leg(cfg.target, h, plan),), why="the wheels cannot follow the waypoints' schedule")
+
+
+def sample_times(plan: Plan) -> np.ndarray:
+    """Where a plan is checked: SAMPLES points from its start to its end (at rest), and the instant before
+    the end, where Eq. 29's ramp of u ends at its largest (the last steps fly it)."""
+    return np.append(np.linspace(plan.start, plan.end, SAMPLES), plan.end - 1e-9 * (plan.end - plan.start))
+
+
+def shifted(leg: Leg, delay: float) -> Leg:
+    """A leg of Eq. 27 flown `delay` later: the same shape (Eq. 24 has no time in it), so the same excess."""
+    plan = leg.plan
+    assert isinstance(plan, CommandGenerator)
+    if delay == 0.0:
+        return leg
+    return Leg(leg.frame, leg.h, CommandGenerator(plan.x1_0, plan.x2_0, plan.start + delay, plan.end + delay))
 
 
 def halfway(attitude: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -353,11 +353,15 @@ def test_every_plan_is_within_the_wheels_and_an_arrival_they_cannot_meet_is_move
     assert planner.excess(leg.plan, leg.h) <= 1.0
     assert planner.excess(CommandGenerator(*to_transformed(reduced_attitude(PAPER_BETA), PAPER_OMEGA), 0.0,
                                            0.98 * flight.arrival), leg.h) > 1.0  # and not much earlier
-    command, events, when = until_planned(Autopilot(config(t_final=40.0)),
-                                          Measurement(0.0, PAPER_OMEGA, np.zeros(3), PAPER_BETA))
-    assert command.t_final == pytest.approx(flight.arrival) and command.arrival_moved and when < 1.0
+    autopilot = Autopilot(config(t_final=40.0))
+    command, events, when = until_planned(autopilot, Measurement(0.0, PAPER_OMEGA, np.zeros(3), PAPER_BETA))
+    # the body held still while time went on: the slew is made from the state of the step it is taken up in,
+    # as long again from then, and within the wheels
+    (flown,) = autopilot.legs
+    assert 0.0 < when < 1.0 and flown.plan.start == when and autopilot.planner.excess(flown.plan, flown.h) <= 1.0
+    assert command.t_final == pytest.approx(when + flight.arrival, rel=0.01) and command.arrival_moved
     assert command.late_plans == 0  # made within the plan's deadline
-    assert any(f"arrival moved from 40.00 s to {flight.arrival:.2f} s" in e for e in events)
+    assert any(f"arrival moved from 40.00 s to {command.t_final:.2f} s" in e for e in events)
     paper = planner.plan(e, h_target(e), 100.0)
     assert paper.arrival == 100.0 and paper.why == ""  # the paper's case flies as asked
 
@@ -461,7 +465,7 @@ def test_the_planners_check_of_all_samples_at_once_is_the_per_sample_arithmetic(
     """The planner checks a plan on all its samples at once; the same check written sample by sample with
     the firmware's own functions (Eqs. 2, 15, 22-24) gives the same excess."""
     from firmware_model.attitude import body_momentum
-    from firmware_model.planner import SAMPLES, SPEED_MARGIN
+    from firmware_model.planner import SPEED_MARGIN, sample_times
 
     cfg = config(t_final=60.0)
     planner, w = Planner(cfg), cfg.wheels
@@ -471,7 +475,7 @@ def test_the_planners_check_of_all_samples_at_once_is_the_per_sample_arithmetic(
     for end in (30.0, 60.0, 100.0):
         plan = CommandGenerator(x1, x2, 0.0, end)
         worst = 0.0
-        for t in np.linspace(plan.start, plan.end, SAMPLES):
+        for t in sample_times(plan):
             p1, p2, u = plan.state(t)
             gamma, omega = to_physical(p1, p2)
             tau = u_to_torque(gamma, omega, u, cfg.J, h)

@@ -137,8 +137,8 @@ def test_the_library_guidance_scenarios_keep_their_documented_figures():
     from tests.support.bench import LIBRARY
 
     reset = run_scenario(load_scenario(LIBRARY["saturation_reset"]), None, log="none").summary
-    assert reset["planned_arrival_s"] == pytest.approx(75.0, abs=0.1)  # moved from 40 s when planned
-    assert reset["replans"] == 2 and reset["t_final_s"] == pytest.approx(82.8, abs=0.1)
+    assert reset["planned_arrival_s"] == pytest.approx(75.4, abs=0.1)  # moved from 40 s when planned
+    assert reset["replans"] == 2 and reset["t_final_s"] == pytest.approx(82.2, abs=0.1)
     assert reset["terminal_attitude_error_rad"] <= 1e-6 and reset["final_mode"] == "HOLD"
     braked = run_scenario(load_scenario(LIBRARY["singularity_fallback"]), None, log="none").summary
     assert braked["detumble_time_s"] == pytest.approx(12.4, abs=0.2) and braked["planned_arrival_s"] == 200.0

@@ -41,7 +41,7 @@ def with_(**tables) -> dict:
     (with_(spacecraft={"I0": [[1e308, 0, 0], [0, 1, 0], [0, 0, 1]]}), "spacecraft.I0 principal moments up to 1e9"),
     (with_(spacecraft={"IA": 90.0}), "spacecraft.IA leaves I0 - IA not positive definite"),
     (with_(autopilot={"guidance": "magic"}), "autopilot.guidance must be 'open_loop' or 'discrete', got 'magic'"),
-    (with_(autopilot={"rate_hz": 0.5}), "autopilot.rate_hz must be >= 0.9536752"),  # SYNC's period_us is 20 bits
+    (with_(autopilot={"rate_hz": 0.5}), "autopilot.rate_hz must be >= 0.9536753"),  # SYNC's period_us is 20 bits
     (with_(autopilot={"rate_hz": 1e6}), "autopilot.rate_hz must be <= 1000"),
     (with_(faults={"command_delay_cycles": -1}), "faults.command_delay_cycles must be >= 0, got -1"),
     (with_(faults={"command_delay_cycles": 1.5}), "faults.command_delay_cycles must be int, got 1.5"),
@@ -61,7 +61,7 @@ def with_(**tables) -> dict:
     (with_(disturbance={"torque": [1e308, 0.0, 0.0]}), "disturbance.torque must be <= 100"),
     (with_(manoeuvre={"target_axis": [1.0, 0.0]}), "manoeuvre.target_axis must have 3 components"),
     (with_(manoeuvre={"target_axis": [0.0, 0.0, 0.0]}), "manoeuvre.target_axis must not be the zero vector"),
-    (with_(manoeuvre={"t_final": 2000.0}), "manoeuvre.t_final must be <= 1048.575"),  # what AP_STATUS can announce
+    (with_(manoeuvre={"t_final": 20000.0}), "manoeuvre.t_final must be <= 16777.215"),  # what AP_STATUS can announce
     (with_(initial={"axis": [0.0, 0.0, 0.0], "angle_deg": 30.0}), "initial.axis must not be the zero vector"),
     (with_(initial={"axis": [1.0, 0.0, 0.0]}), "initial.axis axis and angle_deg go together"),
     (with_(initial={"quaternion": [0.0, 0.0, 0.0, 0.0]}), "initial.quaternion must not be all zero"),
@@ -200,3 +200,13 @@ def test_a_bad_timeline_or_requirement_is_refused_naming_the_field(data, named):
     with pytest.raises(ScenarioError) as refused:
         parse_scenario(data, "probe.toml")
     assert str(refused.value).startswith("probe.toml: ") and named in str(refused.value), str(refused.value)
+
+
+@pytest.mark.parametrize("bound", [16777.215, 1 / 1.048575, 1e7, 0.1, 2 / 3, 628.3185307179586, 1e-9 / 3, 0.0])
+def test_a_bound_the_message_shows_allows_what_it_says(bound):
+    """A refusal's bound, shown at 7 digits where 10 do not hold it, is rounded inwards: the value the
+    message names is itself allowed (1 / 1.048575 once showed as >= 0.9536752, a value it refused)."""
+    from hil.scenario.messages import shown_bound
+
+    assert float(shown_bound(bound, upper=True)) <= bound and float(shown_bound(bound, upper=False)) >= bound
+    assert len(shown_bound(bound, upper=True).replace("-", "")) <= 12

@@ -16,6 +16,9 @@ from hil.scenario.messages import ScenarioError
 from hil.scenario.schema import Scenario
 
 STEP_BUDGET_SHARE = 0.2  # of the control period, the control step's budget when the scenario sets none
+# s: the latest arrival a plan takes before SAFE looks for a faster route; its retries from rest take any route
+# AP_STATUS can announce (T_FINAL_LIMIT)
+PLANNING_HORIZON = 1048.575
 
 
 def autopilot_config(s: Scenario) -> AutopilotConfig:
@@ -32,6 +35,7 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
                            guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
                            saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
                            min_gamma0=s.autopilot.min_gamma0, latest_arrival=T_FINAL_LIMIT,
+                           planning_horizon=PLANNING_HORIZON,
                            step_budget_share=STEP_BUDGET_SHARE if s.autopilot.step_budget_ms is None
                            else s.autopilot.step_budget_ms * 1e-3 / s.period)
 

@@ -100,7 +100,7 @@ class AutopilotNode:
                                    f"ms of CPU, budget {budget * 1e3:.3g} ms")
         self._frames = {}
         self.events.extend(command.events)
-        self._send(AP_STATUS, self._status(command))
+        self._send(AP_STATUS, self._status(command), clamp=True)  # counts at their limits, said as clamped
         for answer in command.answers:  # within the cycle the command came in
             self._send(TC_ACK, acknowledgement(answer))
         for i in (1, 2, 3):  # each decoupled double integrator: its state, then its input
@@ -130,9 +130,9 @@ class AutopilotNode:
                                          "fixes_rejected": min(f.rejected, 65535)}, clamp=True)
 
     def _status(self, command: Command) -> dict[str, float]:
-        status = {"mode": int(command.mode), "replans": min(command.replans, 255),
+        status = {"mode": int(command.mode), "replans": command.replans,
                   "arrival_moved": int(command.arrival_moved), "planning": int(command.planning),
-                  "t_final": min(command.t_final, 1048.575), "ap_rejected": min(self.codec.rejected.total, 65535)}
+                  "t_final": command.t_final, "ap_rejected": self.codec.rejected.total}
         status.update({f"saturated_{i + 1}": int(command.saturated[i]) for i in range(3)})
         return status
 

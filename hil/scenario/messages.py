@@ -3,6 +3,7 @@ errors."""
 
 from __future__ import annotations
 
+import math
 import re
 import typing
 from collections.abc import Mapping
@@ -44,6 +45,16 @@ _KINDS = {  # pydantic error type: what it means for a field, given the value it
 }
 
 
+def shown_bound(bound: float, upper: bool) -> str:
+    """A bound as a message shows it: exact when 10 digits hold it, else at 7 digits rounded inwards, so a
+    value the message allows is allowed (1 / 1.048575 s shows as >= 0.9536753, not 0.9536752)."""
+    for digits in (".7g", ".10g"):
+        if float(exact := format(bound, digits)) == bound:
+            return exact
+    scale = 10.0 ** (6 - math.floor(math.log10(abs(bound))))
+    return format((math.floor if upper else math.ceil)(bound * scale) / scale, ".7g")
+
+
 def _explain(error: dict, section: type[BaseModel], components: int = 3) -> str:
     """One pydantic error as one line in this bench's words."""
     loc, kind, given = tuple(error["loc"]), error["type"], error.get("input")
@@ -55,7 +66,7 @@ def _explain(error: dict, section: type[BaseModel], components: int = 3) -> str:
         return f"unknown key {field} (expected one of: {', '.join(_fields_at(section, loc[:-1]))})"
     if kind in _BOUNDS:
         bound = next(iter(ctx.values()))
-        shown = bound if isinstance(bound, int) else format(bound, ".7g")
+        shown = bound if isinstance(bound, int) else shown_bound(bound, upper=kind.startswith("less"))
         return f"{field} must be {_BOUNDS[kind]} {shown}, got {given!r}"
     if kind in _KINDS:
         return f"{field} " + _KINDS[kind].format(given=given, expected=ctx.get("expected"), actual=ctx.get(

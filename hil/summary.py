@@ -32,6 +32,7 @@ class Key:
     flight: bool = False  # the flight computer's account of itself: one seen only on the bus cannot give it
     campaign: bool = False  # a campaign gives its percentiles
     plotted: bool = False  # and plots it against the case
+    estimator: bool = False  # the estimator's consistency against plant truth (a table of its own in the report)
 
 
 SPREAD, VECTOR = Shape.SPREAD, Shape.VECTOR
@@ -62,9 +63,9 @@ KEYS: dict[str, Key] = {
     "deadline_misses": Key(COUNT, machine=True), "arrival_ratio": Key("1"),
     "failures": Key(TEXT, verdict=True),
     "firmware_step_budget_ms": Key("ms"), "firmware_overruns": Key(COUNT, machine=True),
-    "estimation_error_rad": Key("rad", shape=SPREAD), "nees_mean": Key("1"),
-    "gyro_bias_error_rad_s": Key("rad/s", shape=VECTOR), "gyro_bias_within_3sigma": Key("true/false"),
-    "fixes_rejected": Key(COUNT),
+    "estimation_error_rad": Key("rad", shape=SPREAD, estimator=True), "nees_mean": Key("1", estimator=True),
+    "gyro_bias_error_rad_s": Key("rad/s", shape=VECTOR, estimator=True),
+    "gyro_bias_within_3sigma": Key("true/false", estimator=True), "fixes_rejected": Key(COUNT, estimator=True),
     "requirements": Key(TEXT, shape=Shape.RECORDS),
     "requirement_verdicts": Key(TEXT, "requirement", shape=Shape.BY_ID),
     NOT_MEASURED: Key(TEXT),
@@ -77,6 +78,7 @@ FLIGHT = tuple(name for name, key in KEYS.items() if key.flight)
 CAMPAIGN = tuple(name for name, key in KEYS.items() if key.campaign)
 PLOTTED = tuple(name for name, key in KEYS.items() if key.plotted)
 TIMING = tuple(name for name, key in KEYS.items() if key.machine and key.shape == SPREAD)  # a run's timing table
+ESTIMATOR = tuple(name for name, key in KEYS.items() if key.estimator)
 
 
 def base(column: str) -> str:

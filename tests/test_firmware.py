@@ -486,6 +486,29 @@ def test_the_planners_check_of_all_samples_at_once_is_the_per_sample_arithmetic(
         assert planner.excess(plan, h) == pytest.approx(worst, rel=1e-12)
 
 
+def test_the_planners_samples_find_a_plans_largest_torque():
+    """Eq. 29's ramp of u ends at its largest the instant before the plan's end (at the end it is at rest):
+    the planner's check sees it, to 0.1 % of what a dense grid of the plan finds. Checked at 64 points
+    from start to end alone, a short slew's last second went unseen (envelope case 316 peaked at 0.1723
+    N m against the 0.17 margin)."""
+    from firmware_model.attitude import body_momentum
+
+    cfg = config(t_final=60.0)
+    planner, e = Planner(cfg), estimate()
+    h = h_target(e)
+    x1 = np.array([0.3, 0.2, 0.1])
+    for end in (30.0, 60.0, 100.0):
+        plan = CommandGenerator(x1, -1.5 * x1 / end, 0.0, end)  # turning towards the target: u ramps from 0
+        dense = 0.0
+        for t in np.linspace(0.0, end - 1e-6, 4001):
+            p1, p2, u = plan.state(t)
+            gamma, omega = to_physical(p1, p2)
+            tau = u_to_torque(gamma, omega, u, cfg.J, h)
+            Omega = (body_momentum(gamma, h) - cfg.I0 @ omega) / cfg.wheels.IA
+            dense = max(dense, float(np.max(np.abs(tau) / cfg.wheels.available_torque(Omega, tau))) / TORQUE_MARGIN)
+        assert dense <= planner.excess(plan, h) * (1 + 1e-3)
+
+
 def test_a_plans_states_at_many_times_are_its_state_at_each():
     """The planner's vectorised sampling of a plan against `state(t)`, for the command generator, a
     quintic restart and a path of several segments, before, inside and after the plan."""

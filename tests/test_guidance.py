@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from firmware_model.planner import TORQUE_MARGIN
 from hil.campaign.cases import case, final_momentum
 from hil.campaign.loading import load_campaign
 from hil.icd.codec import Codec
@@ -108,6 +109,20 @@ def test_the_hardest_envelope_cases_end_at_the_target_within_the_wheels(k):
     assert summary["passed"], summary["failures"]
     assert summary["terminal_attitude_error_rad"] <= 1e-6 and summary["terminal_rate_error_rad_s"] <= 1e-6
     assert summary["final_mode"] == "HOLD" and summary["replans"] == 0
+
+
+@pytest.mark.parametrize("k", [278, 316, 569])
+def test_a_slow_tumbles_direct_slew_keeps_the_torque_margin(k):
+    """Envelope cases whose slow tumble (0.03 to 0.06 rad/s) is braked for 1.2 to 1.6 s while its plan is
+    made, the plan a direct slew: made from the state it was asked in, the guidance took up the braking
+    beyond the planner's margin (0.1997, 0.1723 and 0.1999 N m). Made again from the state of the step it
+    is taken up in, and checked where its ramp ends, the slew keeps 0.85 of the 0.2 N m the drivers give."""
+    campaign, base, _ = load_campaign(ENVELOPE)
+    result = run_scenario(case(campaign, base, k)[0], None, log="none")
+    summary = result.summary
+    assert summary["passed"] and summary["final_mode"] == "HOLD", summary["failures"]
+    assert any("planning the manoeuvre in the background; braking on" in text for _, _, text in result.events)
+    assert summary["max_wheel_torque_nm"] <= TORQUE_MARGIN * K_M * I_MAX
 
 
 @pytest.mark.slow

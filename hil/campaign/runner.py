@@ -27,7 +27,7 @@ from hil.campaign.worker import Outcome, Plan, case_row, flown_row, run_case
 from hil.errors import BadInputError
 from hil.icd.bus import parse_bus
 from hil.plant.build import build_fmu
-from hil.reporting.files import write_atomically
+from hil.reporting.files import write_atomically, write_summary
 from hil.running.outdir import RUN_MARKS, OutputError, locked, refuse_another_run
 from hil.running.runner import RunResult, run
 from hil.scenario.messages import validated
@@ -130,6 +130,8 @@ def _fly(dask: Any, plan: Plan, todo: list[int], fmu: bytes, results: Results, o
                 kept = out_dir / CASES / f"{k:05d}" / "run.mcap"
                 kept.parent.mkdir(parents=True, exist_ok=True)
                 write_atomically(kept, outcome.log)
+                if outcome.summary is not None:
+                    write_summary(outcome.summary, kept.parent)
                 row["log"] = str(kept.relative_to(out_dir))
             results.add(row)
             bad += row["status"] != "pass"

@@ -32,6 +32,7 @@ class Plan:
 class Outcome:
     row: dict[str, Any]
     log: bytes | None = None
+    summary: dict[str, Any] | None = None  # kept beside the log, for its report
 
 
 def summary_columns(summary: dict[str, Any]) -> dict[str, Any]:
@@ -74,7 +75,8 @@ def run_case(plan: Plan, k: int, fmu: bytes) -> Outcome:
                         "reason": f"internal error: {type(error).__name__}: {error}",
                         "traceback": traceback.format_exc()})
     assert scenario is not None
-    return Outcome(flown_row(k, scenario, values, result.summary), result.log)
+    return Outcome(flown_row(k, scenario, values, result.summary), result.log,
+                   result.summary if result.log is not None else None)
 
 
 def flown_row(k: int, scenario: Scenario, values: dict[str, Any], summary: dict[str, Any]) -> dict[str, Any]:

@@ -18,7 +18,7 @@ import traceback
 from pathlib import Path
 
 from hil import errors
-from hil.cli import autopilot, campaign, compare, export, fmu, inspect, replay, run, suite
+from hil.cli import autopilot, campaign, compare, export, fmu, inspect, replay, report, run, suite
 from hil.cli.common import Context, Parser, UsageError, stopped
 
 
@@ -30,7 +30,8 @@ def _terminate(signum: int, frame: object) -> None:
     raise Terminated
 
 
-COMMANDS = (fmu, run, suite, campaign, autopilot, replay, inspect, compare, export)  # the order `hil --help` lists
+# the order `hil --help` lists
+COMMANDS = (fmu, run, suite, campaign, report, autopilot, replay, inspect, compare, export)
 
 
 def parser() -> argparse.ArgumentParser:

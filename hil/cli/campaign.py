@@ -28,6 +28,8 @@ def add(commands: argparse._SubParsersAction) -> None:
     campaign.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask cluster, e.g. tcp://HOST:8786")
     campaign.add_argument("--resume", action="store_true", help="run only the cases DIR does not hold yet")
     campaign.add_argument("--bus", help="every case's bus: virtual (default), processes, INTERFACE:CHANNEL")
+    campaign.add_argument("--no-case-reports", action="store_true",
+                          help="the campaign's report.html only, none for each kept case")
     campaign.set_defaults(run=_campaign)
 
 
@@ -91,7 +93,11 @@ def _campaign(args: argparse.Namespace, context: Context) -> int:
                               resume=args.resume, bus=args.bus, progress=progress,
                               announce=lambda link: bar.console.print(f"Dask dashboard: {link}"))
     print_campaign_summary(result.summary)
-    print(f"wrote {out / 'results.parquet'}, {out / 'campaign.json'} and plots in {out}")
+    from hil.pages import write_pages
+
+    pages = write_pages(out, cases=not args.no_case_reports)
+    print(f"wrote {out / 'results.parquet'}, {out / 'campaign.json'}, plots and {pages[0]} in {out}"
+          + (f" ({len(pages) - 1} kept cases' reports beside their logs)" if len(pages) > 1 else ""))
     return errors.PASSED if result.summary["passed"] else errors.FAILED
 
 
@@ -168,6 +174,9 @@ def _rerun(args: argparse.Namespace, context: Context) -> int:
         result, differences, machine = rerun_case(directory, k, out,
                                                   progress=lambda done, n: bar.update(task, completed=done, total=n))
     print_run(result, f"case {k}")
+    from hil.pages import write_pages
+
+    write_pages(out)
     if differences:
         raise errors.BenchError(f"case {k} did not reproduce the campaign's row: {', '.join(differences)} differ")
     print(f"case {k} reproduces the campaign's row (timing left out); its run is in {out}")

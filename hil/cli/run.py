@@ -71,9 +71,12 @@ def _run(args: argparse.Namespace, context: Context) -> int:
             print_run(result, scenario.name)  # while the plots are drawn
             plotter.finish()
             run_dir.commit()
+            from hil.pages import write_pages
+
+            write_pages(out)
     finally:
         plotter.close()
-    print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'} and plots in {out}")
+    print(f"wrote {out / 'run.mcap'}, {out / 'summary.json'}, plots and {out / 'report.html'} in {out}")
     return errors.PASSED if result.summary["passed"] else errors.FAILED
 
 

@@ -77,7 +77,11 @@ def _suite(args: argparse.Namespace, context: Context) -> int:
     if args.junit:
         write_atomically(Path(args.junit), junit_xml(verdicts).encode())
         print(f"wrote {args.junit}")
-    print(f"runs in {out}")
+    from hil.pages import write_pages
+    from hil.running.suite import SUITE_RECORD
+
+    if (out / SUITE_RECORD).exists():
+        print(f"runs in {out}; the report: {write_pages(out)[0]}")
     return exit_code(verdicts)
 
 

@@ -82,23 +82,43 @@ CRITERIA = {  # criterion: (summary key, comparison)
 }
 
 
-def failed_criteria(s: Scenario, summary: dict) -> list[str]:
-    failures = []
+@dataclass(frozen=True)
+class Criterion:
+    """One of the scenario's criteria judged on a summary: what it wants, what was measured (None: not
+    measured, never met), and the failure's line when it is not met."""
+
+    name: str
+    wanted: str
+    measured: object
+    met: bool
+    failure: str
+
+
+def criteria(s: Scenario, summary: dict) -> list[Criterion]:
+    """Every criterion the scenario sets, judged on the summary (the step time's by default: its budget)."""
+    judged = []
     for name, (key, op) in CRITERIA.items():
         limit = getattr(s.criteria, name)
         if limit is None:
             continue
         value = summary[key]
-        if value is None or not (value <= limit if op == "<=" else value >= limit):
-            shown = "none" if value is None else f"{value:.6g}"
-            failures.append(f"{key} = {shown}, wanted {op} {limit:.6g}")
-    if s.criteria.final_mode is not None and summary["final_mode"] != s.criteria.final_mode:
-        failures.append(f"final_mode = {summary['final_mode']}, wanted {s.criteria.final_mode}")
+        met = value is not None and (value <= limit if op == "<=" else value >= limit)
+        shown = "none" if value is None else f"{value:.6g}"
+        judged.append(Criterion(name, f"{op} {limit:.6g}", value, met, f"{key} = {shown}, wanted {op} {limit:.6g}"))
+    if s.criteria.final_mode is not None:
+        mode = summary["final_mode"]
+        judged.append(Criterion("final_mode", s.criteria.final_mode, mode, mode == s.criteria.final_mode,
+                                f"final_mode = {mode}, wanted {s.criteria.final_mode}"))
     limit = s.criteria.max_firmware_step_ms or summary["firmware_step_budget_ms"]  # default: the step's budget
     step = summary["firmware_step_ms"]
-    if limit is not None and step is not None and not step[2] <= limit:
-        failures.append(f"firmware_step_ms max = {step[2]:.4g} (thread CPU time), wanted <= {limit:.4g}")
-    return failures
+    if limit is not None and step is not None:
+        judged.append(Criterion("max_firmware_step_ms", f"<= {limit:.4g}", step[2], step[2] <= limit,
+                                f"firmware_step_ms max = {step[2]:.4g} (thread CPU time), wanted <= {limit:.4g}"))
+    return judged
+
+
+def failed_criteria(s: Scenario, summary: dict) -> list[str]:
+    return [c.failure for c in criteria(s, summary) if not c.met]
 
 
 def honest(summary: dict) -> list[str]:

@@ -19,10 +19,10 @@ from typing import Any, BinaryIO
 import can
 import zstandard
 from can.io.generic import BinaryIOMessageReader
-from mcap.records import Attachment, Channel, Chunk, Footer, McapRecord, Message, Metadata
+from mcap.records import Attachment, Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from hil.log.record import FRAMES, TRUTH, LogError, message
+from hil.log.record import EVENTS, FRAMES, TRUTH, LogError, message
 
 logger = logging.getLogger("can.io.mcap")  # python-can's logger: a damaged log is said where can.LogReader is used
 
@@ -143,6 +143,16 @@ class McapReader(BinaryIOMessageReader):
                            self.records.problem)
 
 
+@dataclass(frozen=True)
+class LoggedEvent:
+    """An event of /events (a foxglove.Log): when it was logged (ns), who said it, how loud, what."""
+
+    log_time: int
+    source: str
+    level: str
+    text: str
+
+
 @dataclass
 class RunLog:
     """What `hil inspect`, replay and the firmware check need of a log."""
@@ -150,6 +160,7 @@ class RunLog:
     path: Path
     frames: list[can.Message] = field(default_factory=list)  # in recorded order; empty unless asked for
     truth: list[dict] = field(default_factory=list)
+    events: list[LoggedEvent] = field(default_factory=list)  # empty unless asked for
     topic_counts: Counter = field(default_factory=Counter)
     attachments: dict[str, bytes] = field(default_factory=dict)
     media_types: dict[str, str] = field(default_factory=dict)
@@ -170,29 +181,26 @@ class RunLog:
         return (times[1] - times[0]) * 1e-9 if self.frame_count > 1 else 0.0
 
 
-def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool = False) -> RunLog:
-    """One pass over a log; the frames (and truth) kept only where asked for. LogError if the file is not
-    a log of this bench; a damaged one reads as far as it is intact (`complete` False, `problem` why)."""
+def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool = False,
+             keep_events: bool = False) -> RunLog:
+    """One pass over a log; the frames (and truth, and events) kept only where asked for. LogError if the
+    file is not a log of this bench; a damaged one reads as far as it is intact (`complete` False,
+    `problem` why)."""
     log = RunLog(Path(path))
     stream = Records(path)
     topics: dict[int, str] = {}
+    schemas: dict[int, Schema] = {}
+    decoders: dict[int, typing.Callable[[bytes], Any]] = {}
     for item in stream:
-        if isinstance(item, Channel):
+        if isinstance(item, Schema):
+            schemas[item.id] = item
+        elif isinstance(item, Channel):
             topics[item.id] = item.topic
+            if item.topic == EVENTS and keep_events:
+                decoders[item.id] = _event_decoder(item, schemas.get(item.schema_id), stream.name)
         elif isinstance(item, Message):
-            topic = topics.get(item.channel_id, "?")
-            log.topic_counts[topic] += 1
-            if topic == FRAMES:
-                fields = _json(item, stream.name)
-                frame = _frame(fields, stream.name)
-                log.last[frame.arbitration_id] = frame
-                log.senders[fields.get("sender", "unknown")] += 1
-                _span(log.log_times, item.log_time, log.frame_count)
-                _span(log.publish_times, item.publish_time, log.frame_count)
-                if keep_frames:
-                    log.frames.append(frame)
-            elif topic == TRUTH and keep_truth:
-                log.truth.append(_json(item, stream.name))
+            _read_message(log, item, topics.get(item.channel_id, "?"), stream.name, keep_frames, keep_truth,
+                          decoders.get(item.channel_id))
         elif isinstance(item, Attachment):
             log.attachments[item.name] = item.data
             log.media_types[item.name] = item.media_type
@@ -205,6 +213,38 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
         raise LogError(f"{path}: not a run log (no {FRAMES} or {TRUTH} messages)"
                        + (f"; it ends early: {log.problem}" if log.problem else ""))
     return log
+
+
+def _read_message(log: RunLog, item: Message, topic: str, name: str, keep_frames: bool, keep_truth: bool,
+                  event_decoder: typing.Callable[[bytes], Any] | None) -> None:
+    log.topic_counts[topic] += 1
+    if topic == FRAMES:
+        fields = _json(item, name)
+        frame = _frame(fields, name)
+        log.last[frame.arbitration_id] = frame
+        log.senders[fields.get("sender", "unknown")] += 1
+        _span(log.log_times, item.log_time, log.frame_count)
+        _span(log.publish_times, item.publish_time, log.frame_count)
+        if keep_frames:
+            log.frames.append(frame)
+    elif topic == TRUTH and keep_truth:
+        log.truth.append(_json(item, name))
+    elif event_decoder is not None:
+        event = event_decoder(item.data)
+        log.events.append(LoggedEvent(item.log_time, event.name, _LEVELS.get(event.level, "info"), event.message))
+
+
+_LEVELS = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}  # foxglove.LogLevel
+
+
+def _event_decoder(channel: Channel, schema: Schema | None, name: str) -> typing.Callable[[bytes], Any]:
+    """The decoder of /events' foxglove.Log messages, from the schema the log carries (protobuf)."""
+    from mcap_protobuf.decoder import DecoderFactory
+
+    decoder = None if schema is None else DecoderFactory().decoder_for(channel.message_encoding, schema)
+    if decoder is None:
+        raise LogError(f"{name}: {EVENTS} is not foxglove.Log in protobuf ({channel.message_encoding})")
+    return decoder
 
 
 def _span(times: list[int], stamp: int, count: int) -> None:

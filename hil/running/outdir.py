@@ -24,7 +24,9 @@ from hil.reporting.files import ESTIMATION_PLOT, PLOTS, REQUIREMENTS_PLOT, TIMIN
 RUN_LOG = "run.mcap"
 PARTIAL_LOG = "run.partial.mcap"  # the log as it streams, and what an unfinished run leaves
 STAGING = ".hil-staging"
-ARTEFACTS = (RUN_LOG, PARTIAL_LOG, "summary.json", *PLOTS, TIMING_PLOT, ESTIMATION_PLOT, REQUIREMENTS_PLOT)
+# report.html among them: an earlier run's page goes with its results, and the new one is written from the new
+ARTEFACTS = (RUN_LOG, PARTIAL_LOG, "summary.json", *PLOTS, TIMING_PLOT, ESTIMATION_PLOT, REQUIREMENTS_PLOT,
+             "report.html")
 CAMPAIGN_MARKS = ("spec.json", "cases.jsonl")  # a directory holding these is a campaign's
 RUN_MARKS = (RUN_LOG, "summary.json")
 

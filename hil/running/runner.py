@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import importlib.metadata
 import json
 import time
 from collections.abc import Callable, Iterator
@@ -41,6 +40,7 @@ from hil.plant.parameters import plant_parameters
 from hil.plant.plant import Plant, PlantSample
 from hil.plant.rig import Rig, RigReport, RigSettings
 from hil.reporting.files import write_atomically
+from hil.running.provenance import provenance
 from hil.running.scheduler import Pacing, Schedule
 from hil.running.topology import bus_config, flight_host
 from hil.scenario.run_length import check_run_length
@@ -50,7 +50,6 @@ from hil.summary import NOT_MEASURED
 if TYPE_CHECKING:
     from hil.log.memory import MemoryRecorder
 
-VERSIONS = ("fmpy", "python-can", "python-can-remote", "cantools", "mcap", "numpy", "scipy", "spacecraft-hil")
 
 
 @dataclass
@@ -81,7 +80,7 @@ def _metadata(s: Scenario, fmu: bytes, choice: BusChoice, epoch: float, plant: P
     run = {"scenario": s.name, "seed": str(s.sensors.seed), "bus": str(choice), "pacing": s.bus.pacing,
            "time_base": "simulated" if s.bus.pacing == LOCKSTEP else "wall", "epoch_ns": str(round(epoch * 1e9)),
            "bitrate": str(s.bus.bitrate), "period_s": repr(s.period), "fmu_sha256": hashlib.sha256(fmu).hexdigest()}
-    run.update({f"version.{p}": importlib.metadata.version(p) for p in VERSIONS})
+    run.update(provenance())
     names = list(plant_parameters(s))
     return {"run": run, "plant": {n: repr(v) for n, v in zip(names, plant.read(names))},
             "firmware": firmware_record(s)}

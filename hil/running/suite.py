@@ -4,6 +4,7 @@ verdict (its reason kept; a traceback, if it had one, written beside its run); t
 
 from __future__ import annotations
 
+import json
 import time
 import traceback
 import xml.etree.ElementTree as ET
@@ -21,6 +22,7 @@ from hil.scenario.library import load_scenario
 from hil.scenario.messages import ScenarioError
 
 PASS, FAIL, ERROR = "pass", "fail", "error"
+SUITE_RECORD = "suite.json"  # the suite's verdicts beside its runs, for its report page
 
 
 @dataclass
@@ -85,7 +87,18 @@ def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
         summary = result.summary
         verdicts.append(Verdict(name, path, PASS if summary["passed"] else FAIL, time.perf_counter() - begin,
                                 summary, "; ".join(summary["failures"])))
+    if out_dir.is_dir():  # none there: nothing flew, and the suite leaves no directory of its own
+        write_atomically(out_dir / SUITE_RECORD, (json.dumps(suite_record(verdicts), indent=2) + "\n").encode())
     return verdicts
+
+
+def suite_record(verdicts: list[Verdict]) -> dict:
+    """The suite's verdicts (each run's summary stays in its own directory) and its JUnit counts."""
+    cases = [case for verdict in verdicts for case in _testcases(verdict, "suite")]
+    return {"verdicts": [{"name": v.name, "path": str(v.path), "verdict": v.status, "wall_s": v.wall_time_s,
+                          "message": v.message} for v in verdicts],
+            "junit": {"tests": len(cases), "failures": sum(kind == "failure" for _, kind, _ in cases),
+                      "errors": sum(kind == "error" for _, kind, _ in cases)}}
 
 
 def exit_code(verdicts: list[Verdict]) -> int:

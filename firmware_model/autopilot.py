@@ -165,10 +165,10 @@ class Autopilot:
             self._apply(step, e.time)
 
     def acquire(self, e: Estimate, brake_at: float | None = None, waiting: Waiting | None = None, context: str = "",
-                commanded: Commanded | None = None, horizon: float | None = None) -> Transition | None:
+                commanded: Commanded | None = None, last_resort: bool = False) -> Transition | None:
         """Plan the manoeuvre from the estimated state (the first time, as SAFE's retry, or as a telecommand
-        asked), arriving by `horizon` at the latest (default the planning horizon): the transition when the
-        plan was made in this step (or refused outside SAFE)."""
+        asked; `last_resort`: SAFE's retry from rest, Planner.planning): the transition when the plan was
+        made in this step (or refused outside SAFE)."""
         cfg = self.config
         gamma = reduced_attitude(relative_to_target(e.attitude, cfg.target))
         self.h_inertial = inertial_momentum(gamma, e.omega, e.Omega, cfg.I0, cfg.wheels.IA * np.ones(3))  # Eq. 13
@@ -180,7 +180,7 @@ class Autopilot:
         if waiting is None:
             waiting = Waiting.BRAKE if tumbling and brake_at is None else Waiting.COAST
         return self._plan(e, self.planner.planning(e, self._momentum, requested, margin=self.saturation.margin,
-                                                   brake_at=brake_at, horizon=horizon),
+                                                   brake_at=brake_at, last_resort=last_resort),
                           requested, Purpose.MANOEUVRE, extended, waiting,
                           commanded)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from firmware_model import steering
 from firmware_model.attitude import (
     body_momentum,
     compose,
@@ -129,7 +130,9 @@ class Planner:
                + (h_body[:, _AHEAD] * omega[:, _BEHIND] - h_body[:, _BEHIND] * omega[:, _AHEAD]))  # Eq. 24
         Omega = (h_body - omega @ cfg.I0.T) / w.IA  # Eq. 2
         available = np.maximum(w.available_torque(Omega, tau), 1e-12)
-        speed = np.max(np.abs(Omega), axis=1) / (SPEED_MARGIN * w.Omega_max)
+        # no wheel faster than its margin, or than it turns at the first sample, where a plan from a wheel past
+        # its margin (SAFE's hold drifted there) starts
+        speed = np.max(np.abs(Omega), axis=1) / max(SPEED_MARGIN * w.Omega_max, float(np.max(np.abs(Omega[0]))))
         return float(max(np.max(np.abs(tau) / available) / margin, np.max(speed * speed)))
 
     def earliest(self, make: Callable[[float], Plan], start: float, wanted: float, h: np.ndarray,
@@ -174,24 +177,26 @@ class Planner:
 
     def plan(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
              margin: float = TORQUE_MARGIN, detumble: bool = True, brake_at: float | None = None,
-             horizon: float | None = None) -> Flight:
+             last_resort: bool = False) -> Flight:
         """`planning`, done at once (in the step of the estimate)."""
         self.now = estimate
         return finished(self.planning(estimate, h_target, requested, smooth=smooth, margin=margin,
-                                      detumble=detumble, brake_at=brake_at, horizon=horizon))
+                                      detumble=detumble, brake_at=brake_at, last_resort=last_resort))
 
     def planning(self, estimate: Estimate, h_target: np.ndarray, requested: float, *, smooth: bool = False,
                  margin: float = TORQUE_MARGIN, detumble: bool = True, brake_at: float | None = None,
-                 horizon: float | None = None) -> Work[Flight]:
+                 last_resort: bool = False) -> Work[Flight]:
         """The manoeuvre from the estimated state to rest at the target, arriving at `requested` or at
         the earliest time the wheels allow. `smooth`: start at zero torque (a restart after saturation);
         `brake_at`: a tumble's detumble starts then, the body coasting until then (default: at once);
-        `horizon`: no route arrives later (default the configuration's planning horizon). Background
+        `last_resort` (SAFE's retry from rest): any route that telemetry can announce (latest_arrival, not
+        the planning horizon), through momentum-steering attitudes if need be. Background
         work (firmware_model.work): raises GuidanceRefusedError when no manoeuvre fits. A flight that
         begins with Eq. 27 from the estimated state begins from the state of the step it is made in
         (`now`)."""
-        horizon = self.config.planning_horizon if horizon is None else horizon
-        flight = yield from self._planned(estimate, h_target, requested, smooth, margin, detumble, brake_at, horizon)
+        horizon = self.config.latest_arrival if last_resort else self.config.planning_horizon
+        flight = yield from self._planned(estimate, h_target, requested, smooth, margin, detumble, brake_at, horizon,
+                                          last_resort)
         return (yield from self._from_now(flight, estimate.time, margin, horizon))
 
     def _from_now(self, flight: Flight, asked: float, margin: float, horizon: float) -> Work[Flight]:
@@ -220,7 +225,7 @@ class Planner:
         return flight
 
     def _planned(self, estimate: Estimate, h_target: np.ndarray, requested: float, smooth: bool, margin: float,
-                 detumble: bool, brake_at: float | None, horizon: float) -> Work[Flight]:
+                 detumble: bool, brake_at: float | None, horizon: float, steer: bool) -> Work[Flight]:
         cfg = self.config
         self.check_storage(h_target)
         if cfg.waypoints:
@@ -237,19 +242,22 @@ class Planner:
             else:
                 stop = (yield from self._stop(estimate, margin, brake_at, horizon)) if detumble else None
             reserve = DETUMBLE_RESERVE if tumbling else 1.0
-            legs = () if stop is None else (yield from self._from_rest(stop, h_target, requested, margin * reserve,
-                                                                        horizon))
+            legs, how = ((), "") if stop is None else (yield from self._from_rest(stop, h_target, requested,
+                                                                                   margin * reserve, horizon, steer))
             if legs:
                 why = "the tumble is braked first" if tumbling else "the wheels cannot give the torques an earlier " \
                     "arrival asks"
-                if len(legs) == 2:
-                    why += "; through the attitude half-way to the target"
-                flights.append(Flight(legs, detumble=tumbling, why=why,
+                flights.append(Flight(legs, detumble=tumbling, why=why + how,
                                       brake_at=brake_at if tumbling else None))
         if not flights:
+            w = cfg.wheels
+            held = np.linalg.norm(h_target) / (SPEED_MARGIN * w.Omega_max * w.IA)
             raise GuidanceRefusedError(f"no manoeuvre within the wheels' torque and speed limits reaches the target "
                                        f"by {horizon:.0f} s" + ("" if cfg.fallback else
-                                                                          " (the direct slew alone: no fallback)"))
+                                                                " (the direct slew alone: no fallback)") +
+                                       (f"; nor does a route that steers the momentum at rest (|h| is {held:.3g} of "
+                                        "what a wheel holds at its speed margin: above 1.41 no such route exists)"
+                                        if steer else ""))
         return min(flights, key=lambda f: f.arrival)
 
     def _stop(self, e: Estimate, margin: float, brake_at: float | None, horizon: float) -> Work[Stop | None]:
@@ -287,24 +295,42 @@ class Planner:
         return None if plan is None else Leg(frame, h, plan)
 
     def _from_rest(self, stop: Stop, h_target: np.ndarray, requested: float, margin: float,
-                   horizon: float) -> Work[tuple[Leg, ...]]:
+                   horizon: float, steer: bool = False) -> Work[tuple[tuple[Leg, ...], str]]:
         """From (nearly) at rest: straight to the target, or through the attitude half-way along the
-        rotation to it (each leg then turns at most 90 deg, gamma0 >= 0.7), whichever arrives first."""
-        cfg = self.config
-        options: list[tuple[Leg, ...]] = []
-        direct = yield from self._slew_to(stop.time, stop.attitude, stop.omega, cfg.target, h_target, requested,
-                                          margin, horizon)
-        if direct is not None:
-            options.append((direct,))
-        middle = halfway(stop.attitude, cfg.target)
-        first = yield from self._slew_to(stop.time, stop.attitude, stop.omega, middle, h_target,
-                                         stop.time + (requested - stop.time) / 2, margin, horizon)
-        if first is not None:
-            second = yield from self._slew_to(first.end, middle, np.zeros(3), cfg.target, h_target, requested, margin,
-                                              horizon)
-            if second is not None:
-                options.append((first, second))
-        return min(options, key=lambda legs: legs[-1].end) if options else ()
+        rotation to it (each leg then turns at most 90 deg, gamma0 >= 0.7), whichever arrives first; with
+        `steer`, when neither fits, through the attitudes that steer the momentum within the wheels' speed
+        limits (firmware_model.steering), then about it to the target. The legs, and how they go."""
+        cfg, w = self.config, self.config.wheels
+        routes = {"": [cfg.target], "; through the attitude half-way to the target":
+                  [halfway(stop.attitude, cfg.target), cfg.target]}
+        options = []
+        for how, route in routes.items():
+            if legs := (yield from self._through(stop, route, h_target, requested, margin, horizon)):
+                options.append((legs, how))
+        if not options and steer:
+            waypoints = steering.route(stop.attitude, self.momentum_in(stop.attitude, h_target), h_target,
+                                       SPEED_MARGIN * w.Omega_max * w.IA)
+            if waypoints is not None:
+                steered = split([stop.attitude, *waypoints, cfg.target])
+                if legs := (yield from self._through(stop, steered, h_target, requested, margin, horizon)):
+                    options.append((legs, f"; steering the momentum at rest through {len(steered) - 1} attitudes "
+                                          "within the wheels' speed limits, then turning about it to the target"))
+        return min(options, key=lambda option: option[0][-1].end) if options else ((), "")
+
+    def _through(self, stop: Stop, route: list[np.ndarray], h_target: np.ndarray, requested: float, margin: float,
+                 horizon: float) -> Work[tuple[Leg, ...]]:
+        """Rest to rest through the route's attitudes (its last the target), leg k asked to end at its share
+        k / len(route) of the time to `requested`; () when a leg does not fit."""
+        legs: list[Leg] = []
+        time, attitude, omega = stop.time, stop.attitude, stop.omega
+        for k, frame in enumerate(route):
+            wanted = stop.time + (requested - stop.time) * (k + 1) / len(route)
+            leg = yield from self._slew_to(time, attitude, omega, frame, h_target, wanted, margin, horizon)
+            if leg is None:
+                return ()
+            legs.append(leg)
+            time, attitude, omega = leg.end, frame, np.zeros(3)
+        return tuple(legs)
 
     def _path(self, e: Estimate, h: np.ndarray, requested: float, margin: float, horizon: float) -> Work[Flight]:
         """Eq. 25 through the waypoints still ahead, the whole schedule stretched if the wheels need it."""
@@ -338,6 +364,16 @@ def shifted(leg: Leg, delay: float) -> Leg:
     if delay == 0.0:
         return leg
     return Leg(leg.frame, leg.h, CommandGenerator(plan.x1_0, plan.x2_0, plan.start + delay, plan.end + delay))
+
+
+def split(attitudes: list[np.ndarray]) -> list[np.ndarray]:
+    """The attitudes after the first, a turn longer than steering.LARGEST_TURN split at its half-way."""
+    route: list[np.ndarray] = []
+    for a, b in zip(attitudes, attitudes[1:], strict=False):
+        if rotation_angle(relative_to_target(a, b)) > steering.LARGEST_TURN:
+            route.append(halfway(a, b))
+        route.append(b)
+    return route
 
 
 def halfway(attitude: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -90,9 +90,10 @@ class SafeHandler:
             brake_at = e.time + cfg.coast_lead if coasting else None
             ap.note(e.time, f"SAFE retry {safe.retries}: planning the manoeuvre "
                     + (f"while coasting, to brake at t = {brake_at:.2f} s" if coasting else
-                       f"from rest, any route arriving by {cfg.latest_arrival:g} s"))
+                       f"from rest, any route arriving by {cfg.latest_arrival:g} s, the momentum steered at rest "
+                       "if need be"))
             if (transition := ap.acquire(e, brake_at, Waiting.COAST if coasting else Waiting.SAFE,
-                                         horizon=None if coasting else cfg.latest_arrival)) is not None:
+                                         last_resort=not coasting)) is not None:
                 return transition
         if ap.planning is not None:
             return None

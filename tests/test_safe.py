@@ -126,3 +126,27 @@ def test_a_safe_whose_retries_all_fail_holds_the_body_at_rest_and_the_wheels_kee
     assert np.all(np.diff(omega[rest:]) <= 1e-6)  # never adds momentum to the body
     assert_momentum_in_the_wheels(s, result)
     assert np.linalg.norm(result.history.Omega[-1]) >= 0.99 * np.linalg.norm([150.0, -120.0, 90.0])
+
+
+@pytest.mark.slow
+def test_a_start_only_steering_the_momentum_at_rest_can_fly_reaches_the_target_from_safe():
+    """beyond_envelope's case 54: a 0.26 rad/s tumble whose momentum the wheels can store at the target
+    (18.7, 23.1, 23.4 N m s, each within the 29.85 a wheel holds at its margin), refused at first and by
+    every coasting retry; at rest in SAFE the wheels hold it at (9.6, -22.1, -29.1) N m s in body axes,
+    and the direct and the half-way slews would take a wheel past its limit at any pace (the release
+    before ended there, in SAFE). SAFE's retry from rest steers the momentum through the octants'
+    corners, turns about it to the target, and arrives: at rest at the target, the momentum conserved
+    and all in the wheels, the tumble's energy never above its start's."""
+    from hil.campaign.cases import case
+    from hil.campaign.loading import load_campaign
+
+    campaign, base, _ = load_campaign("beyond_envelope")
+    s = case(campaign, base, 54)[0]
+    result = run_scenario(s, None, log="none")
+    texts = [text for _, _, text in result.events]
+    assert any("ACQUIRE -> SAFE: guidance refused" in t for t in texts)
+    assert any(t.startswith("arrival moved") and "steering the momentum at rest through" in t for t in texts), texts
+    assert result.summary["final_mode"] == "HOLD" and result.summary["terminal_attitude_error_rad"] <= 1e-6
+    assert rates(result.history)[-1] <= AT_REST and result.summary["max_wheel_speed_rad_s"] <= 628.3
+    assert_momentum_in_the_wheels(s, result)
+    assert_never_faster_than_at_the_start(s, result)

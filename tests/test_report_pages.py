@@ -103,7 +103,10 @@ def test_a_runs_page_loads_whole_and_says_what_summary_json_says(flown, tmp_path
     assert {"terminal_attitude_error_rad", "max_wheel_torque_nm", "arrival_time_s"} <= set(values)
     for heading in ("Requirements", "Plots", "Events", "The scenario as flown", "Provenance"):
         assert heading in page.text
-    assert "PLANNING" in page.text or "ACQUIRE -> SLEW" in page.text  # the firmware's events, as the log has them
+    assert "ACQUIRE -> SLEW" in page.text  # the firmware's events, as the log has them
+    from hil.running.provenance import source_commit
+
+    assert source_commit() in page.text and "not recorded" not in page.text  # where it came from, all of it
 
 
 def test_a_runs_page_says_when_the_run_is_partial_or_its_log_damaged(flown, tmp_path):

@@ -26,6 +26,8 @@ def inside(u: np.ndarray, v: np.ndarray, bound: float) -> bool:
     if angle < 1e-12:
         return bool(np.max(np.abs(u)) <= bound)
     w = v - (u @ v) * u
+    if np.linalg.norm(w) < 1e-12:  # opposite: no one arc joins them
+        return False
     w /= np.linalg.norm(w)
     s = np.linspace(0.0, angle, ARC_SAMPLES)[:, None]
     return bool(np.max(np.abs(np.cos(s) * u + np.sin(s) * w)) <= bound)
@@ -62,9 +64,12 @@ def turning(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     vectors): C(r) u = v with C of Eq. 14 (inertial to body), about u x v."""
     axis = cross(u, v)
     norm = float(np.linalg.norm(axis))
-    if norm < 1e-15:
-        return np.array([1.0, 0.0, 0.0, 0.0])
     angle = math.atan2(norm, float(u @ v))
+    if norm < 1e-12:  # along or against u: no turn, or half a turn about any axis across it
+        if u @ v > 0:
+            return np.array([1.0, 0.0, 0.0, 0.0])
+        axis = cross(u, np.eye(3)[int(np.argmin(np.abs(u)))])
+        norm, angle = float(np.linalg.norm(axis)), math.pi
     return np.concatenate([[math.cos(angle / 2)], -math.sin(angle / 2) * axis / norm])
 
 

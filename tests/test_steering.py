@@ -24,6 +24,11 @@ def test_a_turn_brings_the_vector_where_it_is_asked(u, v):
     assert np.allclose(direction_cosines(reduced_attitude(turning(u, v))) @ u, v, atol=1e-9)
 
 
+def test_half_a_turn_brings_a_vector_to_its_opposite():
+    for u in np.eye(3):
+        assert np.allclose(direction_cosines(reduced_attitude(turning(u, -u))) @ u, -u, atol=1e-12)
+
+
 def arc_peak(u: np.ndarray, v: np.ndarray) -> float:
     """The largest component along the arc from u to v, on a grid ten times finer than the route's check."""
     angle = math.acos(max(-1.0, min(1.0, float(u @ v))))

@@ -31,10 +31,14 @@
 #define MASK_fmi3EnterEventMode STEP_MODE
 #define MASK_fmi3EnterStepMode EVENT_MODE
 #define MASK_fmi3UpdateDiscreteStates EVENT_MODE
+/* As the FMI 3.0 standard's states allow them (tests/test_fmi3_call_states.py cites the section of each row):
+ * clocks in Event Mode only (2.3.5); the terminal's binaries, all clocked, set in Instantiated (2.3.2),
+ * Initialization (2.3.3) and Event Mode, got in Initialization, Event Mode and Terminated (2.3.10), neither in
+ * Step Mode, where clocked variables are neither set nor got (4.2.1). */
 #define MASK_fmi3GetClock EVENT_MODE
 #define MASK_fmi3SetClock EVENT_MODE
-#define MASK_fmi3GetBinary EVENT_MODE
-#define MASK_fmi3SetBinary EVENT_MODE
+#define MASK_fmi3GetBinary (INIT_MODE | EVENT_MODE | TERMINATED | FAILED)
+#define MASK_fmi3SetBinary (INSTANTIATED | INIT_MODE | EVENT_MODE)
 
 typedef struct {
     Lifecycle life;

@@ -93,6 +93,8 @@ def test_frame_deep_copy_is_the_python_can_deep_copy():
     ours, theirs = copy.deepcopy(frame), can.Message.__deepcopy__(frame, {})
     assert ours.equals(theirs, timestamp_delta=0.0, check_channel=True, check_direction=True)
     assert ours.data is not frame.data and type(ours.data) is bytearray
+    slots = [s for s in can.Message.__slots__ if s != "__weakref__"]
+    assert {s: getattr(ours, s) for s in slots} == {s: getattr(theirs, s) for s in slots}  # every field, not some
 
 
 def test_frames_per_cycle_follow_from_the_dbc():

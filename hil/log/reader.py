@@ -182,10 +182,11 @@ class RunLog:
 
 
 def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool = False,
-             keep_events: bool = False) -> RunLog:
-    """One pass over a log; the frames (and truth, and events) kept only where asked for. LogError if the
-    file is not a log of this bench; a damaged one reads as far as it is intact (`complete` False,
-    `problem` why)."""
+             keep_events: bool = False, frame_facts: bool = True) -> RunLog:
+    """One pass over a log; the frames (and truth, and events) kept only where asked for; without
+    `frame_facts` the frames are only counted (no senders, spans or last frames: a report's read). LogError
+    if the file is not a log of this bench; a damaged one reads as far as it is intact (`complete` False,
+    `problem` why), every chunk's CRC checked either way."""
     log = RunLog(Path(path))
     stream = Records(path)
     topics: dict[int, str] = {}
@@ -199,8 +200,11 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
             if item.topic == EVENTS and keep_events:
                 decoders[item.id] = _event_decoder(item, schemas.get(item.schema_id), stream.name)
         elif isinstance(item, Message):
-            _read_message(log, item, topics.get(item.channel_id, "?"), stream.name, keep_frames, keep_truth,
-                          decoders.get(item.channel_id))
+            topic = topics.get(item.channel_id, "?")
+            if frame_facts or topic != FRAMES:
+                _read_message(log, item, topic, stream.name, keep_frames, keep_truth, decoders.get(item.channel_id))
+            else:
+                log.topic_counts[topic] += 1
         elif isinstance(item, Attachment):
             log.attachments[item.name] = item.data
             log.media_types[item.name] = item.media_type

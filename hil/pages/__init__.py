@@ -177,7 +177,7 @@ def _log(path: Path, page: Page):
         page.problems.append(f"{RUN_LOG} is missing: no events, no scenario and no provenance to show")
         return None
     try:
-        log = read_run(path, keep_frames=False, keep_events=True)
+        log = read_run(path, keep_frames=False, keep_events=True, frame_facts=False)
     except LogError as error:
         page.problems.append(f"damaged: {error}")
         return None

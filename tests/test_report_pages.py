@@ -185,3 +185,8 @@ def test_a_campaigns_page_says_its_rate_percentiles_and_links_its_kept_cases(tmp
         case_page = open_report(tmp_path / "c" / "cases" / f"{k:05d}" / REPORT)
         assert case_page.outside == [] and "back to the campaign" in case_page.text
         assert "PNT-011" in case_page.text
+    from hil.pages import write_pages
+
+    said: list[tuple[int, int]] = []
+    pages = write_pages(tmp_path / "c", progress=lambda done, total: said.append((done, total)))
+    assert said == [(1, 4), (2, 4), (3, 4), (4, 4)] and len(pages) == 4  # each kept case's page, then the campaign's

@@ -95,7 +95,10 @@ def _campaign(args: argparse.Namespace, context: Context) -> int:
     print_campaign_summary(result.summary)
     from hil.pages import write_pages
 
-    pages = write_pages(out, cases=not args.no_case_reports)
+    with progress_display() as bar:
+        task = bar.add_task("report pages", total=None)
+        pages = write_pages(out, cases=not args.no_case_reports,
+                            progress=lambda done, total: bar.update(task, completed=done, total=total))
     print(f"wrote {out / 'results.parquet'}, {out / 'campaign.json'}, plots and {pages[0]} in {out}"
           + (f" ({len(pages) - 1} kept cases' reports beside their logs)" if len(pages) > 1 else ""))
     return errors.PASSED if result.summary["passed"] else errors.FAILED

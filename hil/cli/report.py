@@ -20,8 +20,12 @@ def add(commands: argparse._SubParsersAction) -> None:
 
 def _report(args: argparse.Namespace, context: Context) -> int:
     from hil import errors
+    from hil.cli.progress import progress_display
     from hil.pages import write_pages
 
-    pages = write_pages(Path(args.dir), cases=not args.no_case_reports)
+    with progress_display() as bar:
+        task = bar.add_task("report pages", total=None)
+        pages = write_pages(Path(args.dir), cases=not args.no_case_reports,
+                            progress=lambda done, total: bar.update(task, completed=done, total=total))
     print(f"wrote {pages[0]}" + (f" and {len(pages) - 1} pages of its runs" if len(pages) > 1 else ""))
     return errors.PASSED

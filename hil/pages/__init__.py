@@ -10,6 +10,7 @@ import base64
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -77,9 +78,11 @@ def kind_of(directory: Path) -> str:
                         f"campaign ({CAMPAIGN_SUMMARY}) to report")
 
 
-def write_pages(directory: str | Path, cases: bool = True) -> list[Path]:
+def write_pages(directory: str | Path, cases: bool = True,
+                progress: Callable[[int, int], None] | None = None) -> list[Path]:
     """report.html for what `directory` holds, first in the list; with `cases`, before it a page for each
-    of a suite's runs and each of a campaign's kept cases, linking back to it."""
+    of a suite's runs and each of a campaign's kept cases, linking back to it. `progress(done, total)`
+    after each page (a long campaign's logs take seconds each)."""
     directory = Path(directory)
     kind = kind_of(directory)
     below: list[Path] = []
@@ -89,10 +92,17 @@ def write_pages(directory: str | Path, cases: bool = True) -> list[Path]:
     elif cases and kind == CAMPAIGN_KIND:
         below = [directory / Path(row["log"]).parent for row in _rows_of(directory, Page()) if row.get("log")]
     up = (f"../{REPORT}", "suite") if kind == SUITE else (f"../../{REPORT}", "campaign")
-    written = [write_run_page(run_dir, up) for run_dir in below if run_dir.is_dir()]
+    below = [run_dir for run_dir in below if run_dir.is_dir()]
+    written = []
+    for run_dir in below:
+        written.append(write_run_page(run_dir, up))
+        if progress:
+            progress(len(written), len(below) + 1)
     page = {CAMPAIGN_KIND: campaign_page, SUITE: suite_page, RUN: run_page}[kind](directory)
     top = directory / REPORT
     write_atomically(top, page.encode())
+    if progress:
+        progress(len(below) + 1, len(below) + 1)
     return [top, *written]
 
 

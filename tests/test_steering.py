@@ -9,24 +9,31 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from firmware_model.attitude import body_momentum, direction_cosines, reduced_attitude, relative_to_target
+from firmware_model.attitude import body_momentum, reduced_attitude, relative_to_target
 from firmware_model.steering import directions, route, turning
+from hil import quaternion
 
 unit = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array).filter(
     lambda v: np.linalg.norm(v) > 0.1).map(lambda v: v / np.linalg.norm(v))
 
 
+def inertial_to_body(q: np.ndarray) -> np.ndarray:
+    """C(q) from the whole quaternion, by the bench's own quaternion code (not the firmware's Eq. 14 on the
+    reduced parameters, whose scalar part loses the digits of a turn within 1e-7 of half a turn)."""
+    return quaternion.rotation_matrix(q).T
+
+
 @given(unit, unit)
 def test_a_turn_brings_the_vector_where_it_is_asked(u, v):
-    assert np.allclose(direction_cosines(reduced_attitude(turning(u, v))) @ u, v, atol=1e-9)
+    assert np.allclose(inertial_to_body(turning(u, v)) @ u, v, atol=1e-9)
 
 
 def test_half_a_turn_brings_a_vector_to_its_opposite():
     for u in np.eye(3):
-        assert np.allclose(direction_cosines(reduced_attitude(turning(u, -u))) @ u, -u, atol=1e-12)
+        assert np.allclose(inertial_to_body(turning(u, -u)) @ u, -u, atol=1e-12)
 
 
 def arc_peak(u: np.ndarray, v: np.ndarray) -> float:
@@ -47,8 +54,7 @@ def test_a_route_exists_below_sqrt2_of_a_wheels_storage_and_keeps_every_arc_insi
     end inside it are joined (the corners' regions meet while held < sqrt 2), every arc inside to the
     route check's resolution."""
     bound = 1.0 / held
-    if max(np.max(np.abs(start)), np.max(np.abs(end))) > bound:
-        return
+    assume(max(np.max(np.abs(start)), np.max(np.abs(end))) <= bound)  # both inside: hypothesis says if few are
     dirs = directions(start, end, bound)
     assert dirs is not None
     assert np.allclose(dirs[0], start) and np.allclose(dirs[-1], end)

@@ -34,7 +34,7 @@ def _suite(args: argparse.Namespace, context: Context) -> int:
     from hil.plant.build import build_fmu
     from hil.reporting.files import write_atomically
     from hil.running.outdir import check_output_dir, check_output_file
-    from hil.running.suite import PASS, exit_code, junit_xml, run_suite, scenario_files
+    from hil.running.suite import PASS, exit_code, junit_xml, requirements_met, run_suite, scenario_files
 
     files = scenario_files([Path(p) for p in args.paths])
     fmi, network = plant_fmu(args)
@@ -63,10 +63,9 @@ def _suite(args: argparse.Namespace, context: Context) -> int:
     rows = []
     for v in verdicts:
         s = v.summary or {}
-        step, judged = s.get("firmware_step_ms"), s.get("requirements") or []
-        met = f"{sum(r['passed'] for r in judged)}/{len(judged)}" if judged else None
+        step = s.get("firmware_step_ms")
         rows.append((v.name, v.status.upper(), s.get("terminal_attitude_error_rad"), s.get("terminal_rate_error_rad_s"),
-                     s.get("max_wheel_torque_nm"), step[2] if step else None, met, v.wall_time_s))
+                     s.get("max_wheel_torque_nm"), step[2] if step else None, requirements_met(s), v.wall_time_s))
     show(f"{plural(len(verdicts), 'scenario')}: {passed} passed",
          [Column("scenario", right=False), Column("verdict", right=False), *map(Column, ("angle", "rate", "torque",
                                                                                         "step", "reqs", "wall"))],

@@ -235,10 +235,8 @@ def _read_message(log: RunLog, item: Message, topic: str, name: str, keep_frames
         log.truth.append(_json(item, name))
     elif event_decoder is not None:
         event = event_decoder(item.data)
-        log.events.append(LoggedEvent(item.log_time, event.name, _LEVELS.get(event.level, "info"), event.message))
-
-
-_LEVELS = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}  # foxglove.LogLevel
+        level = event.DESCRIPTOR.fields_by_name["level"].enum_type.values_by_number[event.level].name  # the schema's
+        log.events.append(LoggedEvent(item.log_time, event.name, level.lower(), event.message))
 
 
 def _event_decoder(channel: Channel, schema: Schema | None, name: str) -> typing.Callable[[bytes], Any]:

@@ -20,12 +20,20 @@ from hil.campaign.plots import DISPERSIONS, HISTOGRAMS
 from hil.campaign.results import SUMMARY as CAMPAIGN_SUMMARY
 from hil.campaign.results import read_table
 from hil.errors import BadInputError
-from hil.reporting.files import ESTIMATION_PLOT, PLOTS, REQUIREMENTS_PLOT, TIMING_PLOT, write_atomically
-from hil.running.outdir import PARTIAL_LOG, RUN_LOG
-from hil.running.suite import SUITE_RECORD
+from hil.reporting.files import (
+    ESTIMATION_PLOT,
+    PLOTS,
+    REPORT_PAGE,
+    REQUIREMENTS_PLOT,
+    SUMMARY_JSON,
+    TIMING_PLOT,
+    write_atomically,
+)
+from hil.running.outdir import CAMPAIGN_MARKS, PARTIAL_LOG, RUN_LOG
+from hil.running.suite import SUITE_RECORD, requirements_met
 from hil.summary import CAMPAIGN, ESTIMATOR, KEYS, TIMING, Shape
 
-REPORT = "report.html"
+REPORT = REPORT_PAGE
 CAMPAIGN_PLOTS = (HISTOGRAMS, DISPERSIONS)
 CAPTIONS = dict(zip((*PLOTS, TIMING_PLOT, ESTIMATION_PLOT, REQUIREMENTS_PLOT), (
     "Fig. D1: the attitude relative to the target, gamma_i (Eq. 11)",
@@ -68,13 +76,13 @@ def kind_of(directory: Path) -> str:
     """What `directory` holds: a campaign's, a suite's or a run's results; BadInputError for none."""
     if not directory.is_dir():
         raise BadInputError(f"{directory}: no such directory")
-    if (directory / CAMPAIGN_SUMMARY).exists() or (directory / "spec.json").exists():
+    if any((directory / name).exists() for name in (CAMPAIGN_SUMMARY, *CAMPAIGN_MARKS)):
         return CAMPAIGN_KIND
     if (directory / SUITE_RECORD).exists():
         return SUITE
-    if any((directory / name).exists() for name in ("summary.json", RUN_LOG, PARTIAL_LOG)):
+    if any((directory / name).exists() for name in (SUMMARY_JSON, RUN_LOG, PARTIAL_LOG)):
         return RUN
-    raise BadInputError(f"{directory}: holds no run (summary.json, {RUN_LOG}), suite ({SUITE_RECORD}) or "
+    raise BadInputError(f"{directory}: holds no run ({SUMMARY_JSON}, {RUN_LOG}), suite ({SUITE_RECORD}) or "
                         f"campaign ({CAMPAIGN_SUMMARY}) to report")
 
 
@@ -160,7 +168,7 @@ def run_page(directory: Path, up: tuple[str, str] | None = None) -> str:
         log_path = directory / PARTIAL_LOG
         page.problems.append(f"partial: the run did not finish (interrupted, crashed or killed); its log is "
                              f"{PARTIAL_LOG}, as far as it was recorded")
-    summary = _json_file(directory / "summary.json", page)
+    summary = _json_file(directory / SUMMARY_JSON, page)
     log = _log(log_path, page)
     scenario = _scenario(log, page)
     return _render("run.html", page=page, name=_name(directory, summary, log), summary=summary,
@@ -228,8 +236,9 @@ def _criteria(scenario, summary: dict | None) -> list[dict[str, Any]]:
 
 
 def _quantities(summary: dict | None) -> list[tuple[str, str, Any]]:
-    """(key, unit, value) for every summary value that has no table of its own."""
-    own = {Shape.COUNTS, Shape.BY_ID, Shape.RECORDS}
+    """(key, unit, value) for every summary value that has no table of its own (counts by reason among
+    them, as `name count, ...`)."""
+    own = {Shape.BY_ID, Shape.RECORDS}
     rows = []
     for key, value in (summary or {}).items():
         spec = KEYS.get(key)
@@ -284,10 +293,9 @@ def suite_page(directory: Path) -> str:
     runs = []
     for verdict in record.get("verdicts", []):
         run_dir = directory / verdict["name"]
-        summary = _json_file(run_dir / "summary.json", Page()) or {}  # none: the verdict says why
-        judged = summary.get("requirements") or []
+        summary = _json_file(run_dir / SUMMARY_JSON, Page()) or {}  # none: the verdict says why
         runs.append({**verdict, "report": f"{verdict['name']}/{REPORT}" if (run_dir / REPORT).exists() else None,
-                     "met": f"{sum(r['passed'] for r in judged)}/{len(judged)}" if judged else None,
+                     "met": requirements_met(summary),
                      "angle": summary.get("terminal_attitude_error_rad"),
                      "rate": summary.get("terminal_rate_error_rad_s"), "torque": summary.get("max_wheel_torque_nm")})
     passed = sum(r["verdict"] == "pass" for r in runs)

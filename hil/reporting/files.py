@@ -11,6 +11,8 @@ PLOTS = ("fig_d1_gamma.png", "fig_d2_omega.png", "fig_d3_torque.png", "wheel_spe
 TIMING_PLOT = "timing.png"
 ESTIMATION_PLOT = "estimation.png"
 REQUIREMENTS_PLOT = "requirements.png"
+SUMMARY_JSON = "summary.json"
+REPORT_PAGE = "report.html"  # the HTML test report (hil.pages)
 UMASK = os.umask(0o022)
 os.umask(UMASK)
 
@@ -33,6 +35,6 @@ def write_atomically(path: Path, data: bytes) -> None:
 
 
 def write_summary(summary: dict, out_dir: Path) -> Path:
-    path = out_dir / "summary.json"
+    path = out_dir / SUMMARY_JSON
     write_atomically(path, (json.dumps(summary, indent=2) + "\n").encode())
     return path

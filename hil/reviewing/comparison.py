@@ -17,6 +17,7 @@ import can
 from hil.errors import BadInputError
 from hil.icd.database import database, machine_frame_ids, signals
 from hil.log.reader import RunLog, read_run
+from hil.reporting.files import SUMMARY_JSON
 from hil.summary import NOT_MEASURED, UNCOMPARED, UNITS, base, unit_of
 
 
@@ -55,9 +56,9 @@ def load(path: str | Path) -> Run:
         log = next((path / n for n in ("run.mcap", "run.partial.mcap") if (path / n).exists()), None)
         if log is None:
             raise BadInputError(f"{path}: no run.mcap in this directory: give a run's directory or a log")
-        summary_path = path / "summary.json"
+        summary_path = path / SUMMARY_JSON
     elif path.exists():
-        log, summary_path = path, path.with_name("summary.json")
+        log, summary_path = path, path.with_name(SUMMARY_JSON)
     else:
         raise BadInputError(f"{path}: no such run directory or log")
     summary = None

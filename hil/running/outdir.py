@@ -19,16 +19,23 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hil.errors import BadInputError
-from hil.reporting.files import ESTIMATION_PLOT, PLOTS, REQUIREMENTS_PLOT, TIMING_PLOT
+from hil.reporting.files import (
+    ESTIMATION_PLOT,
+    PLOTS,
+    REPORT_PAGE,
+    REQUIREMENTS_PLOT,
+    SUMMARY_JSON,
+    TIMING_PLOT,
+)
 
 RUN_LOG = "run.mcap"
 PARTIAL_LOG = "run.partial.mcap"  # the log as it streams, and what an unfinished run leaves
 STAGING = ".hil-staging"
 # report.html among them: an earlier run's page goes with its results, and the new one is written from the new
-ARTEFACTS = (RUN_LOG, PARTIAL_LOG, "summary.json", *PLOTS, TIMING_PLOT, ESTIMATION_PLOT, REQUIREMENTS_PLOT,
-             "report.html")
+ARTEFACTS = (RUN_LOG, PARTIAL_LOG, SUMMARY_JSON, *PLOTS, TIMING_PLOT, ESTIMATION_PLOT, REQUIREMENTS_PLOT,
+             REPORT_PAGE)
 CAMPAIGN_MARKS = ("spec.json", "cases.jsonl")  # a directory holding these is a campaign's
-RUN_MARKS = (RUN_LOG, "summary.json")
+RUN_MARKS = (RUN_LOG, SUMMARY_JSON)
 
 
 class OutputError(BadInputError):
@@ -123,7 +130,7 @@ def refuse_another_run(path: Path, what: str, own: str | None = None) -> None:
 
 def _scenario_of(path: Path) -> str | None:
     try:
-        return json.loads((path / "summary.json").read_text()).get("scenario")
+        return json.loads((path / SUMMARY_JSON).read_text()).get("scenario")
     except (OSError, ValueError, AttributeError):
         return None
 

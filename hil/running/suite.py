@@ -92,6 +92,12 @@ def run_suite(files: list[Path], out_dir: Path, bus: BusChoice | None = None,
     return verdicts
 
 
+def requirements_met(summary: dict) -> str | None:
+    """`met/judged` of a run's numbered requirements; None for a run that judged none."""
+    judged = summary.get("requirements") or []
+    return f"{sum(r['passed'] for r in judged)}/{len(judged)}" if judged else None
+
+
 def suite_record(verdicts: list[Verdict]) -> dict:
     """The suite's verdicts (each run's summary stays in its own directory) and its JUnit counts."""
     cases = [case for verdict in verdicts for case in _testcases(verdict, "suite")]

@@ -128,8 +128,10 @@ class Autopilot:
         self.planning_units = 0
         estimate = self.estimator.update(m)
         fix = self.estimator.fix
-        self._fix = m.attitude if fix is not None and fix.accepted else None
-        if fix is not None and not fix.accepted:
+        self._fix = fix.fix_now if fix is not None and fix.accepted else None
+        if fix is not None and fix.refused:
+            self.note(m.time, f"star-tracker fix refused: {fix.refused}")
+        elif fix is not None and not fix.accepted:
             self.note(m.time, f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
                       f"{self.config.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
                       f" arcsec from the prediction ({self.estimator.filter.rejected} refused so far)")

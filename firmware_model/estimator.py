@@ -22,6 +22,7 @@ class Measurement:
     tach: np.ndarray | None
     attitude: np.ndarray | None  # a fresh star-tracker quaternion, scalar first
     telecommands: tuple[Telecommand, ...] = ()  # what the ground sent this cycle (TC_* frames)
+    exposure: float | None = None  # s: the fix's time tag, on the cycles' timeline (None: exposed at `time`)
 
 
 @dataclass(frozen=True)
@@ -59,12 +60,16 @@ class AttitudeEstimator:
         if self._gyro is None or self._tach is None or self.silent:
             return None
         f = self.filter
+        exposure = m.time if m.exposure is None or not f.belief.time_tagged else m.exposure
         if f.attitude is not None:
-            f.propagate(self._gyro, self.period)
+            gap = m.time - f.time  # a cycle; longer after the rate sensors were silent
+            f.propagate(self._gyro, self.period if abs(gap - self.period) < 1e-9 else gap)
             if m.attitude is not None:
-                self.fix = f.update(m.attitude)
-        elif m.attitude is not None:
-            f.start(m.attitude)
+                self.fix = f.update(m.attitude, exposure)
+        elif m.attitude is not None and exposure <= m.time:
+            f.start(m.attitude, exposure)
+            if m.time - exposure > 0:  # a late first fix, carried to now on this gyro sample
+                f.propagate(self._gyro, m.time - exposure)
         if f.attitude is None:
             return None
         return Estimate(m.time, f.attitude, f.rate(self._gyro), self._tach)

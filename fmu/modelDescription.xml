@@ -115,7 +115,7 @@
     <ScalarVariable name="tach[1]" valueReference="128" causality="output" variability="continuous" description="tachometer measurement"><Real unit="rad/s"/></ScalarVariable>
     <ScalarVariable name="tach[2]" valueReference="129" causality="output" variability="continuous" description="tachometer measurement"><Real unit="rad/s"/></ScalarVariable>
     <ScalarVariable name="tach[3]" valueReference="130" causality="output" variability="continuous" description="tachometer measurement"><Real unit="rad/s"/></ScalarVariable>
-    <ScalarVariable name="st_beta0" valueReference="131" causality="output" variability="continuous" description="star tracker quaternion, scalar part"><Real unit="1"/></ScalarVariable>
+    <ScalarVariable name="st_beta0" valueReference="131" causality="output" variability="continuous" description="star tracker quaternion of the fix last delivered, scalar part"><Real unit="1"/></ScalarVariable>
     <ScalarVariable name="st_beta[1]" valueReference="132" causality="output" variability="continuous" description="star tracker quaternion, vector part"><Real unit="1"/></ScalarVariable>
     <ScalarVariable name="st_beta[2]" valueReference="133" causality="output" variability="continuous" description="star tracker quaternion, vector part"><Real unit="1"/></ScalarVariable>
     <ScalarVariable name="st_beta[3]" valueReference="134" causality="output" variability="continuous" description="star tracker quaternion, vector part"><Real unit="1"/></ScalarVariable>
@@ -130,10 +130,13 @@
     <ScalarVariable name="saturated[1]" valueReference="300" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
     <ScalarVariable name="saturated[2]" valueReference="301" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
     <ScalarVariable name="saturated[3]" valueReference="302" causality="output" variability="discrete" description="the driver clamped voltage or current, or the speed limit acted, during the last step"><Boolean/></ScalarVariable>
-    <ScalarVariable name="st_valid" valueReference="303" causality="output" variability="discrete" description="a new star tracker sample was taken at the end of the last step"><Boolean/></ScalarVariable>
+    <ScalarVariable name="st_valid" valueReference="303" causality="output" variability="discrete" description="a star tracker fix was delivered at the end of the last step (exposed at st_time)"><Boolean/></ScalarVariable>
     <ScalarVariable name="driver[1]" valueReference="7" causality="input" variability="continuous" description="the share of i_max wheel 1's driver gives (1: whole, 0: failed open, no current)"><Real unit="1" start="1.0"/></ScalarVariable>
     <ScalarVariable name="driver[2]" valueReference="8" causality="input" variability="continuous" description="the share of i_max wheel 2's driver gives (1: whole, 0: failed open, no current)"><Real unit="1" start="1.0"/></ScalarVariable>
     <ScalarVariable name="driver[3]" valueReference="9" causality="input" variability="continuous" description="the share of i_max wheel 3's driver gives (1: whole, 0: failed open, no current)"><Real unit="1" start="1.0"/></ScalarVariable>
+    <ScalarVariable name="st_latency" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="star tracker: its fix is delivered this long after its exposure"><Real unit="s" start="0.0"/></ScalarVariable>
+    <ScalarVariable name="st_latency_jitter" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="star tracker: the delivery's spread about st_latency, uniform (at most st_latency)"><Real unit="s" start="0.0"/></ScalarVariable>
+    <ScalarVariable name="st_time" valueReference="142" causality="output" variability="discrete" description="the exposure time of the star tracker fix st_beta (the time tag)"><Real unit="s"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -183,6 +186,7 @@
       <Unknown index="91" dependencies=""/>
       <Unknown index="92" dependencies=""/>
       <Unknown index="93" dependencies=""/>
+      <Unknown index="99" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="47"/>
@@ -231,6 +235,7 @@
       <Unknown index="91"/>
       <Unknown index="92"/>
       <Unknown index="93"/>
+      <Unknown index="99"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -28,7 +28,7 @@ def test_a_run_and_its_repeat_agree_frame_for_frame(runs, tmp_path):
 def test_the_first_frame_that_differs_is_named_and_the_exit_is_1(runs):
     result = hil("compare", runs / "a", runs / "delayed", timeout=120)
     assert result.returncode == 1 and "DIFFER" in result.stdout
-    assert "the first that differs is number 22" in result.stdout  # the second cycle's gyro: the delay acted
+    assert "the first that differs is number 23" in result.stdout  # the second cycle's gyro: the delay acted
     assert "GYRO_1" in result.stdout and "rate_x=" in result.stdout
     assert " t=0.1" in result.stdout  # the second cycle, as time into the run (not epoch seconds)
     assert "machine" in result.stdout  # the wall time differs, shown and not held against them
@@ -46,7 +46,7 @@ def test_a_run_and_its_firmware_check_agree(runs, tmp_path):
     result = hil("compare", runs / "a", tmp_path / "check" / "run.mcap", timeout=120)
     assert result.returncode == 0 and "frames: the same" in result.stdout and "AGREE" in result.stdout, result.stdout
     against_delay = hil("compare", runs / "delayed", tmp_path / "check" / "run.mcap", timeout=120)
-    assert against_delay.returncode == 1 and "the first that differs is number 22" in against_delay.stdout
+    assert against_delay.returncode == 1 and "the first that differs is number 23" in against_delay.stdout
 
 
 def test_out_without_the_firmware_check_is_refused(runs, tmp_path):

@@ -73,7 +73,8 @@ def test_every_summary_key_and_scenario_number_has_its_unit_documented(tmp_path)
         assert f"| `{key}` | {unit} |" in reference, key
     numbers = [n for n in fields(Scenario) if n.split(".")[0] not in ("name", "description")
                and n not in ("manoeuvre.waypoints", "autopilot.guidance", "autopilot.regulator",
-                             "autopilot.saturation_reset", "autopilot.fallback", "bus.mode", "bus.pacing",
+                             "autopilot.saturation_reset", "autopilot.fallback", "estimator.time_tagged", "bus.mode",
+                             "bus.pacing",
                              "criteria.final_mode", "timeline", "requirement")]  # the last two: lists of tables
     assert sorted(set(numbers) - set(FIELD_UNITS)) == []
 

@@ -19,10 +19,10 @@ BELIEF = {"estimator.gyro_noise_density": 1e-6, "estimator.gyro_bias_random_walk
 
 
 def held_run(tmp_path, **values):
-    """rest_to_rest's 60 deg slew asked in 30 s, then 30 s of hold, with good sensors and the firmware's
-    matching belief (or `values` over them); the log kept."""
+    """rest_to_rest's 60 deg slew asked in 60 s (the quickest its wheels give is 59.6 s), then 30 s of hold,
+    with good sensors and the firmware's matching belief (or `values` over them); the log kept."""
     s = load_scenario(library()["rest_to_rest"]).with_values(
-        {"duration": 60.0, "manoeuvre.t_final": 30.0, **GOOD_SENSORS, **BELIEF, **values})
+        {"duration": 90.0, "manoeuvre.t_final": 60.0, **GOOD_SENSORS, **BELIEF, **values})
     result = run_scenario(s, tmp_path, log="all")
     return result, tmp_path / "run.mcap"
 

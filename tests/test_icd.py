@@ -99,8 +99,9 @@ def test_frame_deep_copy_is_the_python_can_deep_copy():
 
 def test_frames_per_cycle_follow_from_the_dbc():
     names = {m.name for m in database().messages}
-    assert set(sensor_frames()) == {"GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2"} <= names
-    assert frames_per_cycle(RIG, True) == frames_per_cycle(RIG, False) + 2  # the attitude frames need a fix
+    assert set(sensor_frames()) == {"GYRO_1", "GYRO_2", "TACH_1", "TACH_2", "ATTITUDE_1", "ATTITUDE_2",
+                                    "ATTITUDE_TAG"} <= names
+    assert frames_per_cycle(RIG, True) == frames_per_cycle(RIG, False) + 3  # the attitude frames and tag need a fix
     assert frames_per_cycle(AUTOPILOT, True) == 14  # status, timing, 6 telemetry, 5 of the estimate, the command
     # 16 frames a cycle at 10 Hz on 1 Mbit/s, each at worst-case stuffing
     assert bus_load_percent(16 * 10, 1.0, 1_000_000) == pytest.approx(100 * 160 * FRAME_BITS_WORST / 1e6)

@@ -15,6 +15,7 @@ from hil.flight.node import AutopilotNode
 from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
 from hil.icd.database import machine_frame_ids
+from hil.icd.time_tag import TAG
 from hil.log.reader import read_run
 from hil.plant.bridge import BusBridge, NetworkPlant
 from hil.plant.build import build_fmu
@@ -160,25 +161,44 @@ def test_flight_side_imports_nothing_of_the_plant():
     assert out.stdout.strip() == "[]"
 
 
-def test_autopilot_node_runs_with_only_a_bus(paper):
-    """Sensor frames typed in by hand, no FMU anywhere: the node answers with a command."""
+def one_cycle_by_hand(paper, tag: dict[str, float] | None, time_tagged: bool = True) -> tuple[AutopilotNode, dict]:
+    """Sensor frames typed in by hand, a fix with `tag` (None: without its ATTITUDE_TAG), no FMU anywhere:
+    the node and its WHEEL_CMD's signals."""
     config = virtual_config("node-only")
     node_bus, tester = can.Bus(**config), can.Bus(**config)
-    node = AutopilotNode(node_bus, autopilot_config(paper))
+    s = paper.with_values({"estimator.time_tagged": time_tagged})
+    node = AutopilotNode(node_bus, autopilot_config(s))
     codec = Codec()
     q = [0.64278761, 0.44227597, 0.44227597, 0.44227597]
     for name, signals in [("GYRO_1", {"rate_x": 0.01, "rate_y": 0.005}), ("GYRO_2", {"rate_z": 0.001}),
                           ("TACH_1", {"speed_1": 0.0, "speed_2": 0.0}), ("TACH_2", {"speed_3": 0.0}),
                           ("ATTITUDE_1", {"q0": q[0], "q1": q[1]}), ("ATTITUDE_2", {"q2": q[2], "q3": q[3]}),
+                          *([(TAG, tag)] if tag is not None else []),
                           ("SYNC", {"cycle": 0, "period_us": 100000})]:
         tester.send(codec.encode(name, signals))
     drain(node_bus, node.handle)
     replies = [codec.decode(tester.recv(timeout=1)) for _ in range(node.sent)]
-    command = replies[-1]
-    assert command.name == "WHEEL_CMD" and command.signals["sync_echo"] == 0
-    assert np.max(np.abs([command.signals[f"voltage_{i}"] for i in (1, 2, 3)])) > 0.1
     node_bus.shutdown()
     tester.shutdown()
+    assert replies[-1].name == "WHEEL_CMD" and replies[-1].signals["sync_echo"] == 0
+    return node, replies[-1].signals
+
+
+def test_autopilot_node_runs_with_only_a_bus(paper):
+    """The node answers a hand-typed cycle with a command."""
+    _, command = one_cycle_by_hand(paper, {"exposure_cycle": 0, "exposure_offset": 0.0})
+    assert np.max(np.abs([command[f"voltage_{i}"] for i in (1, 2, 3)])) > 0.1
+
+
+def test_a_fix_without_its_time_tag_is_not_used_unless_the_firmware_ignores_tags(paper):
+    """A fix whose time is unknown is not taken (an event; no estimate, zero volts); a firmware set to
+    ignore tags takes it as of its cycle."""
+    node, command = one_cycle_by_hand(paper, None)
+    assert any("star-tracker fix without its time tag (ATTITUDE_TAG): not used" in e for e in node.events)
+    assert node.firmware.estimator.filter.attitude is None
+    assert [command[f"voltage_{i}"] for i in (1, 2, 3)] == [0.0, 0.0, 0.0]
+    _, ignoring = one_cycle_by_hand(paper, None, time_tagged=False)
+    assert np.max(np.abs([ignoring[f"voltage_{i}"] for i in (1, 2, 3)])) > 0.1
 
 
 @pytest.mark.slow

@@ -25,6 +25,7 @@ from hil.icd import lsbus
 from hil.icd.codec import Codec
 from hil.icd.database import AUTOPILOT, RIG, WHEEL_CMD
 from hil.icd.lsbus import MANIFEST, MIME_TYPE, TERMINALS
+from hil.icd.time_tag import TAG, time_tag
 from hil.log.reader import read_run
 from hil.plant.bridge import NetworkPlant
 from hil.plant.build import build_fmu
@@ -95,7 +96,8 @@ def test_the_c_node_packs_every_frame_as_the_python_codec_does(network_fmu):
             if s.st_valid:
                 fixes += 1
                 expected += [rig.encode("ATTITUDE_1", {"q0": s.st_beta[0], "q1": s.st_beta[1]}),
-                             rig.encode("ATTITUDE_2", {"q2": s.st_beta[2], "q3": s.st_beta[3]})]
+                             rig.encode("ATTITUDE_2", {"q2": s.st_beta[2], "q3": s.st_beta[3]}),
+                             rig.encode(TAG, time_tag(s.st_time, 0.1))]
             expected.append(rig.encode("SYNC", {"cycle": k, "period_us": 100000}))
             assert [(m.arbitration_id, bytes(m.data)) for m in plant.outbox] == \
                 [(m.arbitration_id, bytes(m.data)) for m in expected], f"cycle {k}"

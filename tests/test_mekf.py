@@ -49,21 +49,27 @@ def test_the_steady_state_covariance_is_the_discrete_riccati_solution(belief, ev
 
 
 def simulate(belief: SensorBelief, bias: np.ndarray, steps: int, every: int, rng: np.random.Generator,
-             outliers: dict[int, float] | None = None) -> tuple[GyroStellarFilter, list[float], np.ndarray, np.ndarray]:
+             outliers: dict[int, float] | None = None,
+             latency: int = 0) -> tuple[GyroStellarFilter, list[float], np.ndarray, np.ndarray]:
     """The filter on a body turning at a constant rate with a gyro and star tracker drawn from `belief`
-    (the plant's noise model: a white sample of density / sqrt(period), the bias walking); returns the
-    filter, the NEES of the attitude and bias after each fix, and the true attitude and bias at the end."""
+    (the plant's noise model: a white sample of density / sqrt(period), the bias walking), each fix
+    handed to the filter `latency` cycles after its exposure with its tag; returns the filter, the NEES of
+    the attitude and bias after each fix, and the true attitude and bias at the end."""
     omega = OMEGA
     truth = np.array([1.0, 0.0, 0.0, 0.0])
     f, nees = GyroStellarFilter(belief), []
     f.start(compose(rotation(rng.normal(0, belief.st_noise, 3)), truth))
+    in_flight: list[tuple[int, float, np.ndarray]] = []  # (cycle due, exposure, fix)
     for k in range(1, steps + 1):
         truth = compose(rotation(omega * PERIOD), truth)
         bias = bias + belief.gyro_bias_random_walk * math.sqrt(PERIOD) * rng.normal(size=3)
         f.propagate(omega + bias + belief.gyro_noise_density / math.sqrt(PERIOD) * rng.normal(size=3), PERIOD)
         if k % every == 0:
             error = rotation(rng.normal(0, belief.st_noise, 3) + np.eye(3)[0] * (outliers or {}).get(k, 0.0))
-            f.update(compose(error, truth))
+            in_flight.append((k + latency, k * PERIOD, compose(error, truth)))
+        if in_flight and in_flight[0][0] == k:
+            _, exposure, fix = in_flight.pop(0)
+            f.update(fix, exposure)
             e = np.concatenate([attitude_error(truth, f.attitude), bias - f.bias])
             nees.append(float(e @ np.linalg.solve(f.covariance, e)))
     return f, nees, truth, bias

@@ -61,8 +61,8 @@ def test_lock_step_frames_are_stamped_in_simulated_time(paper_log):
     log = read_run(path)
     epoch = int(log.metadata["epoch_ns"]) * 1e-9
     syncs = [f for f in log.frames if f.arbitration_id == 0x010]
-    assert [round(f.timestamp - epoch, 6) for f in syncs[:3]] == pytest.approx([0.000810, 0.100810, 0.200810],
-                                                                               abs=1e-6)  # slot 7 of each cycle
+    assert [round(f.timestamp - epoch, 6) for f in syncs[:3]] == pytest.approx([0.000945, 0.100945, 0.200945],
+                                                                               abs=1e-6)  # slot 8 of each cycle
     assert log.span(log.log_times) == pytest.approx(20.0, rel=0.01)
     assert 0 < log.span(log.publish_times) <= summary["wall_time_s"]  # the wall clock, while the run ran
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from firmware_model.attitude import body_momentum, reduced_attitude, relative_to_target
@@ -48,13 +48,14 @@ def arc_peak(u: np.ndarray, v: np.ndarray) -> float:
 
 
 @settings(max_examples=300)
-@given(unit, unit, st.floats(1.0, 1.4))
-def test_a_route_exists_below_sqrt2_of_a_wheels_storage_and_keeps_every_arc_inside(start, end, held):
+@given(unit, unit, st.floats(0.0, 0.999))
+def test_a_route_exists_below_sqrt2_of_a_wheels_storage_and_keeps_every_arc_inside(start, end, share):
     """|h| = `held` times a wheel's limit: the bound on each unit component is 1 / held. A start and an
     end inside it are joined (the corners' regions meet while held < sqrt 2), every arc inside to the
-    route check's resolution."""
+    route check's resolution. `held` is drawn from 1 to the most that keeps both inside (at most 1.4),
+    not filtered: most pairs of directions are outside 1 / 1.4 (a health check failed on it)."""
+    held = 1.0 + share * (min(1.4, 1.0 / max(np.max(np.abs(start)), np.max(np.abs(end)))) - 1.0)
     bound = 1.0 / held
-    assume(max(np.max(np.abs(start)), np.max(np.abs(end))) <= bound)  # both inside: hypothesis says if few are
     dirs = directions(start, end, bound)
     assert dirs is not None
     assert np.allclose(dirs[0], start) and np.allclose(dirs[-1], end)

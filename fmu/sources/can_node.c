@@ -63,6 +63,11 @@ void node_send_sensors(CanNode *n, const Model *m) {
         v[ICD_ATTITUDE_2__q2] = r[VR_ST_BETA + 1];
         v[ICD_ATTITUDE_2__q3] = r[VR_ST_BETA + 2];
         send(n, ICD_ATTITUDE_2, v, false);
+        /* the time tag: the exposure's cycle on SYNC's timeline and the time after it (hil/icd/time_tag.py) */
+        double cycle = floor((r[VR_ST_TIME] + 0.5e-6) / n->period);
+        v[ICD_ATTITUDE_TAG__exposure_cycle] = cycle;
+        v[ICD_ATTITUDE_TAG__exposure_offset] = fmax(0.0, r[VR_ST_TIME] - cycle * n->period);
+        send(n, ICD_ATTITUDE_TAG, v, false);
     }
     v[ICD_SYNC__cycle] = n->cycle;
     v[ICD_SYNC__period_us] = period_us(n);

@@ -11,7 +11,7 @@ static const char *unknown(unsigned vr, char *why, int why_size) {
 }
 
 static bool is_input(unsigned vr) { return vr >= VR_V && vr < VR_DRIVER + 3; }
-static bool is_parameter(unsigned vr) { return vr >= VR_BETA0_INIT && vr <= VR_H_STEP; }
+static bool is_parameter(unsigned vr) { return vr >= VR_BETA0_INIT && vr <= VR_ST_JITTER; }
 
 const char *plant_get_real(const Model *m, unsigned vr, double *value, char *why, int why_size) {
     if (vr < 1 || vr >= VR_REAL_END) return unknown(vr, why, why_size);

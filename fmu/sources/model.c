@@ -15,12 +15,12 @@ const char *model_variable_name(unsigned vr, char *out, int n) {
         {VR_WHEEL_MAX, 1, "Omega_max"}, {VR_GYRO_ND, 1, "gyro_noise_density"}, {VR_GYRO_BIAS, 3, "gyro_bias"},
         {VR_GYRO_RW, 1, "gyro_bias_random_walk"}, {VR_GYRO_Q, 1, "gyro_quantum"},
         {VR_TACH_Q, 1, "tach_resolution"}, {VR_ST_NOISE, 1, "st_noise"}, {VR_ST_RATE, 1, "st_rate"},
-        {VR_H_STEP, 1, "h_step"}, {VR_BETA0, 1, "beta0"}, {VR_BETA, 3, "beta"}, {VR_OMEGA, 3, "omega"},
+        {VR_H_STEP, 1, "h_step"}, {VR_ST_LATENCY, 1, "st_latency"}, {VR_ST_JITTER, 1, "st_latency_jitter"}, {VR_BETA0, 1, "beta0"}, {VR_BETA, 3, "beta"}, {VR_OMEGA, 3, "omega"},
         {VR_WHEEL, 3, "Omega"}, {VR_TAU, 3, "tau"}, {VR_I_MOTOR, 3, "i_motor"}, {VR_H_BODY, 3, "h_body"},
         {VR_H_INERTIAL, 3, "h_inertial"}, {VR_V_APPLIED, 3, "V_applied"}, {VR_GYRO, 3, "gyro"},
         {VR_TACH, 3, "tach"}, {VR_ST_BETA0, 1, "st_beta0"}, {VR_ST_BETA, 3, "st_beta"},
         {VR_E_ELECTRICAL, 1, "E_electrical"}, {VR_E_RESISTIVE, 1, "E_resistive"}, {VR_E_FRICTION, 1, "E_friction"},
-        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_GYRO_BIAS_NOW, 3, "gyro_bias_now"}, {VR_SEED, 1, "seed"},
+        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_GYRO_BIAS_NOW, 3, "gyro_bias_now"}, {VR_ST_TIME, 1, "st_time"}, {VR_SEED, 1, "seed"},
         {VR_SATURATED, 3, "saturated"},
         {VR_ST_VALID, 1, "st_valid"}};
     if (vr >= VR_I0 && vr < VR_I0 + 9) {
@@ -100,13 +100,16 @@ const char *model_initialize(Model *m, double start_time, char *why, int why_siz
         {VR_FRICTION_C, "friction_coulomb"}, {VR_FRICTION_V, "friction_viscous"},
         {VR_GYRO_ND, "gyro_noise_density"}, {VR_GYRO_RW, "gyro_bias_random_walk"},
         {VR_GYRO_Q, "gyro_quantum"}, {VR_TACH_Q, "tach_resolution"}, {VR_ST_NOISE, "st_noise"},
-        {VR_ST_RATE, "st_rate"}};
+        {VR_ST_RATE, "st_rate"}, {VR_ST_LATENCY, "st_latency"}, {VR_ST_JITTER, "st_latency_jitter"}};
     for (size_t k = 0; k < sizeof(positive) / sizeof(positive[0]); k++)
         if (!(R(positive[k].vr) > 0) || !isfinite(R(positive[k].vr)))
             FAIL(positive[k].name, "must be positive and finite, got %g", R(positive[k].vr));
     for (size_t k = 0; k < sizeof(non_negative) / sizeof(non_negative[0]); k++)
         if (!(R(non_negative[k].vr) >= 0) || !isfinite(R(non_negative[k].vr)))
             FAIL(non_negative[k].name, "must be non-negative and finite, got %g", R(non_negative[k].vr));
+    if (R(VR_ST_JITTER) > R(VR_ST_LATENCY))
+        FAIL("st_latency_jitter", "must not exceed st_latency (%g s: a fix is never out before its exposure), got %g",
+             R(VR_ST_LATENCY), R(VR_ST_JITTER));
     if (!(R(VR_H_STEP) >= H_STEP_MIN && R(VR_H_STEP) <= H_STEP_MAX))
         FAIL("h_step", "must be from %g to %g s, got %g", H_STEP_MIN, H_STEP_MAX, R(VR_H_STEP));
 
@@ -277,6 +280,5 @@ const char *model_do_step(Model *m, double t, double H, char *why, int why_size)
                  "physical range?)", t);
         }
     model_update_outputs(m);
-    sensors_sample(m, t + H, H);
-    return NULL;
+    return sensors_sample(m, t + H, H, why, why_size);
 }

@@ -37,6 +37,8 @@ typedef enum {
     VR_ST_NOISE = 47,      /* star tracker noise arcsec (1 sigma)  */
     VR_ST_RATE = 48,       /* star tracker rate  Hz                */
     VR_H_STEP = 49,        /* internal RK4 step  s                 */
+    VR_ST_LATENCY = 50,    /* star tracker: exposure to delivery, s */
+    VR_ST_JITTER = 51,     /* its spread, s (uniform +-)           */
     VR_BETA0 = 100,
     VR_BETA = 101,
     VR_OMEGA = 104,
@@ -55,11 +57,16 @@ typedef enum {
     VR_E_FRICTION = 137,
     VR_E_KINETIC = 138,
     VR_GYRO_BIAS_NOW = 139, /* gyro_bias_now[1..3] rad/s: truth     */
-    VR_REAL_END = 142,
+    VR_ST_TIME = 142,      /* st_time: the delivered fix's exposure, s */
+    VR_REAL_END = 143,
     VR_SEED = 200,         /* Integer parameter                    */
     VR_SATURATED = 300,    /* Boolean saturated[1..3]              */
     VR_ST_VALID = 303      /* Boolean: a star-tracker sample was taken this step */
 } ValueReference;
+
+/* A star-tracker fix taken and not yet delivered: its exposure time, when it is due out, its quaternion. */
+typedef struct { double exposure, due, q[4]; } PendingFix;
+#define ST_IN_FLIGHT 64  /* fixes a star tracker holds between exposure and delivery */
 
 /* Integrated state: quaternion, body rate, wheel speeds, energy integrals. */
 enum { X_BETA = 0, X_OMEGA = 4, X_WHEEL = 7, X_E_ELEC = 10, X_E_RES = 11, X_E_FRIC = 12, N_STATES = 13 };
@@ -74,6 +81,8 @@ typedef struct {
     uint64_t rng;
     double gyro_bias[3];        /* current bias, drifting by random walk */
     long st_samples;            /* star-tracker samples taken so far */
+    PendingFix st_pending[ST_IN_FLIGHT];  /* exposed, not yet delivered: a ring, oldest at st_first */
+    int st_first, st_count;
     char bad_name[32];          /* the variable a failed step names */
 } Model;
 
@@ -97,8 +106,10 @@ void model_rk4_step(Model *m, double h);
 const char *model_do_step(Model *m, double t, double H, char *why, int why_size);
 /* Updates the truth outputs from the state. */
 void model_update_outputs(Model *m);
-/* Samples gyro, tachometers and (at its own rate) the star tracker at time t after a step of length dt. */
-void sensors_sample(Model *m, double t, double dt);
+/* Samples gyro and tachometers at time t after a step of length dt; exposes the star tracker at its own
+ * rate and delivers the oldest fix due by t (st_latency after its exposure). Returns NULL, or the name of
+ * what went wrong with the reason in `why`. */
+const char *sensors_sample(Model *m, double t, double dt, char *why, int why_size);
 void sensors_reset(Model *m, double start_time);
 
 #endif

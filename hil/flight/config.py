@@ -27,7 +27,8 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
                         friction_viscous=s.motor.friction_viscous, friction_speed=s.motor.friction_speed)
     e = s.estimator
     belief = SensorBelief(gyro_noise_density=e.gyro_noise_density, gyro_bias_random_walk=e.gyro_bias_random_walk,
-                          st_noise=e.st_noise * ARCSEC, bias_sigma=e.bias_sigma, gate=e.gate)
+                          st_noise=e.st_noise * ARCSEC, bias_sigma=e.bias_sigma, gate=e.gate,
+                          time_tagged=e.time_tagged, fix_history=e.fix_history)
     return AutopilotConfig(I0=np.asarray(s.autopilot.I0 or s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
                            belief=belief, hold_acceleration_density=e.hold_acceleration_density,
                            period=s.period, target=s.target, t_final=s.manoeuvre.t_final,

@@ -14,6 +14,7 @@ from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Measur
 from hil.flight.uplink import Uplink, acknowledgement
 from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, AP_TIMING, AUTOPILOT, SYNC, TC_ACK, TELECOMMANDS, WHEEL_CMD, sensor_frames
+from hil.icd.time_tag import TAG, exposure_time
 
 SENSOR_FRAMES = frozenset(sensor_frames())
 
@@ -71,7 +72,7 @@ class AutopilotNode:
             self._stamp = message.timestamp
             self._cycle(int(decoded.signals["cycle"]), decoded.signals["period_us"] * 1e-6)
 
-    def _measurement(self, time: float) -> Measurement:
+    def _measurement(self, time: float, period: float) -> Measurement:
         f = self._frames
         gyro = (np.array([f["GYRO_1"]["rate_x"], f["GYRO_1"]["rate_y"], f["GYRO_2"]["rate_z"]])
                 if "GYRO_1" in f and "GYRO_2" in f else None)
@@ -79,10 +80,14 @@ class AutopilotNode:
                 if "TACH_1" in f and "TACH_2" in f else None)
         attitude = (np.array([f["ATTITUDE_1"]["q0"], f["ATTITUDE_1"]["q1"], f["ATTITUDE_2"]["q2"],
                               f["ATTITUDE_2"]["q3"]]) if "ATTITUDE_1" in f and "ATTITUDE_2" in f else None)
-        return Measurement(time, gyro, tach, attitude, self._uplink.commands())
+        exposure = exposure_time(f[TAG], period) if TAG in f else None
+        if attitude is not None and exposure is None and self.firmware.config.belief.time_tagged:
+            self.events.append(f"t={time:.3f} s star-tracker fix without its time tag ({TAG}): not used")
+            attitude = None
+        return Measurement(time, gyro, tach, attitude, self._uplink.commands(), exposure)
 
     def _cycle(self, cycle: int, period: float) -> None:
-        measurement = self._measurement(cycle * period)
+        measurement = self._measurement(cycle * period, period)
         collecting = gc.isenabled()
         gc.disable()  # the interpreter's collection of the whole process (the bench's heap, a Dask worker's) is
         try:  # not the firmware's work: it runs after the step, not inside it (up to 80 ms in a worker)

@@ -6,7 +6,8 @@ from hil.plant.plant import vector
 from hil.scenario.schema import Scenario
 
 MOTOR = ("k_m", "R", "i_max", "V_bus", "Omega_max", "friction_coulomb", "friction_viscous", "friction_speed")
-SENSORS = ("gyro_noise_density", "gyro_bias_random_walk", "gyro_quantum", "tach_resolution", "st_noise", "st_rate")
+SENSORS = ("gyro_noise_density", "gyro_bias_random_walk", "gyro_quantum", "tach_resolution", "st_noise", "st_rate",
+           "st_latency", "st_latency_jitter")
 
 
 def plant_parameters(s: Scenario) -> dict[str, float]:

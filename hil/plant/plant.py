@@ -46,7 +46,8 @@ class PlantSample:
     V_applied: np.ndarray
     gyro: np.ndarray
     tach: np.ndarray
-    st_beta: np.ndarray
+    st_beta: np.ndarray  # the star-tracker fix last delivered
+    st_time: float  # s: its exposure (the time tag), st_latency before its delivery
     gyro_bias: np.ndarray  # the gyro's bias now (truth)
     st_valid: bool
     saturated: tuple[bool, bool, bool]
@@ -64,6 +65,7 @@ REAL_OUTPUTS: dict[str, list[str]] = {  # PlantSample field: the FMU's Real outp
     **{name: vector(name) for name in ("omega", "Omega", "tau", "i_motor", "h_body", "h_inertial", "V_applied",
                                        "gyro", "tach")},
     "st_beta": ["st_beta0", *vector("st_beta")],
+    "st_time": ["st_time"],
     "gyro_bias": vector("gyro_bias_now"),
     "energy": list(ENERGIES),
 }
@@ -148,8 +150,9 @@ class Plant:
         *saturated, st_valid = (bool(b) for b in self._fmu.fmu.getBoolean(self._bool_vr))
         fields = {name: r[s] for name, s in self._slices.items()}
         energy = dict(zip(ENERGIES, fields.pop("energy").tolist()))
-        return PlantSample(time=self.time, st_valid=st_valid, saturated=tuple(saturated),  # type: ignore[arg-type]
-                           energy=energy, **fields)
+        st_time = float(fields.pop("st_time")[0])
+        return PlantSample(time=self.time, st_valid=st_valid, st_time=st_time,
+                           saturated=tuple(saturated), energy=energy, **fields)  # type: ignore[arg-type]
 
     def close(self) -> None:
         try:

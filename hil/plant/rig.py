@@ -16,6 +16,7 @@ import numpy as np
 
 from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, AP_TIMING, RIG, RIG_STATUS, SYNC, TC_ACK, WHEEL_CMD, mode_number
+from hil.icd.time_tag import TAG, time_tag
 from hil.plant.faults import FaultInjector
 from hil.plant.ground import Ground
 from hil.plant.plant import Plant, PlantSample
@@ -49,6 +50,7 @@ class RigSettings:
 class FlightEstimate:
     """What the flight computer's attitude estimator said in one cycle (AP_EST_*), as the rig decoded it."""
 
+    time: float  # s: the cycle it answers (SYNC's cycle times the period), what the estimate is for
     attitude: np.ndarray  # inertial to body, scalar first
     bias: np.ndarray  # rad/s
     attitude_3sigma: np.ndarray  # rad
@@ -59,13 +61,14 @@ class FlightEstimate:
 ESTIMATE_FRAMES = ("AP_EST_ATT_1", "AP_EST_ATT_2", "AP_EST_BIAS", "AP_EST_SIGMA", "AP_EST_BIAS_SIGMA")
 
 
-def flight_estimate(frames: dict[str, dict[str, float]]) -> FlightEstimate | None:
-    """A cycle's AP_EST_* frames as one estimate; None unless all came and the estimator had an attitude."""
+def flight_estimate(frames: dict[str, dict[str, float]], time: float) -> FlightEstimate | None:
+    """A cycle's AP_EST_* frames as one estimate for `time`; None unless all came and the estimator had an
+    attitude."""
     if any(name not in frames for name in ESTIMATE_FRAMES) or not frames["AP_EST_ATT_1"]["est_valid"]:
         return None
     a1, a2, b, sa, sb = (frames[name] for name in ESTIMATE_FRAMES)
     axes = ("x", "y", "z")
-    return FlightEstimate(np.array([a1["est_q0"], a1["est_q1"], a2["est_q2"], a2["est_q3"]]),
+    return FlightEstimate(time, np.array([a1["est_q0"], a1["est_q1"], a2["est_q2"], a2["est_q3"]]),
                           np.array([b[f"bias_{k}"] for k in axes]), np.array([sa[f"att_3sigma_{k}"] for k in axes]),
                           np.array([sb[f"bias_3sigma_{k}"] for k in axes]), int(sb["fixes_rejected"]))
 
@@ -143,6 +146,7 @@ class Rig:
         if s.st_valid and fix is not None:
             self._send("ATTITUDE_1", {"q0": fix[0], "q1": fix[1]})
             self._send("ATTITUDE_2", {"q2": fix[2], "q3": fix[3]})
+            self._send(TAG, time_tag(s.st_time, self.settings.period))
         if self.codec.clamped.total() > clamped_before:
             self._saturated(sorted(self.codec.clamped))
         if self.faults:
@@ -188,7 +192,7 @@ class Rig:
                 continue
             if decoded.name == WHEEL_CMD and int(decoded.signals["sync_echo"]) == cycle % 16:
                 self.report.latencies.append(time.perf_counter() - self._sync_time)
-                self.estimate = flight_estimate(estimate_frames)
+                self.estimate = flight_estimate(estimate_frames, cycle * self.settings.period)
                 if self.estimate is not None:
                     self.report.fixes_rejected = self.estimate.fixes_rejected
                 return np.array([decoded.signals[f"voltage_{i}"] for i in (1, 2, 3)])

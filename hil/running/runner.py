@@ -206,11 +206,11 @@ def _observer(history: History, recorder: Recorder, s: Scenario, epoch: float, r
             for window in watch.update(sample.time):
                 recorder.write_record(stamp, REQUIREMENT_WINDOWS, window)
         e = rig.estimate
-        if e is None:
+        if e is None or abs(e.time - sample.time) > 1e-6:  # scored against the truth of its own instant only
             return
         rig.estimate = None  # once: the end of the run observes the last state again
         recorder.write_record(stamp, ESTIMATE, {
-            "time": sample.time, "attitude": e.attitude.tolist(), "bias": e.bias.tolist(),
+            "time": e.time, "attitude": e.attitude.tolist(), "bias": e.bias.tolist(),
             "attitude_3sigma": e.attitude_3sigma.tolist(), "bias_3sigma": e.bias_3sigma.tolist(),
             "fixes_rejected": e.fixes_rejected})
         error = estimation_error(sample.time, sample.beta, sample.gyro_bias, e.attitude, e.bias, e.attitude_3sigma,

@@ -178,6 +178,15 @@ class Sensors(Section):
     tach_resolution: Annotated[Real, Field(ge=0, le=10)] = _default("tach_resolution")
     st_noise: Annotated[Real, Field(ge=0, le=3600)] = _default("st_noise")
     st_rate: Annotated[Real, Field(ge=0, le=1000)] = _default("st_rate")
+    st_latency: Annotated[Real, Field(ge=0, le=10)] = _default("st_latency")  # s, exposure to delivery
+    st_latency_jitter: Annotated[Real, Field(ge=0, le=10)] = _default("st_latency_jitter")  # s, uniform +-
+
+    @model_validator(mode="after")
+    def _jitter_within_latency(self) -> Sensors:
+        if self.st_latency_jitter > self.st_latency:
+            raise ValueError(f"st_latency_jitter ({self.st_latency_jitter:g} s) must not exceed st_latency "
+                             f"({self.st_latency:g} s): a fix is never out before its exposure")
+        return self
 
 
 class Estimator(Section):
@@ -190,6 +199,8 @@ class Estimator(Section):
     st_noise: Annotated[Real, Field(gt=0, le=3600)] = 0.012
     bias_sigma: Annotated[Real, Field(gt=0, le=1)] = 1e-7
     gate: Annotated[Real, Field(gt=0, le=1e6)] = 21.1075
+    time_tagged: Flag = True  # each fix taken at its time tag (ATTITUDE_TAG); false: as of the cycle it arrives in
+    fix_history: Annotated[Real, Field(ge=0, le=60)] = 1.0  # s of states kept for late fixes
     # rad/s^2/sqrt(Hz): the LQG hold's belief of the unmodelled acceleration; 0 (the default) feeds the hold the
     # filter's estimate as it is
     hold_acceleration_density: Annotated[Real, Field(ge=0, le=10)] = 0.0
@@ -273,6 +284,7 @@ FIELD_UNITS = {  # the unit of every number a scenario holds, by dotted field (a
     "sensors.seed": "1", "sensors.gyro_noise_density": "rad/s/sqrt(Hz)", "sensors.gyro_bias": "rad/s",
     "sensors.gyro_bias_random_walk": "rad/s/sqrt(s)", "sensors.gyro_quantum": "rad/s",
     "sensors.tach_resolution": "rad/s", "sensors.st_noise": "arcsec", "sensors.st_rate": "Hz",
+    "sensors.st_latency": "s", "sensors.st_latency_jitter": "s", "estimator.fix_history": "s",
     "estimator.gyro_noise_density": "rad/s/sqrt(Hz)", "estimator.gyro_bias_random_walk": "rad/s/sqrt(s)",
     "estimator.st_noise": "arcsec", "estimator.bias_sigma": "rad/s", "estimator.gate": "1",
     "estimator.hold_acceleration_density": "rad/s^2/sqrt(Hz)",

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from mcap.reader import make_reader
 
@@ -432,3 +433,25 @@ def test_the_safe_judging_script_in_the_docs_runs_on_the_smoke_campaign(local):
     with contextlib.redirect_stdout(printed):
         exec(script.replace('out = "runs/beyond"', f"out = {str(local[0])!r}"), {})
     assert printed.getvalue().splitlines() == ["storable: at the target: 16"]
+
+
+def test_the_latency_table_script_in_the_docs_runs_on_the_smoke_campaign(local, tmp_path):
+    """docs/campaigns.md's script that tabulates good_sensors beside good_sensors_latency and its untagged
+    twin, as written, on a finished smoke campaign standing in for all three (its ideal sensors given the
+    estimator's columns a campaign with a filter has): a row each, the band, the cases the gate refused
+    fixes in."""
+    table = pq.read_table(local[0] / "results.parquet").to_pandas()
+    table["estimation_error_rad[2]"], table["nees_mean"] = 1e-5, 3.0
+    for name in ("good_sensors", "good_sensors_latency", "good_sensors_latency_untagged"):
+        (tmp_path / name).mkdir()
+        table.to_parquet(tmp_path / name / "results.parquet")
+    text = (Path(__file__).parent.parent / "docs" / "campaigns.md").read_text()
+    script = text.split("### `good_sensors_latency`", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        exec(script.replace('f"runs/{name}/', f'f"{tmp_path}/{{name}}/'), {})
+    lines = printed.getvalue().splitlines()
+    assert [line.split(" | ")[1] for line in lines[:3]] == [str(SMOKE_RUNS)] * 3  # every smoke case passes
+    assert all(line.split(" | ")[4:6] == ["1e-05", "3"] for line in lines[:3])
+    assert lines[3] == "the mean NEES's 95 % band for 100 cases of 3 degrees of freedom: 2.539 to 3.499"
+    assert lines[4:] == ["cases refused by the gate, no latency: []", "cases refused by the gate, late: []"]

@@ -70,6 +70,10 @@ GOOD = 'base = "vadali_junkins_100deg"\nruns = 4\nseed = 1\n'
      "0.995 cannot be shown with 20 runs (all passing gives a 95 % lower bound of 0.8389); it needs runs >= 765"),
     (GOOD + '[criteria]\nmin_success_rate = 1.0\n', "no run count can show 1"),
     (GOOD + '[set]\n"manoeuvre.t_finale" = 100.0\n', "no field manoeuvre.t_finale"),
+    ('extends = "nosuch"\n', "extends: nosuch: no such file, and no campaign of that name"),
+    ('extends = 3\n', "extends: a campaign's name or file, got 3"),
+    ('extends = "bad.toml"\n', "extends: bad.toml extends this campaign again (a cycle)"),
+    ('extends = "smoke"\n[set]\n"motor.km" = 1.0\n', "no field motor.km"),
 ])
 def test_a_bad_campaign_file_gets_one_line_and_exit_2(tmp_path, capsys, text, said):
     path = tmp_path / "bad.toml"
@@ -102,6 +106,23 @@ def test_bad_campaign_options_get_one_line_and_exit_2(tmp_path, capsys, monkeypa
     err = capsys.readouterr().err
     assert code == 2, (code, err)
     assert said in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_campaign_that_extends_another_is_it_with_its_own_keys_over_and_its_set_merged(tmp_path):
+    """good_sensors_latency_untagged is good_sensors_latency with one field set: the same cases but for it."""
+    tagged, base, _ = load_campaign("good_sensors_latency")
+    untagged, base_untagged, _ = load_campaign("good_sensors_latency_untagged")
+    assert untagged.name == "good_sensors_latency_untagged" and untagged.description != tagged.description
+    assert untagged.set == {**tagged.set, "estimator.time_tagged": False}
+    assert (untagged.runs, untagged.seed, untagged.dispersion, untagged.criteria) == \
+        (tagged.runs, tagged.seed, tagged.dispersion, tagged.criteria)
+    assert base.estimator.time_tagged and not base_untagged.estimator.time_tagged
+    assert base_untagged.with_values({"estimator.time_tagged": True}) == base
+    (tmp_path / "mine.toml").write_text(f'extends = "{tmp_path / "theirs.toml"}"\nruns = 3\n')
+    (tmp_path / "theirs.toml").write_text('base = "scenario.toml"\nruns = 5\nseed = 4\n')
+    (tmp_path / "scenario.toml").write_text((library()["rest_to_rest"]).read_text())
+    mine, _, found = load_campaign(tmp_path / "mine.toml")
+    assert (mine.name, mine.runs, mine.seed) == ("mine", 3, 4) and found == tmp_path / "scenario.toml"
 
 
 def test_the_library_campaigns_load_and_list(capsys):

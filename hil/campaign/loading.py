@@ -24,12 +24,7 @@ def load_campaign(path: str | Path) -> tuple[Campaign, Scenario, Path]:
     """The campaign and its base scenario (with the campaign's `set` fields), both validated, and the
     base's file; every dispersed field must be a field of the scenario."""
     path = find_scenario(str(path), CAMPAIGNS)
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such file") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
-        raise ScenarioError(f"{path}: not a TOML file ({error})") from None
+    data = _campaign_data(path, ())
     data.setdefault("name", path.stem)
     campaign = validated(Campaign, data, str(path))
     nearby = path.parent / campaign.base
@@ -54,6 +49,34 @@ def load_campaign(path: str | Path) -> tuple[Campaign, Scenario, Path]:
     except (ScenarioError, ValueError, OverflowError) as error:
         raise ScenarioError(f"{path}: dispersion: case 0 draws a scenario the bench refuses: {error}") from None
     return campaign, base, base_path
+
+
+def _campaign_data(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
+    """A campaign file's TOML; with `extends`, the campaign it names with this file's keys over it (its
+    `set` merged into the other's), the other's base found beside the other."""
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such file") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise ScenarioError(f"{path}: not a TOML file ({error})") from None
+    if "extends" not in data:
+        return data
+    name = data.pop("extends")
+    if not isinstance(name, str):
+        raise ScenarioError(f"{path}: extends: a campaign's name or file, got {name!r}")
+    nearby = path.parent / name
+    try:
+        parent_path = (nearby if nearby.is_file() else find_scenario(name, CAMPAIGNS)).resolve()
+    except ScenarioError as error:
+        raise ScenarioError(f"{path}: extends: {error}") from None
+    if parent_path in (*seen, path.resolve()):
+        raise ScenarioError(f"{path}: extends: {name} extends this campaign again (a cycle)")
+    parent = _campaign_data(parent_path, (*seen, path.resolve()))
+    base = parent.get("base")
+    if isinstance(base, str) and (parent_path.parent / base).is_file():
+        parent["base"] = str(parent_path.parent / base)
+    return {**parent, **data, "set": {**parent.get("set", {}), **data.get("set", {})}}
 
 
 def _check_components(d: Dispersion, value: Any, where: str) -> None:

@@ -63,7 +63,7 @@ class Records:
                     yield from _opened(record)
                 else:
                     if isinstance(record, Footer):
-                        _check_summary(stream, record)
+                        check_summary(stream, record)
                     yield record
         except Exception as error:  # the mcap library raises what it meets: struct, EOF, CRC, zstd, ...
             if seen == 0:
@@ -71,7 +71,7 @@ class Records:
             self.complete, self.problem = False, _why(error)
 
 
-def _check_summary(stream: BinaryIO, footer: Footer) -> None:
+def check_summary(stream: BinaryIO, footer: Footer) -> None:
     """The summary section (indexes, statistics: what other tools seek by) against the footer's CRC,
     which the streaming reader leaves unchecked."""
     if not footer.summary_start or not footer.summary_crc or not stream.seekable():
@@ -187,6 +187,12 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
     `frame_facts` the frames are only counted (no senders, spans or last frames: a report's read). LogError
     if the file is not a log of this bench; a damaged one reads as far as it is intact (`complete` False,
     `problem` why), every chunk's CRC checked either way."""
+    if not (keep_frames or keep_truth or frame_facts):  # a report's read: a finished log's summary holds it
+        from hil.log.index import indexed_run
+
+        indexed = indexed_run(Path(path), keep_events)
+        if indexed is not None:
+            return _with_messages(indexed)
     log = RunLog(Path(path))
     stream = Records(path)
     topics: dict[int, str] = {}
@@ -198,7 +204,7 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
         elif isinstance(item, Channel):
             topics[item.id] = item.topic
             if item.topic == EVENTS and keep_events:
-                decoders[item.id] = _event_decoder(item, schemas.get(item.schema_id), stream.name)
+                decoders[item.id] = event_decoder(item, schemas.get(item.schema_id), stream.name)
         elif isinstance(item, Message):
             topic = topics.get(item.channel_id, "?")
             if frame_facts or topic != FRAMES:
@@ -213,14 +219,18 @@ def read_run(path: str | os.PathLike, keep_frames: bool = True, keep_truth: bool
             if item.name == "run":
                 log.metadata.update(item.metadata)
     log.complete, log.problem = stream.complete, stream.problem
+    return _with_messages(log)
+
+
+def _with_messages(log: RunLog) -> RunLog:
     if not log.frame_count and not log.topic_counts[TRUTH]:
-        raise LogError(f"{path}: not a run log (no {FRAMES} or {TRUTH} messages)"
+        raise LogError(f"{log.path}: not a run log (no {FRAMES} or {TRUTH} messages)"
                        + (f"; it ends early: {log.problem}" if log.problem else ""))
     return log
 
 
 def _read_message(log: RunLog, item: Message, topic: str, name: str, keep_frames: bool, keep_truth: bool,
-                  event_decoder: typing.Callable[[bytes], Any] | None) -> None:
+                  decoder: typing.Callable[[bytes], Any] | None) -> None:
     log.topic_counts[topic] += 1
     if topic == FRAMES:
         fields = _json(item, name)
@@ -233,13 +243,18 @@ def _read_message(log: RunLog, item: Message, topic: str, name: str, keep_frames
             log.frames.append(frame)
     elif topic == TRUTH and keep_truth:
         log.truth.append(_json(item, name))
-    elif event_decoder is not None:
-        event = event_decoder(item.data)
-        level = event.DESCRIPTOR.fields_by_name["level"].enum_type.values_by_number[event.level].name  # the schema's
-        log.events.append(LoggedEvent(item.log_time, event.name, level.lower(), event.message))
+    elif decoder is not None:
+        log.events.append(logged_event(item, decoder))
 
 
-def _event_decoder(channel: Channel, schema: Schema | None, name: str) -> typing.Callable[[bytes], Any]:
+def logged_event(item: Message, decoder: typing.Callable[[bytes], Any]) -> LoggedEvent:
+    """An /events message decoded: its time, source, level (the name the schema gives it) and text."""
+    event = decoder(item.data)
+    level = event.DESCRIPTOR.fields_by_name["level"].enum_type.values_by_number[event.level].name
+    return LoggedEvent(item.log_time, event.name, level.lower(), event.message)
+
+
+def event_decoder(channel: Channel, schema: Schema | None, name: str) -> typing.Callable[[bytes], Any]:
     """The decoder of /events' foxglove.Log messages, from the schema the log carries (protobuf)."""
     from mcap_protobuf.decoder import DecoderFactory
 

@@ -10,7 +10,9 @@ import os
 import shutil
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import platformdirs
@@ -68,6 +70,17 @@ def _cmake_on_path():
         yield
     finally:
         os.environ["PATH"] = saved
+
+
+def build_description(identifier: str, sources: Iterable[str]) -> str:
+    """sources/buildDescription.xml of an FMI 3.0 source FMU: its model identifier and C files."""
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": identifier}),
+                          "SourceFileSet", {"language": "C11"})
+    for name in sources:
+        ET.SubElement(files, "SourceFile", {"name": name})
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
 def compile_and_pack(unzipdir: Path, work: Path, target: Path, name: str, c_flags: str = "") -> None:

@@ -3,7 +3,9 @@ fmucontainer builds a container of SpacecraftCAN.fmu and SpacecraftFlight.fmu li
 ACS bus terminals, fmpy runs it, and it flies the paper's slew to the bench's terminal error with the
 bench's frames on the terminals - with the flight computer listed first. Listed second, the toolbox's
 event iteration drops every frame the plant sends: the blocker issue 23 met, its symptom checked here
-(docs/plant.md gives the call trace)."""
+(docs/plant.md gives the call trace). The same with two plain CAN nodes of our own written to the
+FMI-LS-BUS guide's demo node's contract (the toolbox's node-to-node case): in the container only the node
+listed first hears the other; coupled by a plain importer, both do."""
 
 from __future__ import annotations
 
@@ -16,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi3 import FMU3Slave
 
 from hil import quaternion
 from hil.flight import network_node
@@ -28,6 +31,7 @@ from hil.plant.build import build_fmu
 from hil.plant.parameters import plant_parameters
 from hil.running.runner import run_scenario
 from tests.support.bench import PAPER_FILE
+from tests.support.can_node import IDENTIFIER, build_can_node
 
 FMUCONTAINER = shutil.which("fmucontainer", path=str(Path(sys.executable).parent))
 PLANT, FLIGHT = "SpacecraftCAN.fmu", "SpacecraftFlight.fmu"
@@ -101,3 +105,50 @@ def test_listed_after_the_plant_the_flight_computer_hears_no_frame_in_fmucontain
     beta, heard, said = fly(loop, paper, monkeypatch)
     assert heard == [] and said == []
     assert float(quaternion.angle_to(beta, np.asarray(paper.target))) > 0.5
+
+
+def test_in_fmucontainer_only_the_can_node_listed_first_hears_the_other(tmp_path):
+    """Two of our own CAN nodes (a frame every 0.3 s each, Tx_Clock active once per activation, as the
+    guide's demo node) linked terminal to terminal, 3 s: the first hears all 10 of the second's frames,
+    the second (the same FMU, listed after it) none of the first's."""
+    for name in ("node1.fmu", "node2.fmu"):
+        shutil.copy(build_can_node(), tmp_path / name)
+    description = {"name": "nodes.fmu", "fmu": ["node1.fmu", "node2.fmu"], "step_size": 0.1,
+                   "link": [["node1.fmu", "ACS", "node2.fmu", "ACS"]]}
+    (tmp_path / "nodes.json").write_text(json.dumps(description))
+    built = subprocess.run([FMUCONTAINER, "-container", "nodes.json", "-fmi", "3"], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=120)
+    assert built.returncode == 0, built.stdout + built.stderr
+    result = simulate_fmu(str(tmp_path / "nodes.fmu"), stop_time=3.0, step_size=0.1)
+    assert (result["received"][-1], result["node2.received"][-1]) == (10, 0)
+
+
+def test_coupled_by_a_plain_importer_both_can_nodes_hear_each_other(tmp_path):
+    """The same two nodes in a loop written here: after each step, each node's Tx_Clock and Tx_Data read
+    once, both given to the other with its Rx_Clock, then both updated: 10 frames heard each way."""
+    fmu = build_can_node()
+    token = read_model_description(str(fmu)).instantiationToken
+    nodes = []
+    for k in range(2):
+        unzipped = extract(str(fmu), str(tmp_path / f"node{k}"))
+        node = FMU3Slave(guid=token, unzipDirectory=unzipped, modelIdentifier=IDENTIFIER, instanceName=f"n{k}")
+        node.instantiate(eventModeUsed=True)
+        node.enterInitializationMode(startTime=0.0)
+        node.exitInitializationMode()
+        node.enterStepMode()
+        nodes.append(node)
+    for step in range(30):
+        for node in nodes:
+            node.doStep(step * 0.1, 0.1)
+            node.enterEventMode()
+        sent = [node.getBinary([1003])[0] if node.getClock([1004])[0] else None for node in nodes]
+        for node, heard in zip(nodes, reversed(sent)):
+            if heard is not None:
+                node.setClock([1002], [True])
+                node.setBinary([1001], [heard])
+            node.updateDiscreteStates()
+            node.enterStepMode()
+    assert [node.getInt32([1])[0] for node in nodes] == [10, 10]
+    for node in nodes:
+        node.terminate()
+        node.freeInstance()

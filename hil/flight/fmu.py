@@ -16,7 +16,7 @@ from pathlib import Path
 
 from hil.flight.network_node import SCENARIO
 from hil.icd import lsbus
-from hil.source_fmu import GLUE_SOURCES, FmuBuildError, cache_dir, compile_and_pack
+from hil.source_fmu import GLUE_SOURCES, FmuBuildError, build_description, cache_dir, compile_and_pack
 
 MODEL_IDENTIFIER = "SpacecraftFlight"
 MODEL = Path(__file__).with_name("flight.c")  # the flight computer as a model of the one FMI 3.0 glue
@@ -47,7 +47,8 @@ def build_flight_fmu(scenario: Path, force: bool = False, announce: Callable[[],
         for folder in ("sources", "resources"):
             (unzipdir / folder).mkdir(parents=True)
         (unzipdir / "modelDescription.xml").write_text(model_description(token))
-        (unzipdir / "sources" / "buildDescription.xml").write_text(build_description())
+        (unzipdir / "sources" / "buildDescription.xml").write_text(
+            build_description(MODEL_IDENTIFIER, (MODEL.name, "fmi3.c", "lifecycle.c")))
         for path in (MODEL, *GLUE_SOURCES):
             (unzipdir / "sources" / path.name).write_bytes(path.read_bytes())
         (unzipdir / "sources" / "guid.h").write_text(f'/* Written by the build. */\n#define MODEL_GUID "{token}"\n')
@@ -73,15 +74,5 @@ def model_description(token: str) -> str:
     ET.SubElement(variables, "Float64", {"name": "time", "valueReference": "0", "causality": "independent",
                                          "variability": "continuous", "description": "simulation time"})
     lsbus.terminal_variables(variables, ET.SubElement(root, "ModelStructure"))
-    ET.indent(root)
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
-def build_description() -> str:
-    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
-    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": MODEL_IDENTIFIER}),
-                          "SourceFileSet", {"language": "C11"})
-    for name in (MODEL.name, "fmi3.c", "lifecycle.c"):
-        ET.SubElement(files, "SourceFile", {"name": name})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -57,17 +57,12 @@ def build_description(fmi2: str, network: str | None = None) -> str:
     the model identifier of the network build, whose model is the plant behind its CAN node (network3.c
     and the node's sources) instead."""
     from hil.plant.network_fmu import NETWORK_SOURCES
+    from hil.source_fmu import build_description as source_build_description
 
     old = ET.fromstring(fmi2)
     cs = old.find("CoSimulation")
     assert cs is not None
-    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
-    files = ET.SubElement(ET.SubElement(root, "BuildConfiguration",
-                                        {"modelIdentifier": network or cs.attrib["modelIdentifier"]}),
-                          "SourceFileSet", {"language": "C11"})
     names = [GLUE if listed.attrib["name"] == "fmi2.c" else listed.attrib["name"]
              for listed in cs.iterfind("SourceFiles/File")]
-    for name in [*names, *(("network3.c", *NETWORK_SOURCES) if network else ("plant3.c",))]:
-        ET.SubElement(files, "SourceFile", {"name": name})
-    ET.indent(root)
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    return source_build_description(network or cs.attrib["modelIdentifier"],
+                                    [*names, *(("network3.c", *NETWORK_SOURCES) if network else ("plant3.c",))])

@@ -129,12 +129,8 @@ class Autopilot:
         estimate = self.estimator.update(m)
         fix = self.estimator.fix
         self._fix = fix.fix_now if fix is not None and fix.accepted else None
-        if fix is not None and fix.refused:
-            self.note(m.time, f"star-tracker fix refused: {fix.refused}")
-        elif fix is not None and not fix.accepted:
-            self.note(m.time, f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
-                      f"{self.config.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
-                      f" arcsec from the prediction ({self.estimator.filter.rejected} refused so far)")
+        if (said := self.estimator.said(m.time)) is not None:
+            self.note(m.time, said)
         if self.estimator.silent or estimate is None:
             for tc in m.telecommands:
                 self.commanding.take(self, tc, None, m.time)

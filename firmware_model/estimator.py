@@ -44,6 +44,28 @@ class AttitudeEstimator:
         self.fix: Update | None = None
         self._gyro: np.ndarray | None = None
         self._tach: np.ndarray | None = None
+        self._old: list[float] = []  # when the fixes refused in a row as older than the history arrived
+
+    def said(self, time: float) -> str | None:
+        """What this cycle's fix did that an event says: a refusal by the gate, or for its tag; fixes refused
+        in a row as older than the history said at the first and counted when one is taken again."""
+        fix = self.fix
+        if fix is None:
+            return None
+        if fix.old:
+            self._old.append(time)
+            return (f"star-tracker fix refused: {fix.refused} (those that follow as old are counted, said when "
+                    "one is taken again)") if len(self._old) == 1 else None
+        said = (f"star-tracker fixes within the filter's history again: {len(self._old)} refused as older since "
+                f"t={self._old[0]:.3f} s") if self._old else None
+        self._old = []
+        if fix.refused:
+            return f"star-tracker fix refused: {fix.refused}"
+        if not fix.accepted:
+            return (f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
+                    f"{self.filter.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
+                    f" arcsec from the prediction ({self.filter.rejected} refused so far)")
+        return said
 
     @property
     def silent(self) -> bool:

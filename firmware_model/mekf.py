@@ -69,6 +69,7 @@ class Update:
     age: float = 0.0  # s, from its exposure to now
     fix_now: np.ndarray | None = None  # the fix carried to now by the gyro's motion since its exposure
     refused: str = ""  # why it was not used, when not by the gate
+    old: bool = False  # refused as older than the history kept
 
 
 @dataclass(frozen=True)
@@ -147,7 +148,7 @@ class GyroStellarFilter:
         first = next((k for k, step in enumerate(steps) if step.time + step.dt > at + TAG_TOLERANCE), None)
         if first is None or steps[first].time > at + TAG_TOLERANCE:
             return Update(np.zeros(3), math.nan, False, age, refused=f"{age:.3f} s old, older than the "
-                          f"{self.belief.fix_history:g} s of history the filter keeps")
+                          f"{self.belief.fix_history:g} s of history the filter keeps", old=True)
         now = self.attitude
         across = steps[first]
         self._restore(across)

@@ -152,3 +152,20 @@ def test_fixes_two_cycles_late_keep_the_filter_consistent_only_when_taken_at_the
         assert low <= np.mean(late) <= high and refused <= 6
     else:
         assert refused > 0.9 * 50 * 300
+
+
+def test_fixes_refused_in_a_row_as_too_old_are_said_once_and_counted_when_one_is_taken_again():
+    """Three fixes older than the history, then one within it: one event at the first, none for the next
+    two, and one saying how many and since when as the fourth is taken; a gate refusal is still said."""
+    estimator = AttitudeEstimator(PERIOD, 3, GOOD)
+    w = np.zeros(3)
+    estimator.update(Measurement(0.0, w, w, START))
+    said = []
+    for k, exposure in ((40, 1.0), (45, 1.5), (50, 2.0), (55, 5.4)):
+        estimator.update(Measurement(k * PERIOD, w, w, START, exposure=exposure))
+        said.append(estimator.said(k * PERIOD))
+    assert "refused: 3.000 s old, older than the 1 s of history" in said[0] and said[1:3] == [None, None]
+    assert said[3] == "star-tracker fixes within the filter's history again: 3 refused as older since t=4.000 s"
+    wrong = compose(rotation(np.array([0.01, 0.0, 0.0])), START)
+    estimator.update(Measurement(5.6, w, w, wrong, exposure=5.6))
+    assert "beyond the gate" in estimator.said(5.6)

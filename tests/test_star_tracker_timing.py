@@ -101,12 +101,12 @@ def test_late_fixes_taken_at_their_tags_keep_the_estimate_at_its_bound_and_consi
 
 
 def test_a_fix_older_than_the_filters_history_is_refused_with_an_event(tmp_path):
-    """Fixes 0.2 +- 0.02 s late (out at the step end after: 0.2 or 0.3 s old), a history of 0.15 s: each
-    refused with its age, none by the gate."""
+    """Fixes 0.2 +- 0.02 s late (out at the step end after: 0.2 or 0.3 s old), a history of 0.15 s: the
+    first refused said with its age, the 18 after it (every fix but the first, which started the filter)
+    refused in silence; none by the gate."""
     result = late(tmp_path, **{"estimator.fix_history": 0.15, "duration": 10.0})[0]
     said = [text for _, _, text in result.events if "older than the 0.15 s of history the filter keeps" in text]
-    ages = {float(text.split("fix refused: ")[1].split(" s old")[0]) for text in said}
-    assert len(said) == 19 and ages == {0.2, 0.3}  # every fix but the first, which started the filter
+    assert len(said) == 1 and float(said[0].split("fix refused: ")[1].split(" s old")[0]) in (0.2, 0.3)
     assert result.summary["fixes_rejected"] == 0
 
 

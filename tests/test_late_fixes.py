@@ -169,3 +169,17 @@ def test_fixes_refused_in_a_row_as_too_old_are_said_once_and_counted_when_one_is
     wrong = compose(rotation(np.array([0.01, 0.0, 0.0])), START)
     estimator.update(Measurement(5.6, w, w, wrong, exposure=5.6))
     assert "beyond the gate" in estimator.said(5.6)
+
+
+def test_after_the_rate_sensors_were_silent_the_filter_is_carried_over_the_whole_gap():
+    """A constant rate; no gyro for longer than the estimator's timeout, then the gyro again: the filter is
+    for the measurement's time, the attitude turned by the rate over the whole silence (as the body was),
+    not by one cycle."""
+    w = np.array([0.0, 0.0, 0.02])
+    estimator = AttitudeEstimator(PERIOD, 3, GOOD)
+    estimator.update(Measurement(0.0, w, np.zeros(3), START))
+    for k in range(1, 6):
+        assert estimator.update(Measurement(k * PERIOD, None, None, None)) is None or k < 3
+    back = estimator.update(Measurement(0.6, w, np.zeros(3), None))
+    assert back is not None and math.isclose(estimator.filter.time, 0.6)
+    assert rotation_angle(compose(back.attitude, conjugate(compose(rotation(w * 0.6), START)))) < 1e-12

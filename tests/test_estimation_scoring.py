@@ -3,6 +3,7 @@
 rotations (not the bench's quaternion code), and the summary's estimation keys over the hold."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -127,3 +128,17 @@ def test_an_lqg_hold_points_and_rates_better_than_the_gyro_fed_one():
         rms[lqg] = float(np.sqrt(np.mean(attitude ** 2))), float(np.sqrt(np.mean(rate ** 2)))
     assert rms[1e-6][0] < rms[0.0][0] / 2 and rms[1e-6][1] < rms[0.0][1] / 5, rms
     assert rms[1e-6][0] <= 5e-5 and rms[1e-6][1] <= 1.5e-5, rms
+
+
+def test_the_late_fixes_picture_script_in_the_docs_draws_from_run_logs(paper_3s, tmp_path, monkeypatch):
+    """docs/architecture.md's script for images/late_fixes.png, as written, on a finished run standing in for
+    its three: it reads each log's /bench/estimation_error and writes the picture."""
+    text = (Path(__file__).parent.parent / "docs" / "architecture.md").read_text()
+    script = text.split("#### Late, time-tagged fixes", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "docs" / "images").mkdir(parents=True)
+    (tmp_path / "runs").mkdir()
+    for name in ("late_zero", "late_tagged", "late_untagged"):
+        (tmp_path / "runs" / name).symlink_to(paper_3s)
+    monkeypatch.chdir(tmp_path)
+    exec(script, {})
+    assert (tmp_path / "docs" / "images" / "late_fixes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

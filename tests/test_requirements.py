@@ -194,3 +194,31 @@ def test_the_live_view_gets_each_window_as_it_opens_and_closes(imaging):
         assert t / 1e9 - start == pytest.approx(w["start"] if w["state"] == "open" else w["end"], abs=1e-6)
     assert {w["id"] for _, w in said if w["state"] == "closed"} == {"PNT-010", "PNT-011", "PNT-012", "PNT-020",
                                                                    "MOD-010", "EST-010"}  # the rest open to the end
+
+
+def test_the_terminal_error_is_to_the_target_in_force_at_the_end(imaging):
+    """The imaging sequence ends at its fourth target, commanded in flight (35 deg about (1, 1, 0)): the
+    summary's terminal attitude error is the angle to it as its TC_SLEW frames carried it (the ICD's 1e-6),
+    recomputed from the log's last truth with scipy, not to the [manoeuvre]'s first target (0.8 rad away)."""
+    out, summary = imaging
+    with open(out / "run.mcap", "rb") as stream:
+        read = {c.topic: json.loads(m.data) for _, c, m in make_reader(stream).iter_messages(
+            topics=["/plant/state", "/can/TC_SLEW_1", "/can/TC_SLEW_2"])}  # the last of each
+    q = read["/plant/state"]["beta"]
+    truth = Rotation.from_quat([q[1], q[2], q[3], q[0]])
+    first, second = read["/can/TC_SLEW_1"], read["/can/TC_SLEW_2"]
+    x, y, z = first["target_q1"], first["target_q2"], second["target_q3"]
+    target = Rotation.from_quat([x, y, z, np.sqrt(1.0 - x * x - y * y - z * z)])
+    assert target.magnitude() == pytest.approx(np.radians(35.0), abs=1e-5)
+    assert summary["terminal_attitude_error_rad"] == pytest.approx((target.inv() * truth).magnitude(), abs=1e-9)
+    assert summary["terminal_attitude_error_rad"] < 1e-5
+
+
+@pytest.mark.parametrize("name, arrival", [("retarget_while_slewing", 150.0), ("commanded_safe", 270.0)])
+def test_the_arrival_is_judged_against_the_arrival_asked_for_the_target_in_force(tmp_path, fmu_path, name, arrival):
+    """A slew commanded in flight, a RESUME after SAFE: the arrival measured at the target in force at the end
+    and its ratio to the arrival that command asked (its TC_ACK's), not to the [manoeuvre]'s t_final."""
+    summary = run_scenario(load_scenario(LIBRARY[name]), tmp_path).summary
+    assert summary["terminal_attitude_error_rad"] < 1e-6
+    assert summary["arrival_time_s"] == pytest.approx(arrival, abs=0.1)
+    assert summary["arrival_ratio"] == pytest.approx(1.0, abs=1e-3)

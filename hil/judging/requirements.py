@@ -63,21 +63,30 @@ class Flight:
         return final[-1] if final else None
 
 
-def targets_in_force(s: Scenario, flight: Flight) -> list[tuple[float, np.ndarray]]:
-    """(from when, target): the [manoeuvre]'s target, then each accepted slew's and HOLD's."""
+def manoeuvres_in_force(s: Scenario, flight: Flight) -> list[tuple[float, np.ndarray, float]]:
+    """(from when, target, arrival asked): the [manoeuvre]'s, then each accepted command's - a slew's target
+    and arrival, HOLD's attitude from its answer, RESUME's arrival to the target then in force."""
     times = np.asarray(flight.history.time)
     beta = np.asarray(flight.history.beta)
-    targets: list[tuple[float, np.ndarray]] = [(0.0, s.target)]
+    accepted = []
     for c in flight.sent:
         answered = flight.outcome(c.seq)
-        if c.seq == 0 or answered is None or int(answered[1]["result"]) != ACCEPTED:
-            continue
+        if c.seq != 0 and answered is not None and int(answered[1]["result"]) == ACCEPTED:
+            accepted.append((answered[0], answered[1]["ack_time"], c))
+    manoeuvres: list[tuple[float, np.ndarray, float]] = [(0.0, s.target, s.manoeuvre.t_final)]
+    for when, arrival, c in sorted(accepted, key=lambda item: item[0]):
         if c.order == "SLEW" and c.target is not None:
-            targets.append((answered[0], np.asarray(c.target)))
+            manoeuvres.append((when, np.asarray(c.target), arrival))
         elif c.order == "HOLD" and times.size:
-            k = min(int(np.searchsorted(times, answered[0])), times.size - 1)
-            targets.append((answered[0], beta[k]))
-    return sorted(targets, key=lambda pair: pair[0])
+            manoeuvres.append((when, beta[min(int(np.searchsorted(times, when)), times.size - 1)], when))
+        elif c.order == "RESUME":
+            manoeuvres.append((when, manoeuvres[-1][1], arrival))
+    return manoeuvres
+
+
+def targets_in_force(s: Scenario, flight: Flight) -> list[tuple[float, np.ndarray]]:
+    """(from when, target): the [manoeuvre]'s target, then each accepted slew's and HOLD's."""
+    return [(since, target) for since, target, _ in manoeuvres_in_force(s, flight)]
 
 
 def series(quantity: str, s: Scenario, flight: Flight) -> tuple[np.ndarray, np.ndarray]:

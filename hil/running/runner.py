@@ -20,7 +20,7 @@ from hil.icd.bus import BusChoice, close_bus, drain, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
 from hil.judging.estimation import estimation_error, estimation_summary
 from hil.judging.requirements import Flight as RequirementFlight
-from hil.judging.requirements import Sent, WindowWatch, judge_all, series
+from hil.judging.requirements import Sent, WindowWatch, judge_all, manoeuvres_in_force, series
 from hil.judging.score import (
     ARRIVAL_DEFAULT,
     History,
@@ -275,7 +275,8 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
     report, pacing = rig.report, schedule.pacing
     sent = report.frames_sent + node_sent
     sim_time = history.time[-1] if history.time else 0.0
-    target = s.target
+    manoeuvres = manoeuvres_in_force(s, flight)
+    _, target, asked = manoeuvres[-1]  # the target in force at the end and the arrival asked for it
     threshold = s.criteria.terminal_attitude_error_rad or ARRIVAL_DEFAULT
     died = node.died
     if died is None and schedule.died_at is not None:
@@ -330,8 +331,9 @@ def _summary(s: Scenario, history: History, rig: Rig, node: NodeSummary, node_se
         summary["cycle_jitter_ms_p50_p99_max"] = _percentiles(pacing.jitter)
         summary["deadline_misses"] = pacing.deadline_misses
     arrived = summary["arrival_time_s"]
-    summary["arrival_ratio"] = None if arrived is None else \
-        arrived / max(s.manoeuvre.t_final, summary["arrival_lower_bound_s"])  # late against the later of the two
+    if len(manoeuvres) == 1:  # the [manoeuvre]'s: late against the later of its t_final and the bound
+        asked = max(asked, summary["arrival_lower_bound_s"])
+    summary["arrival_ratio"] = None if arrived is None else arrived / asked
     if node.unmeasured:
         summary[NOT_MEASURED] = list(node.unmeasured)  # None there is "cannot say", not a value
     verdicts = judge_all(s, flight, sim_time)

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from hil.log.reader import RunLog
 
 DATA_END_BYTES = 1 + 8 + 4  # the DataEnd record before the summary: opcode, length, the data section's CRC
+BLOCK_BYTES = 16 * 2**20
 
 
 def indexed_run(path: Path, keep_events: bool) -> RunLog | None:
@@ -44,9 +45,14 @@ def _indexed(stream: BinaryIO, path: Path, keep_events: bool) -> RunLog | None:
     check_summary(stream, footer)
     data_end = footer.summary_start - DATA_END_BYTES
     stream.seek(0)
-    data = stream.read(footer.summary_start)
-    if data[data_end] != Opcode.DATA_END or zlib.crc32(data[:data_end]) != int.from_bytes(
-            data[data_end + 9:data_end + 13], "little"):
+    crc, left = 0, data_end
+    while left > 0:  # in blocks: an 8000 s run's log is a quarter of a gigabyte
+        block = stream.read(min(left, BLOCK_BYTES))
+        if not block:
+            return None
+        crc, left = zlib.crc32(block, crc), left - len(block)
+    record = stream.read(DATA_END_BYTES)
+    if len(record) != DATA_END_BYTES or record[0] != Opcode.DATA_END or crc != int.from_bytes(record[9:], "little"):
         return None
     stream.seek(0)
     reader = SeekingReader(stream, record_size_limit=RECORD_LIMIT)

@@ -44,7 +44,7 @@ class AttitudeEstimator:
         self.fix: Update | None = None
         self._gyro: np.ndarray | None = None
         self._tach: np.ndarray | None = None
-        self._old: list[float] = []  # when the fixes refused in a row as older than the history arrived
+        self._old: tuple[float, int] | None = None  # fixes refused in a row as older than the history: since, how many
 
     def said(self, time: float) -> str | None:
         """What this cycle's fix did that an event says: a refusal by the gate, or for its tag; fixes refused
@@ -53,12 +53,13 @@ class AttitudeEstimator:
         if fix is None:
             return None
         if fix.old:
-            self._old.append(time)
+            first = self._old is None
+            self._old = (time, 1) if self._old is None else (self._old[0], self._old[1] + 1)
             return (f"star-tracker fix refused: {fix.refused} (those that follow as old are counted, said when "
-                    "one is taken again)") if len(self._old) == 1 else None
-        said = (f"star-tracker fixes within the filter's history again: {len(self._old)} refused as older since "
+                    "one is taken again)") if first else None
+        said = (f"star-tracker fixes within the filter's history again: {self._old[1]} refused as older since "
                 f"t={self._old[0]:.3f} s") if self._old else None
-        self._old = []
+        self._old = None
         if fix.refused:
             return f"star-tracker fix refused: {fix.refused}"
         if not fix.accepted:

@@ -15,12 +15,14 @@ const char *model_variable_name(unsigned vr, char *out, int n) {
         {VR_WHEEL_MAX, 1, "Omega_max"}, {VR_GYRO_ND, 1, "gyro_noise_density"}, {VR_GYRO_BIAS, 3, "gyro_bias"},
         {VR_GYRO_RW, 1, "gyro_bias_random_walk"}, {VR_GYRO_Q, 1, "gyro_quantum"},
         {VR_TACH_Q, 1, "tach_resolution"}, {VR_ST_NOISE, 1, "st_noise"}, {VR_ST_RATE, 1, "st_rate"},
-        {VR_H_STEP, 1, "h_step"}, {VR_ST_LATENCY, 1, "st_latency"}, {VR_ST_JITTER, 1, "st_latency_jitter"}, {VR_BETA0, 1, "beta0"}, {VR_BETA, 3, "beta"}, {VR_OMEGA, 3, "omega"},
+        {VR_H_STEP, 1, "h_step"}, {VR_ST_LATENCY, 1, "st_latency"}, {VR_ST_JITTER, 1, "st_latency_jitter"},
+        {VR_BETA0, 1, "beta0"}, {VR_BETA, 3, "beta"}, {VR_OMEGA, 3, "omega"},
         {VR_WHEEL, 3, "Omega"}, {VR_TAU, 3, "tau"}, {VR_I_MOTOR, 3, "i_motor"}, {VR_H_BODY, 3, "h_body"},
         {VR_H_INERTIAL, 3, "h_inertial"}, {VR_V_APPLIED, 3, "V_applied"}, {VR_GYRO, 3, "gyro"},
         {VR_TACH, 3, "tach"}, {VR_ST_BETA0, 1, "st_beta0"}, {VR_ST_BETA, 3, "st_beta"},
         {VR_E_ELECTRICAL, 1, "E_electrical"}, {VR_E_RESISTIVE, 1, "E_resistive"}, {VR_E_FRICTION, 1, "E_friction"},
-        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_GYRO_BIAS_NOW, 3, "gyro_bias_now"}, {VR_ST_TIME, 1, "st_time"}, {VR_SEED, 1, "seed"},
+        {VR_E_KINETIC, 1, "E_kinetic"}, {VR_GYRO_BIAS_NOW, 3, "gyro_bias_now"}, {VR_ST_TIME, 1, "st_time"},
+        {VR_SEED, 1, "seed"},
         {VR_SATURATED, 3, "saturated"},
         {VR_ST_VALID, 1, "st_valid"}};
     if (vr >= VR_I0 && vr < VR_I0 + 9) {

@@ -54,8 +54,9 @@ def test_a_route_exists_below_sqrt2_of_a_wheels_storage_and_keeps_every_arc_insi
     end inside it are joined (the corners' regions meet while held < sqrt 2), every arc inside to the
     route check's resolution. `held` is drawn from 1 to the most that keeps both inside (at most 1.4),
     not filtered: most pairs of directions are outside 1 / 1.4 (a health check failed on it)."""
-    held = 1.0 + share * (min(1.4, 1.0 / max(np.max(np.abs(start)), np.max(np.abs(end)))) - 1.0)
-    bound = 1.0 / held
+    largest = max(np.max(np.abs(start)), np.max(np.abs(end)))
+    held = 1.0 + share * (min(1.4, 1.0 / largest) - 1.0)
+    bound = max(1.0 / held, largest)  # 1 / (1 / x) may round below x: both stay inside
     dirs = directions(start, end, bound)
     assert dirs is not None
     assert np.allclose(dirs[0], start) and np.allclose(dirs[-1], end)

@@ -1,15 +1,16 @@
-"""What one frame costs the codec: encode and decode (E2E counter and CRC included) with the packer built
+"""What one frame costs the codec: encode and decode (E2E counter and CRC included) with the code generated
 from the DBC (hil.icd.packing, the hot path) beside cantools' own encode and decode of the same frames
-(the oracle, what the codec used before), and the CRC itself table-driven (ours) beside crccheck's
-Crc8SaeJ1850 on the same bytes, all in one run, each the best of five."""
+(the oracle, what the codec used before), and the CRC itself table-driven (ours, as a loop) beside
+crccheck's Crc8SaeJ1850 on the same bytes, all in one run, each the best of five."""
 
 import random
 import time
 
 from crccheck.crc import Crc8SaeJ1850
 
-from hil.icd.codec import Codec, frame_crc
+from hil.icd.codec import Codec
 from hil.icd.database import message, signals
+from hil.icd.packing import crc8_j1850, frame_crc
 
 N = 20_000
 
@@ -28,7 +29,7 @@ def best(function, items) -> float:
 def main() -> None:
     rng = random.Random(1)
     payloads = [bytes(rng.randrange(256) for _ in range(8)) for _ in range(N)]
-    ours = best(lambda p: frame_crc(0x20, p), payloads)
+    ours = best(lambda p: crc8_j1850(b"\x20\x00" + p[:7]), payloads)
     theirs = best(lambda p: Crc8SaeJ1850.calc(b"\x20\x00" + p[:7]), payloads)
     gyro = message("GYRO_1")
     values = [{"rate_x": rng.uniform(-0.5, 0.5), "rate_y": rng.uniform(-0.5, 0.5)} for _ in range(N)]
@@ -42,8 +43,11 @@ def main() -> None:
     cantools_decode = best(lambda f: signals(gyro, bytes(f.data)), frames)
     print(f"CRC-8 SAE J1850 of a frame: table {ours:.2f} us, crccheck {theirs:.2f} us ({theirs / ours:.0f}x); "
           f"three per frame (sender, receiver, recorder)")
-    print(f"codec encode {encode:.2f} us, decode (checks included) {decode:.2f} us per frame, with the packer")
-    print(f"cantools alone: encode + CRC {cantools_encode:.2f} us, decode {cantools_decode:.2f} us")
+    print(f"codec encode {encode:.2f} us + decode (checks included) {decode:.2f} us = {encode + decode:.2f} us per "
+          f"frame, with the code generated from the DBC")
+    theirs = cantools_encode + cantools_decode
+    print(f"cantools alone: encode + CRC {cantools_encode:.2f} us + decode {cantools_decode:.2f} us = {theirs:.2f} us; "
+          f"the codec {(encode + decode) / theirs:.2f}x")
 
 
 if __name__ == "__main__":

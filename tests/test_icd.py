@@ -13,7 +13,7 @@ import pytest
 from crccheck.crc import Crc8SaeJ1850
 
 from firmware_model.autopilot import Mode
-from hil.icd.codec import Codec, crc8_j1850
+from hil.icd.codec import Codec
 from hil.icd.database import (
     AUTOPILOT,
     DBC_PATH,
@@ -29,6 +29,7 @@ from hil.icd.database import (
     sensor_frames,
     sent_by,
 )
+from hil.icd.packing import crc8_j1850
 
 
 def test_crc8_sae_j1850_check_value_and_agreement_with_crccheck():

@@ -1,25 +1,33 @@
-"""The hot path's packer (hil.icd.packing) against cantools, the oracle, for every frame of the ICD: the
-same bytes for any physical values over each signal's whole range, the same values (and their types)
-for any 8 bytes; beyond a range the codec refuses, or with clamp sends the limit, as before."""
+"""The hot path's code generated from the DBC (hil.icd.packing) against cantools, the oracle, and crccheck's
+CRC-8 SAE J1850, for every frame of the ICD: the same bytes for any physical values over each signal's
+whole range and for any alive counter, the same values (and their types) for any 8 bytes with a good CRC,
+a bad CRC always refused; beyond a range the codec refuses, or with clamp sends cantools' bytes of the
+limit."""
 
 from __future__ import annotations
 
+from collections import Counter
+
 import cantools
 import pytest
+from crccheck.crc import Crc8SaeJ1850
 from hypothesis import given
 from hypothesis import strategies as st
 
 from hil.icd.codec import Codec
-from hil.icd.database import database, signals
-from hil.icd.packing import pack, unpack
+from hil.icd.database import database, payload_signals, signals
+from hil.icd.packing import BAD_CRC, frame_codes, source
 
 MESSAGES = database().messages
 
 
 def values_of(message) -> st.SearchStrategy[dict[str, float]]:
-    """Any physical values within each signal's range; integers for the signals coded as themselves."""
+    """Any physical values of the payload signals within their ranges; integers for the signals coded as
+    themselves."""
     parts = {}
     for s in message.signals:
+        if s.name not in payload_signals(message):
+            continue
         low, high = float(s.minimum or 0), float(s.maximum or 0)
         whole = s.conversion.scale == 1 and s.conversion.offset == 0
         parts[s.name] = st.integers(int(low), int(high)) if whole else st.one_of(
@@ -27,31 +35,80 @@ def values_of(message) -> st.SearchStrategy[dict[str, float]]:
     return st.fixed_dictionaries(parts)
 
 
+def cantools_frame(message, values: dict[str, float], counter: int) -> bytes:
+    """cantools' bytes with the E2E counter, the CRC byte crccheck's over the id and bytes 0-6."""
+    seven = message.encode({**values, f"{message.name}_counter": counter, f"{message.name}_crc": 0}, scaling=True,
+                           padding=False, strict=False)[:7]
+    return seven + bytes([Crc8SaeJ1850.calc(message.frame_id.to_bytes(2, "little") + seven)])
+
+
+def with_crc(message, payload: bytes) -> bytes:
+    return payload[:7] + bytes([Crc8SaeJ1850.calc(message.frame_id.to_bytes(2, "little") + payload[:7])])
+
+
 @pytest.mark.parametrize("message", MESSAGES, ids=lambda m: m.name)
 @given(data=st.data())
-def test_packing_is_cantools_to_the_bit_over_every_signals_range(message, data):
-    values = data.draw(values_of(message))
-    assert pack(message.frame_id, values) == message.encode(values, scaling=True, padding=False, strict=False)
+def test_encoding_is_cantools_to_the_bit_over_every_signals_range(message, data):
+    values, counter = data.draw(values_of(message)), data.draw(st.integers(0, 15))
+    encoded = frame_codes()[message.name].encode(values, counter, False, Counter())
+    assert bytes(encoded) == cantools_frame(message, values, counter)
 
 
 @pytest.mark.parametrize("message", MESSAGES, ids=lambda m: m.name)
 @given(payload=st.binary(min_size=8, max_size=8))
-def test_unpacking_any_eight_bytes_is_cantools_value_for_value(message, payload):
-    ours, theirs = unpack(message.frame_id, payload), signals(message, payload)
-    assert ours == theirs and all(type(ours[k]) is type(theirs[k]) for k in theirs)
+def test_decoding_any_eight_bytes_is_cantools_value_for_value(message, payload):
+    frame = with_crc(message, payload)
+    ours, theirs = frame_codes()[message.frame_id].decode(frame), signals(message, frame)
+    outside = [s.name for s in message.signals if s.name in payload_signals(message)
+               and not float(s.minimum or 0) - 1e-9 <= theirs[s.name] <= float(s.maximum or 0) + 1e-9]
+    if outside:
+        assert ours == f"out of range: {', '.join(outside)}"
+    else:
+        assert ours == theirs and all(type(ours[k]) is type(theirs[k]) for k in theirs)
+
+
+@pytest.mark.parametrize("message", MESSAGES, ids=lambda m: m.name)
+@given(payload=st.binary(min_size=8, max_size=8))
+def test_a_wrong_crc_byte_is_always_refused(message, payload):
+    if payload != with_crc(message, payload):
+        assert frame_codes()[message.frame_id].decode(bytearray(payload)) is BAD_CRC
 
 
 @pytest.mark.parametrize("message", [m for m in MESSAGES if m.senders], ids=lambda m: m.name)
 @given(data=st.data())
-def test_beyond_a_range_the_codec_refuses_or_clamps_to_the_limit(message, data):
-    payload = [s for s in message.signals if not s.name.endswith(("_counter", "_crc"))]
+def test_beyond_a_range_the_codec_refuses_or_sends_cantools_bytes_of_the_limit(message, data):
+    payload = [s for s in message.signals if s.name in payload_signals(message)]
     signal = data.draw(st.sampled_from(payload))
-    high = float(signal.maximum or 0)
-    beyond = high + data.draw(st.floats(1e-3, 1e6)) * max(1.0, abs(high))
-    values = {**data.draw(values_of(message)), signal.name: beyond}
+    low, high = float(signal.minimum or 0), float(signal.maximum or 0)
+    size = data.draw(st.floats(1e-3, 1e6)) * max(1.0, abs(high))
+    limit, beyond = data.draw(st.sampled_from([(high, high + size), (low, low - size)]))
+    values = data.draw(values_of(message))
+    with pytest.raises(cantools.database.EncodeError, match=signal.name):
+        Codec().encode(message.name, {**values, signal.name: beyond})
     with pytest.raises(cantools.database.EncodeError):
-        Codec().encode(message.name, values)
+        Codec().encode(message.name, {**values, signal.name: float("nan")}, clamp=True)
     codec = Codec()
-    frame = codec.encode(message.name, values, clamp=True)
-    assert codec.clamped[signal.name] == 1
-    assert signals(message, bytes(frame.data))[signal.name] == pytest.approx(high, abs=float(signal.scale))
+    frame = codec.encode(message.name, {**values, signal.name: beyond}, clamp=True)
+    assert codec.clamped == {signal.name: 1}
+    assert bytes(frame.data) == cantools_frame(message, {**values, signal.name: limit}, 0)
+
+
+def test_the_generated_source_is_straight_line_code_with_the_dbc_constants():
+    """Two signals of GYRO_1 read as the DBC says (24 bits each, signed, 1e-7 rad/s) with no loop."""
+    text = source(database().get_message_by_name("GYRO_1"))
+    assert "for " not in text.replace("for name, inside in", "")
+    assert "round(v / 1e-07) & 16777215" in text and "<< 24" in text
+    assert "if raw & 8388608:" in text
+
+
+def test_a_frame_the_packer_cannot_pack_right_is_refused_when_its_code_is_made():
+    dbc = cantools.database.load_string(
+        'VERSION ""\nBS_:\nBU_: A\nBO_ 1 F: 8 A\n SG_ x : 0|16@0+ (1,0) [0|100] "" A\n'
+        ' SG_ F_counter : 52|4@1+ (1,0) [0|15] "" A\n SG_ F_crc : 56|8@1+ (1,0) [0|255] "" A\n', "dbc")
+    with pytest.raises(ValueError, match="little-endian"):
+        source(dbc.get_message_by_name("F"))
+    moved = cantools.database.load_string(
+        'VERSION ""\nBS_:\nBU_: A\nBO_ 1 F: 8 A\n SG_ x : 0|16@1+ (1,0) [0|100] "" A\n'
+        ' SG_ F_counter : 48|4@1+ (1,0) [0|15] "" A\n SG_ F_crc : 56|8@1+ (1,0) [0|255] "" A\n', "dbc")
+    with pytest.raises(ValueError, match="E2E counter"):
+        source(moved.get_message_by_name("F"))

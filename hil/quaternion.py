@@ -23,9 +23,21 @@ def normalized(q: np.ndarray | Sequence[float]) -> np.ndarray:
 
 def product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The quaternion of C(a) C(b) in the convention of Eq. 6; a may be a stack of quaternions (N x 4)."""
+    if a.ndim == 1 == b.ndim:
+        return np.array(_product(a.tolist(), b.tolist()))
     a0, av, b0, bv = a[..., :1], a[..., 1:], b[..., :1], b[..., 1:]
     return np.concatenate([a0 * b0 - (av * bv).sum(axis=-1, keepdims=True), a0 * bv + b0 * av - np.cross(av, bv)],
                           axis=-1)
+
+
+def _product(a: Sequence[float], b: Sequence[float]) -> list[float]:
+    """`product` of one quaternion by one in floats: numpy's operations in numpy's order (the sum, the
+    cross product's terms), so the same bits, at a twentieth of the cost of numpy on 4 elements (the bench
+    scores every cycle's truth with it)."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return [a0 * b0 - (a1 * b1 + a2 * b2 + a3 * b3), a0 * b1 + b0 * a1 - (a2 * b3 - a3 * b2),
+            a0 * b2 + b0 * a2 - (a3 * b1 - a1 * b3), a0 * b3 + b0 * a3 - (a1 * b2 - a2 * b1)]
 
 
 def inverse(q: np.ndarray) -> np.ndarray:
@@ -34,6 +46,10 @@ def inverse(q: np.ndarray) -> np.ndarray:
 
 def error(q: np.ndarray, target: np.ndarray) -> np.ndarray:
     """The attitude (or attitudes, N x 4) relative to the target, with a non-negative scalar part."""
+    if q.ndim == 1 == target.ndim:
+        t0, t1, t2, t3 = target.tolist()
+        e = _product(q.tolist(), (t0, -t1, -t2, -t3))
+        return np.array(e if e[0] >= 0 else [-x for x in e])
     e = product(q, inverse(target))
     return np.where(e[..., :1] >= 0, e, -e)
 

@@ -7,9 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from mcap.reader import make_reader
 from scipy.spatial.transform import Rotation
 
+from hil.judging.estimation import estimation_error
 from hil.running.runner import run_scenario
 from hil.scenario.library import library, load_scenario
 
@@ -142,3 +146,12 @@ def test_the_late_fixes_picture_script_in_the_docs_draws_from_run_logs(paper_3s,
     monkeypatch.chdir(tmp_path)
     exec(script, {})
     assert (tmp_path / "docs" / "images" / "late_fixes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@given(arrays(float, 3, elements=st.floats(-1e-2, 1e-2)), arrays(float, 3, elements=st.floats(0.0, 1e-2)))
+def test_the_nees_in_floats_is_numpys_sum_of_squares_to_the_bit(tilt, bound):
+    attitude = np.concatenate([[1.0], tilt / 2])
+    record = estimation_error(0.0, np.array([1.0, 0, 0, 0]), np.zeros(3), attitude, np.zeros(3), bound, np.ones(3))
+    error = np.asarray(record["attitude"])
+    assert record["nees"] == float(np.sum((error / np.maximum(bound / 3.0, 1e-12)) ** 2))
+    assert record["attitude_norm"] == pytest.approx(np.linalg.norm(tilt), rel=1e-3)

@@ -119,13 +119,9 @@ def source(message: Message) -> str:
         mask, shift = (1 << s.length) - 1, s.start
         field = f"word >> {shift} & {mask}" if shift else f"word & {mask}"
         scale, offset = conversion if conversion else (1, 0)
-        if not s.is_signed and conversion is None:
-            decode.append(f"    v{i} = {field}")
-        else:
-            decode.append(f"    raw = {field}")
-            if s.is_signed:
-                decode.append(f"    if raw & {1 << (s.length - 1)}:\n        raw -= {1 << s.length}")
-            decode.append(f"    v{i} = raw" + _scaled(scale, offset))
+        sign = 1 << (s.length - 1)
+        raw = f"(({field}) ^ {sign}) - {sign}" if s.is_signed else field  # two's complement, without a branch
+        decode.append(f"    v{i} = {raw if conversion is None else f'({raw}){_scaled(scale, offset)}'}")
         names.append(f"{s.name!r}: v{i}")
         if s.name in (counter, crc):
             continue

@@ -16,11 +16,15 @@ def estimation_error(time: float, beta: np.ndarray, bias: np.ndarray, attitude: 
     attitude's NEES with the estimator's per-axis sigmas (3 degrees of freedom)."""
     relative = quaternion.error(np.asarray(beta, float), quaternion.normalized(attitude))
     error = 2.0 * relative[1:]
-    sigma = np.maximum(np.asarray(attitude_3sigma, float) / 3.0, 1e-12)  # a bound the ICD rounded to zero
+    bound = list(map(float, attitude_3sigma))
+    # in floats, numpy's operations in numpy's order: the same bits at a fraction of numpy's cost on 3 elements
+    nees = 0.0
+    for e, b in zip(error.tolist(), bound):
+        scaled = e / max(b / 3.0, 1e-12)  # a bound the ICD rounded to zero: 1e-12
+        nees += scaled * scaled
     return {"time": time, "attitude": error.tolist(), "attitude_norm": float(np.linalg.norm(error)),
-            "attitude_3sigma": list(map(float, attitude_3sigma)),
-            "bias": (np.asarray(bias, float) - bias_estimate).tolist(), "bias_3sigma": list(map(float, bias_3sigma)),
-            "nees": float(np.sum((error / sigma) ** 2))}
+            "attitude_3sigma": bound, "bias": (np.asarray(bias, float) - bias_estimate).tolist(),
+            "bias_3sigma": list(map(float, bias_3sigma)), "nees": nees}
 
 
 def estimation_summary(records: list[dict], since: float | None) -> dict:

@@ -26,6 +26,9 @@ from hil.log import record
 
 READY = "ready"
 POLL_PERIOD = 0.002  # s; on this VM waking a reader costs the writing side ~50 us per write
+# s of wall time between hand-overs at most: once per cycle in real time (a cycle is 10 ms or more), about
+# every 14th cycle of a lock-step run (a send through the socket and the writer's wake-up cost 15-30 us each)
+HAND_OVER_PERIOD = 0.01
 
 
 class RecorderError(BenchError):
@@ -75,7 +78,8 @@ def _serve(pipe: Connection) -> None:
 
 class RecorderProcess(can.Listener):
     """The recorder node's side: a python-can Listener whose frames, with plant truth and events, go
-    to an MCAP writer in a child process, one batch per plant-truth record (once per cycle)."""
+    to an MCAP writer in a child process, in a batch at the first plant-truth record (once per cycle) at least
+    HAND_OVER_PERIOD after the last: a run killed outright loses at most that much wall time of its log."""
 
     def __init__(self, file: str | Path, metadata: dict[str, dict[str, str]] | None = None,
                  attachments: dict[str, bytes] | None = None, timeout: float = 30.0,
@@ -86,6 +90,7 @@ class RecorderProcess(can.Listener):
         self._timeout = timeout
         self._lock = threading.Lock()
         self._batch: list[tuple] = []
+        self._handed_over = 0.0  # time.perf_counter() of the last hand-over
         ours, theirs = socket.socketpair()
         with theirs:  # a fresh interpreter (no FMU handle, thread or bus)
             self._process = child_process.start("hil.log.writer_process", [str(theirs.fileno())],
@@ -116,7 +121,8 @@ class RecorderProcess(can.Listener):
     def write_truth(self, stamp: float, payload: dict) -> None:
         with self._lock:
             self._batch.append((record.TRUTH_ITEM, stamp, payload))
-            self._hand_over()
+            if time.perf_counter() - self._handed_over >= HAND_OVER_PERIOD:
+                self._hand_over()
 
     def write_record(self, stamp: float, topic: str, payload: dict) -> None:
         with self._lock:
@@ -135,6 +141,7 @@ class RecorderProcess(can.Listener):
                 raise RecorderError(f"the MCAP writer process is gone ({error}); {self.path} ends at its last "
                                     "complete chunk") from error
             self._batch = []
+            self._handed_over = time.perf_counter()
 
     def stop(self) -> None:
         """Hand over what is left, let the writer finish the file, and check it wrote every frame."""

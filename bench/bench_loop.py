@@ -47,20 +47,19 @@ def bare_cost(scenario) -> tuple[float, float]:
 
 def frames_alone(log_path: Path) -> float:
     """The frames of a recorded run and nothing else: each one encoded (E2E counter and CRC included),
-    sent on a virtual bus with two other nodes (the receiver and the recorder), received by both and
-    decoded by the receiver. No plant, no firmware, no MCAP. Returns seconds."""
+    sent on a virtual bus to the other node, received and decoded there. No plant, no firmware, no MCAP.
+    Returns seconds."""
     reader = Codec()
     frames = [(d.name, d.signals) for f in read_run(log_path).frames if (d := reader.decode(f))]
     config = virtual_config()
-    sender, receiver, recorder = (open_bus(config) for _ in range(3))
+    sender, receiver = (open_bus(config) for _ in range(2))
     tx, rx = Codec(), Codec()
     start = time.perf_counter()
     for name, signals in frames:
         sender.send(tx.encode(name, signals))
         rx.decode(receiver.recv(timeout=0))
-        recorder.recv(timeout=0)
     elapsed = time.perf_counter() - start
-    for bus in (sender, receiver, recorder):
+    for bus in (sender, receiver):
         close_bus(bus)
     return elapsed
 
@@ -112,7 +111,7 @@ def main() -> None:
             print(f"{mode:9s}: wall {wall:.3f} s, {summary['real_time_factor']:6.1f}x real time, "
                   f"{wall / bare:5.1f}x the bare cost, {summary['frames_logged']} frames recorded")
         frames = min(frames_alone(Path(tmp) / VIRTUAL / "run.mcap") for _ in range(args.repeat))
-        print(f"the same {summary['frames_logged']} frames alone (encode, virtual bus to two nodes, decode): "
+        print(f"the same {summary['frames_logged']} frames alone (encode, virtual bus to the other node, decode): "
               f"{frames:.3f} s; with the bare cost {bare + frames:.3f} s = {(bare + frames) / bare:.1f}x the bare cost")
         process, loop = min((whole_process(Path(tmp) / f"cli{k}") for k in range(args.repeat)),
                             key=lambda pair: pair[0] - pair[1])

@@ -14,7 +14,7 @@ from hil.flight.config import autopilot_config
 from hil.flight.node import AutopilotNode
 from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
-from hil.icd.database import machine_frame_ids
+from hil.icd.database import AUTOPILOT, frame_ids, machine_frame_ids
 from hil.icd.time_tag import TAG
 from hil.log.reader import read_run
 from hil.plant.bridge import BusBridge, NetworkPlant
@@ -24,6 +24,7 @@ from hil.plant.plant import Plant
 from hil.plant.rig import Rig, RigSettings
 from hil.running.outdir import PARTIAL_LOG
 from hil.running.runner import run_scenario
+from hil.scenario.library import library, load_scenario
 from tests.support.bench import ROOT, autopilot_frames, rig_frames, short
 from tests.support.processes import alive, descendants, frames_so_far, wait_until
 
@@ -152,6 +153,78 @@ def test_frames_an_interface_echoes_back_are_not_taken_for_the_other_nodes(paper
     assert node.received == rig.report.frames_sent == rig_frames(20)
     assert rig.codec.rejected.total == node.codec.rejected.total == 0 and rig.report.watchdog_trips == 0
     assert not network or plant.refused == []
+
+
+@pytest.mark.parametrize("name", ["vadali_junkins_100deg", "faults"])
+def test_the_log_is_the_bus_as_a_monitor_of_its_own_hears_it(fmu_path, tmp_path, name):
+    """The recorder listens on the rig's interface: the rig's frames as they go out (Tx: is_rx False), the
+    others' as the rig reads them. A python-can monitor of the test's own on the run's virtual channel hears
+    the same frames (the fault injector's bad ones too), in the same order, at the same timestamps."""
+    channel = f"monitored-{name}"
+    monitor = can.Bus(**virtual_config(channel))
+    try:
+        s = short(load_scenario(library()[name]), 3.0)
+        summary = run_scenario(s, tmp_path, bus=BusChoice(VIRTUAL, {"channel": channel})).summary
+        heard = []
+        while (message := monitor.recv(timeout=0)) is not None:
+            heard.append(message)
+    finally:
+        monitor.shutdown()
+    logged = read_run(tmp_path / "run.mcap").frames
+    assert summary["frames_logged"] == summary["frames_sent"] == len(heard) == len(logged)
+    assert [(f.arbitration_id, bytes(f.data), f.dlc, f.timestamp) for f in logged] == \
+        [(m.arbitration_id, bytes(m.data), m.dlc, m.timestamp) for m in heard]
+    from_the_flight_side = frame_ids(AUTOPILOT)
+    assert all(f.is_rx == (f.arbitration_id in from_the_flight_side) for f in logged)
+    assert name != "faults" or any(f.arbitration_id == 0x7FF for f in logged)  # its unknown frame, sent and logged
+
+
+def test_what_came_after_the_deadline_is_logged_before_the_rigs_next_burst_and_handled_once(paper, fmu_path):
+    """An answer read late (after its cycle's deadline) is taken off the bus before the rig's next frames
+    go out, so the log keeps the bus's order; the next await_command handles it, once."""
+    config = virtual_config("late-answer")
+    rig_bus, node_bus = can.Bus(**config), can.Bus(**config)
+    heard: list[can.Message] = []
+    try:
+        node = AutopilotNode(node_bus, autopilot_config(paper))
+        with Plant(fmu_path, plant_parameters(paper), step=paper.period) as plant:
+            rig = Rig(rig_bus, plant, RigSettings(period=paper.period), monitor=heard.append)
+            rig.send_sensors(0)
+            drain(node_bus, node.handle)  # the flight computer answers cycle 0; the rig has not read it yet
+            assert rig.collect() == autopilot_frames(1)
+            rig.send_sensors(1)
+            command = rig.await_command(0)
+    finally:
+        rig_bus.shutdown()
+        node_bus.shutdown()
+    burst = rig_frames(1) - 1  # RIG_STATUS goes with apply, not with the sensors
+    assert [m.is_rx for m in heard] == [False] * burst + [True] * autopilot_frames(1) + [False] * burst
+    assert command is not None and rig.report.frames_received == autopilot_frames(1)
+
+
+@pytest.mark.parametrize("network", [False, True], ids=["rig", "lsbus-bridge"])
+def test_frames_an_interface_echoes_back_are_logged_once(paper, fmu_path, network):
+    """An interface that hands the rig its own frames back (python-can marks them is_rx False): the monitor
+    has each frame once, as it went out."""
+    rig_bus, node_bus = (can.Bus(interface="virtual", channel="echoing-log", receive_own_messages=True)
+                         for _ in range(2))
+    heard: list[can.Message] = []
+    node = AutopilotNode(node_bus, autopilot_config(paper))
+    plant_type, rig_type = (NetworkPlant, BusBridge) if network else (Plant, Rig)
+    fmu = build_fmu(fmi=3, network=True) if network else fmu_path
+    with plant_type(fmu, plant_parameters(paper), step=paper.period) as plant:
+        rig = rig_type(rig_bus, plant, RigSettings(period=paper.period), monitor=heard.append)
+        for k in range(5):
+            rig.collect()
+            rig.send_sensors(k)
+            drain(node_bus, node.handle)
+            rig.apply(rig.await_command(k))
+            rig.step()
+    rig.collect()
+    rig_bus.shutdown()
+    node_bus.shutdown()
+    assert len(heard) == rig_frames(5) + autopilot_frames(5) == len({id(m) for m in heard})
+    assert sum(not m.is_rx for m in heard) == rig_frames(5)
 
 
 def test_flight_side_imports_nothing_of_the_plant():

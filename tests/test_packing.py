@@ -98,7 +98,7 @@ def test_the_generated_source_is_straight_line_code_with_the_dbc_constants():
     text = source(database().get_message_by_name("GYRO_1"))
     assert "for " not in text.replace("for name, inside in", "")
     assert "round(v / 1e-07) & 16777215" in text and "<< 24" in text
-    assert "if raw & 8388608:" in text
+    assert "^ 8388608) - 8388608" in text  # the sign, two's complement
 
 
 def test_a_frame_the_packer_cannot_pack_right_is_refused_when_its_code_is_made():

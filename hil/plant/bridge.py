@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import can
@@ -112,27 +112,27 @@ class BusBridge(Rig):
 
     plant: NetworkPlant
 
-    def __init__(self, bus: can.BusABC, plant: NetworkPlant, settings: RigSettings) -> None:
+    def __init__(self, bus: can.BusABC, plant: NetworkPlant, settings: RigSettings,
+                 monitor: Callable[[can.Message], object] | None = None) -> None:
         if settings.command_delay_cycles:
             raise ValueError("the network FMU's wheel driver has no command delay line")
-        super().__init__(bus, plant, settings)
+        super().__init__(bus, plant, settings, monitor=monitor)
         self._rig_status = message(RIG_STATUS)
         # the sensor frames the node sends at the limit when a reading is beyond the ICD's range: their readings
         self._limited = {m.frame_id: (m, [s for s in m.signals if s.name in payload_signals(m)])
                          for m in map(message, ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2"))}
 
-    def _transmit(self, frame: can.Message) -> None:
+    def _stamped(self, frame: can.Message) -> None:
         frame.timestamp = self._stamp()
-        self.bus.send(frame)
-        self.report.frames_sent += 1
+        self._transmit(frame)
 
     def send_sensors(self, cycle: int) -> None:
         self._slot = 0
         frames, self.plant.outbox = self.plant.outbox, []
         for frame in frames[:-1]:
-            self._transmit(frame)
+            self._stamped(frame)
         self._sync_time = time.perf_counter()
-        self._transmit(frames[-1])  # SYNC
+        self._stamped(frames[-1])  # SYNC
         at_limit = sorted(name for frame in frames for name in self._at_limit(frame))
         if at_limit:
             self._saturated(at_limit)
@@ -161,7 +161,7 @@ class BusBridge(Rig):
         signals = signals_of(self._rig_status, bytes(status.data))
         self._missed = int(signals["missed_commands"])
         self._driver(int(signals["state"]))
-        self._transmit(status)
+        self._stamped(status)
         self.sample = sample
         self.report.cycles += 1
         return sample

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import collections
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -26,6 +27,10 @@ if TYPE_CHECKING:
     from hil.scenario.schema import Scenario
 
 RUNNING, WATCHDOG = 0, 1
+
+
+def _nobody(message: can.Message) -> None:
+    """No monitor: the frame is recorded nowhere."""
 
 
 @dataclass(frozen=True)
@@ -96,9 +101,12 @@ class RigReport:
 
 
 class Rig:
-    def __init__(self, bus: can.BusABC, plant: Plant, settings: RigSettings,
-                 faults: FaultInjector | None = None, ground: Ground | None = None) -> None:
+    def __init__(self, bus: can.BusABC, plant: Plant, settings: RigSettings, faults: FaultInjector | None = None,
+                 ground: Ground | None = None, monitor: Callable[[can.Message], object] | None = None) -> None:
+        """`monitor` (the run's recorder) is handed every frame on the rig's interface as it passes: each
+        frame the rig transmits (is_rx False) as it goes out, each frame of the other nodes as it is read."""
         self.bus, self.plant, self.settings, self.faults, self.ground = bus, plant, settings, faults, ground
+        self.monitor = monitor or _nobody
         self.codec = Codec(RIG)
         self.report = RigReport()
         self.voltages = np.zeros(3)
@@ -113,6 +121,7 @@ class Rig:
         self._period_us = round(settings.period * 1e6)
         self._slot = 0  # frames on the bus so far this cycle
         self._sync_time = 0.0
+        self._arrived: collections.deque[can.Message] = collections.deque()  # read off the bus, not yet handled
 
     def _stamp(self) -> float:
         if not self.settings.lockstep:
@@ -124,8 +133,32 @@ class Rig:
         message = self.codec.encode(name, signals, clamp=clamp, timestamp=self._stamp())
         if self.faults and self.faults.drop(name, self.sample.time):
             return
+        self._transmit(message)
+
+    def _transmit(self, message: can.Message) -> None:
+        """A frame onto the bus, counted and handed to the monitor as it went out."""
+        message.is_rx = False  # python-can's mark of a transmitted frame
         self.bus.send(message)
         self.report.frames_sent += 1
+        self.monitor(message)
+
+    def collect(self) -> int:
+        """Take what has arrived off the bus (handed to the monitor in the order it came, so that the log has
+        it before the rig's next frames); the next await_command handles it. Returns how many frames."""
+        count = 0
+        while (message := self.bus.recv(timeout=0)) is not None:
+            if self._received(message):
+                self._arrived.append(message)
+                count += 1
+        return count
+
+    def _received(self, message: can.Message) -> bool:
+        """A frame read off the bus: another node's (handed to the monitor: True), or the rig's own handed back
+        by an interface that echoes (udp_multicast does; python-can marks an echo is_rx False): False."""
+        if not message.is_rx or self.codec.is_own(message):
+            return False
+        self.monitor(message)
+        return True
 
     def _heard(self, message: can.Message) -> None:
         """A frame from the flight side, as it arrives (the plant's own CAN node takes it too, where it has one)."""
@@ -152,12 +185,10 @@ class Rig:
         if self.faults:
             for message in self.faults.bad_frames(cycle, self.codec):
                 message.timestamp = self._stamp()
-                self.bus.send(message)
-                self.report.frames_sent += 1
+                self._transmit(message)
         for message in self.ground.due(s.time, self.settings.period) if self.ground else ():
             message.timestamp = self._stamp()  # the ground's telecommands, before SYNC: answered within the cycle
-            self.bus.send(message)
-            self.report.frames_sent += 1
+            self._transmit(message)
         self._sync_time = time.perf_counter()
         self._send(SYNC, {"cycle": cycle, "period_us": self._period_us})
 
@@ -179,11 +210,14 @@ class Rig:
         else:
             end = time.perf_counter() + (self.settings.command_timeout if self._state == RUNNING else 0.0)
         while True:
-            message = self.bus.recv(timeout=max(0.0, end - time.perf_counter()))
-            if message is None:
-                return None
-            if self.codec.is_own(message):
-                continue  # our own frame, echoed by an interface that loops sent frames back (udp_multicast)
+            if self._arrived:
+                message = self._arrived.popleft()
+            else:
+                message = self.bus.recv(timeout=max(0.0, end - time.perf_counter()))
+                if message is None:
+                    return None
+                if not self._received(message):
+                    continue
             self.report.frames_received += 1
             self._slot += 1
             self._heard(message)

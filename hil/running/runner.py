@@ -16,7 +16,7 @@ import numpy as np
 from hil import quaternion
 from hil.flight.config import check_flyable, firmware_record
 from hil.flight.node import NodeSummary
-from hil.icd.bus import BusChoice, close_bus, drain, open_bus
+from hil.icd.bus import BusChoice, close_bus, open_bus
 from hil.icd.database import AUTOPILOT, DBC_PATH, bus_load_percent, frame_seconds
 from hil.judging.estimation import estimation_error, estimation_summary
 from hil.judging.requirements import Flight as RequirementFlight
@@ -138,9 +138,8 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
     epoch, spacing = time.time(), frame_seconds(s.bus.bitrate)
     with contextlib.ExitStack() as stack:
         config = stack.enter_context(bus_config(choice))
-        rig_bus, recorder_bus = open_bus(config), open_bus(config)  # first: a bus that cannot open starts nothing
+        rig_bus = open_bus(config)  # first: a bus that cannot open starts nothing
         stack.callback(close_bus, rig_bus)
-        stack.callback(close_bus, recorder_bus)
         plant_fmu = fmu if isinstance(fmu, bytes) else Path(fmu or build_fmu()).read_bytes()
         network = is_network_fmu(plant_fmu)
         if network:
@@ -154,20 +153,21 @@ def run_scenario(s: Scenario, out_dir: Path | None, bus: BusChoice | None = None
         host = flight_host(choice, s.bus.pacing, external)(s, config, lockstep, spacing)
         finish = stack.enter_context(_finishing(host))
         settings = RigSettings.for_scenario(s, epoch, spacing)
-        rig = BusBridge(rig_bus, plant, settings) if isinstance(plant, NetworkPlant) else \
-            Rig(rig_bus, plant, settings, FaultInjector.for_scenario(s), Ground.for_scenario(s))
+        # the recorder hears the bus on the rig's interface: what the rig sends as it goes out, the rest as it is read
+        monitor = recorder.on_message_received
+        rig = BusBridge(rig_bus, plant, settings, monitor) if isinstance(plant, NetworkPlant) else \
+            Rig(rig_bus, plant, settings, FaultInjector.for_scenario(s), Ground.for_scenario(s), monitor)
         history = History()
         observe = _observer(history, recorder, s, epoch, rig)
         paced = s.period / speed if lockstep and live is not None else None if lockstep else s.period
-        schedule = Schedule(rig, host, Pacing(paced, scored=not lockstep), observe,
-                            lambda: drain(recorder_bus, recorder.on_message_received), crash_time(s),
+        schedule = Schedule(rig, host, Pacing(paced, scored=not lockstep), observe, crash_time(s),
                             stop_after_hold=s.stop_after_hold_s)
         recorder.wait_ready()
         started = time.perf_counter()
         schedule.run(s.cycles, progress=(lambda k: progress(k, s.cycles)) if progress else None)
         node = finish(rig.report.frames_sent)
         node_sent = node.sent if node.sent is not None else recorder.by_sender[AUTOPILOT]
-        _drain(recorder, rig.report.frames_sent + node_sent, lambda: drain(recorder_bus, recorder.on_message_received))
+        _drain(recorder, rig.report.frames_sent + node_sent, rig.collect)
         events = _events(rig.report, node, schedule, s)
         for t, who, text in events:
             recorder.write_event(epoch + t if lockstep else time.time(), "warning" if who == "bench" else "info", who,

@@ -53,7 +53,6 @@ class Schedule:
     host: FlightHost
     pacing: Pacing
     observe: Observer  # the plant's state at each communication point and the voltages applied from it
-    feed_recorder: Callable[[], object]  # hands the recorder node what the bus carried (nothing if it has a thread)
     crash_at: float | None = None  # s: the scenario's fault, the flight computer stops dead
     crashed_at: float | None = None  # s: when the scenario's crash happened
     died_at: float | None = None  # s: when the flight computer stopped otherwise
@@ -82,12 +81,12 @@ class Schedule:
         rig, host = self.rig, self.host
         for k in range(cycles):
             deadline = self.pacing.begin(k)
+            rig.collect()  # what came since the last command, to the log ahead of this cycle's frames
             rig.send_sensors(k)
             host.pump()
             rig.apply(rig.await_command(k, deadline))
             self.observe(rig.sample, rig.voltages, rig.external_torque)
             rig.step()
-            self.feed_recorder()
             if not host.alive:
                 if self.crashed_at is None and self.died_at is None:
                     self.died_at = rig.sample.time

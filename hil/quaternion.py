@@ -48,8 +48,8 @@ def error(q: np.ndarray, target: np.ndarray) -> np.ndarray:
     """The attitude (or attitudes, N x 4) relative to the target, with a non-negative scalar part."""
     if q.ndim == 1 == target.ndim:
         t0, t1, t2, t3 = target.tolist()
-        e = _product(q.tolist(), (t0, -t1, -t2, -t3))
-        return np.array(e if e[0] >= 0 else [-x for x in e])
+        one = _product(q.tolist(), (t0, -t1, -t2, -t3))
+        return np.array(one if one[0] >= 0 else [-x for x in one])
     e = product(q, inverse(target))
     return np.where(e[..., :1] >= 0, e, -e)
 

@@ -213,11 +213,12 @@ class Rig:
             if self._arrived:
                 message = self._arrived.popleft()
             else:
-                message = self.bus.recv(timeout=max(0.0, end - time.perf_counter()))
-                if message is None:
+                read = self.bus.recv(timeout=max(0.0, end - time.perf_counter()))
+                if read is None:
                     return None
-                if not self._received(message):
+                if not self._received(read):
                     continue
+                message = read
             self.report.frames_received += 1
             self._slot += 1
             self._heard(message)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 
@@ -20,6 +22,12 @@ def regulator_gain(period: float, bandwidth: float) -> np.ndarray:
     R = np.array([[1.0]])
     P = solve_discrete_are(A, B, Q, R)
     return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+
+
+def loaded_gain(loaded: Mapping[float, np.ndarray], period: float, bandwidth: float) -> np.ndarray:
+    """The gain the software was loaded with for `bandwidth` (computed on the ground), or computed now."""
+    gain = loaded.get(bandwidth)
+    return regulator_gain(period, bandwidth) if gain is None else gain
 
 
 def correction(gain: np.ndarray, x1: np.ndarray, x2: np.ndarray, x1_nominal: np.ndarray,

@@ -12,7 +12,7 @@ from firmware_model.config import AutopilotConfig, Guidance
 from firmware_model.hold import HoldFilter
 from firmware_model.linearization import to_physical, u_to_torque
 from firmware_model.planner import Plan
-from firmware_model.regulator import correction, regulator_gain
+from firmware_model.regulator import correction, loaded_gain
 from firmware_model.terminal import SampledTerminalPlan, discrete_terminal_input
 
 ZERO = np.zeros(3)
@@ -24,8 +24,8 @@ Nominal = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # u, x1, x2 nom
 class Tracking:
     def __init__(self, config: AutopilotConfig) -> None:
         self.config = config
-        self._regulator = regulator_gain(config.period, config.regulator_bandwidth)
-        self._hold = regulator_gain(config.period, config.hold_bandwidth)
+        self._regulator = loaded_gain(config.regulator_gains, config.period, config.regulator_bandwidth)
+        self._hold = loaded_gain(config.regulator_gains, config.period, config.hold_bandwidth)
         self.hold_filter = None if config.hold_acceleration_density <= 0 else HoldFilter(
             config.period, config.belief.gyro_noise_density, config.belief.st_noise, config.hold_acceleration_density)
         self._kept: tuple[Plan, SampledTerminalPlan] | None = None  # the plan being re-solved, and as it was kept

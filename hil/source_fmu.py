@@ -15,13 +15,10 @@ import zipfile
 from collections.abc import Iterable
 from pathlib import Path
 
-import platformdirs
-
 from hil.errors import BenchError
 
 GLUE_DIR = Path(__file__).with_name("fmi")  # the FMI 3.0 glue every FMU here shares, and the call sequence's states
 GLUE_SOURCES = tuple(sorted(GLUE_DIR.glob("*.[ch]")))
-CACHE_DIR = "HIL_CACHE_DIR"  # environment variable: where built and unpacked FMUs are kept
 CMAKE_OPTIONS = {
     # fmpy's CMake project does not link libm; a non-Python host would then fail with `undefined symbol: sin`
     "CMAKE_SHARED_LINKER_FLAGS:STRING": "-Wl,--no-as-needed -lm",
@@ -32,10 +29,6 @@ CMAKE_OPTIONS = {
 
 class FmuBuildError(BenchError):
     """CMake or the C compiler failed; the message carries their output."""
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get(CACHE_DIR) or platformdirs.user_cache_path("spacecraft-hil"))
 
 
 @contextlib.contextmanager

@@ -3,6 +3,8 @@ wheels and its (possibly wrong) inertia from the scenario, and nothing of the pl
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from firmware_model.attitude import reduced_attitude, relative_to_target
@@ -11,6 +13,7 @@ from firmware_model.linearization import to_transformed
 from firmware_model.mekf import SensorBelief
 from firmware_model.terminal import singularity_test
 from firmware_model.wheels import WheelModel
+from hil.flight.gains import ground_gains
 from hil.scenario.limits import T_FINAL_LIMIT
 from hil.scenario.messages import ScenarioError
 from hil.scenario.schema import Scenario
@@ -29,16 +32,18 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
     belief = SensorBelief(gyro_noise_density=e.gyro_noise_density, gyro_bias_random_walk=e.gyro_bias_random_walk,
                           st_noise=e.st_noise * ARCSEC, bias_sigma=e.bias_sigma, gate=e.gate,
                           time_tagged=e.time_tagged, fix_history=e.fix_history)
-    return AutopilotConfig(I0=np.asarray(s.autopilot.I0 or s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
-                           belief=belief, hold_acceleration_density=e.hold_acceleration_density,
-                           period=s.period, target=s.target, t_final=s.manoeuvre.t_final,
-                           waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
-                           guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
-                           saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
-                           min_gamma0=s.autopilot.min_gamma0, latest_arrival=T_FINAL_LIMIT,
-                           planning_horizon=PLANNING_HORIZON,
-                           step_budget_share=STEP_BUDGET_SHARE if s.autopilot.step_budget_ms is None
-                           else s.autopilot.step_budget_ms * 1e-3 / s.period)
+    c = AutopilotConfig(I0=np.asarray(s.autopilot.I0 or s.spacecraft.I0) * s.autopilot.inertia_scale, wheels=wheels,
+                      belief=belief, hold_acceleration_density=e.hold_acceleration_density,
+                      period=s.period, target=s.target, t_final=s.manoeuvre.t_final,
+                      waypoints=tuple((w.time, w.attitude) for w in s.manoeuvre.waypoints),
+                      guidance=Guidance(s.autopilot.guidance), regulator=s.autopilot.regulator,
+                      saturation_reset=s.autopilot.saturation_reset, fallback=s.autopilot.fallback,
+                      min_gamma0=s.autopilot.min_gamma0, latest_arrival=T_FINAL_LIMIT,
+                      planning_horizon=PLANNING_HORIZON,
+                      step_budget_share=STEP_BUDGET_SHARE if s.autopilot.step_budget_ms is None
+                      else s.autopilot.step_budget_ms * 1e-3 / s.period)
+    bandwidths = (c.regulator_bandwidth, c.hold_bandwidth)
+    return dataclasses.replace(c, regulator_gains=ground_gains(c.period, bandwidths))
 
 
 def check_flyable(s: Scenario, source: str) -> None:
@@ -67,4 +72,6 @@ def firmware_record(s: Scenario) -> dict[str, str]:
                   min_gamma0=repr(c.min_gamma0), waypoints=str(len(c.waypoints)))
     record.update({f"estimator.{name}": repr(float(value)) for name, value in vars(c.belief).items()})
     record["estimator.hold_acceleration_density"] = repr(float(c.hold_acceleration_density))
+    record.update({f"regulator_gain[{bandwidth!r}]": repr(gain[0].tolist()) for bandwidth, gain in
+                   c.regulator_gains.items()})
     return record

@@ -14,9 +14,10 @@ from collections.abc import Callable
 from importlib.metadata import version
 from pathlib import Path
 
+from hil.cache import cache_dir
 from hil.flight.network_node import SCENARIO
 from hil.icd import lsbus
-from hil.source_fmu import GLUE_SOURCES, FmuBuildError, build_description, cache_dir, compile_and_pack
+from hil.source_fmu import GLUE_SOURCES, FmuBuildError, build_description, compile_and_pack
 
 MODEL_IDENTIFIER = "SpacecraftFlight"
 MODEL = Path(__file__).with_name("flight.c")  # the flight computer as a model of the one FMI 3.0 glue

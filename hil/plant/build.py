@@ -17,7 +17,8 @@ from importlib.metadata import version
 from importlib.resources import files
 from pathlib import Path
 
-from hil.source_fmu import GLUE_SOURCES, cache_dir, compile_and_pack
+from hil.cache import cache_dir
+from hil.source_fmu import GLUE_SOURCES, compile_and_pack
 
 FMU_SOURCE_DIR = Path(str(files("hil.plant.fmu")))
 MODEL_IDENTIFIER = "Spacecraft"

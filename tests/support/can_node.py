@@ -10,9 +10,10 @@ import uuid
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from hil.cache import cache_dir
 from hil.icd import lsbus
 from hil.plant.build import FMU_SOURCE_DIR
-from hil.source_fmu import GLUE_SOURCES, build_description, cache_dir, compile_and_pack
+from hil.source_fmu import GLUE_SOURCES, build_description, compile_and_pack
 
 IDENTIFIER = "TestCanNode"
 MODEL = Path(__file__).with_name("can_node.c")

@@ -68,11 +68,12 @@ def _run(args: argparse.Namespace, context: Context) -> int:
                                       progress=lambda k, n: bar.update(task, completed=k), live=live,
                                       speed=args.speed or 1.0, fmu=build_fmu(fmi=fmi, network=network))
             write_report(result, scenario, run_dir.staging, plotter=plotter)
+            from hil.pages import prepare_run_page, write_pages
+
             print_run(result, scenario.name)  # while the plots are drawn
+            prepare_run_page()  # and the page's template compiled
             plotter.finish()
             run_dir.commit()
-            from hil.pages import write_pages
-
             write_pages(out)
     finally:
         plotter.close()

@@ -7,6 +7,7 @@ its results, pictures and kept cases. Jinja2 templates (hil/pages/templates), ev
 from __future__ import annotations
 
 import base64
+import functools
 import hashlib
 import json
 import math
@@ -122,6 +123,12 @@ def _rows_of(directory: Path, page: Page) -> list[dict[str, Any]]:
         return []
 
 
+def prepare_run_page() -> None:
+    """Jinja2 loaded and the run page's template compiled (0.05 s), while something else is waited for."""
+    _environment().get_template("run.html")
+
+
+@functools.cache
 def _environment():
     from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 

@@ -3,8 +3,9 @@
 Exit codes (hil.errors): 0 passed, 1 a criterion failed, 2 bad input (one line naming the file and the
 field or option), 3 internal error (one line; the traceback in a file it names), 130 interrupted (Ctrl-C),
 143 terminated (SIGTERM). Environment: HIL_CACHE_DIR (where FMUs are built and unpacked and regulator gains
-kept; default the user cache directory), HIL_MAX_CYCLES (the run-length limit, default 200 000 cycles), and python-can's own
-CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG and ~/.canrc for commands that face a bus."""
+kept; default the user cache directory), HIL_MAX_CYCLES (the run-length limit, default 200 000 cycles), and
+python-can's own CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG and ~/.canrc for commands that face a
+bus."""
 
 from __future__ import annotations
 

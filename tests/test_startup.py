@@ -1,8 +1,8 @@
 """What `hil run` does before and after its loop, as import graphs rather than times (times live in
 docs/benchmarks.md): the plotter starts first, on the other core, so what starts it must import little;
 the plotter loads matplotlib and the history, not the bench; the bench leaves the MCAP libraries to its
-writer process; the regulator's scipy.linalg waits for the first gain; the command's process ends with
-its objects frozen."""
+writer process, and pyarrow to the campaigns' tables; the regulator's scipy.linalg waits for the first gain
+(hil.flight.gains keeps them: test_gains); the command's process ends with its objects frozen."""
 
 import subprocess
 import sys
@@ -31,6 +31,10 @@ def test_the_plotter_process_loads_matplotlib_and_the_history_but_not_the_bench(
 def test_the_bench_leaves_the_mcap_libraries_to_the_writer_process():
     loaded = modules_after("import hil.running.runner, hil.cli")
     assert "scipy" not in loaded and not loaded & {"mcap", "foxglove", "matplotlib"}
+
+
+def test_the_report_pages_leave_pyarrow_to_the_campaigns_tables():
+    assert "pyarrow" not in modules_after("import hil.pages")
 
 
 def test_the_regulator_imports_scipy_linalg_with_its_first_gain():

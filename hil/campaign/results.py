@@ -9,14 +9,14 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Any
-
-import pyarrow as pa
-import pyarrow.parquet as pq
+from typing import TYPE_CHECKING, Any
 
 from hil.reporting.files import write_atomically
 from hil.scenario.schema import field_unit
 from hil.summary import TEXT, unit_of
+
+if TYPE_CHECKING:  # pyarrow where a table is written or read: a run's report page needs none (14 ms of hil run)
+    import pyarrow as pa
 
 JOURNAL = "cases.jsonl"
 TABLE = "results.parquet"
@@ -54,6 +54,8 @@ class Results:
             self.write_table()
 
     def write_table(self) -> None:
+        import pyarrow.parquet as pq
+
         buffer = io.BytesIO()
         pq.write_table(table(self.rows), buffer)
         write_atomically(self.table_path, buffer.getvalue())
@@ -94,6 +96,8 @@ def unit(column: str) -> str | None:
 def table(rows: list[dict[str, Any]]) -> pa.Table:
     """One row per case and a column for every key any row has (null where a row has none); each field
     carries its unit in its metadata (`unit`)."""
+    import pyarrow as pa
+
     names = list(LEAD) + [k for k in dict.fromkeys(k for row in rows for k in row) if k not in LEAD]
     columns = {name: _column([row.get(name) for row in rows]) for name in names}
     fields = [pa.field(name, array.type, metadata={"unit": unit(name) or ""}) for name, array in columns.items()]
@@ -101,6 +105,8 @@ def table(rows: list[dict[str, Any]]) -> pa.Table:
 
 
 def _column(values: list[Any]) -> pa.Array:
+    import pyarrow as pa
+
     try:
         return pa.array(values)
     except (pa.ArrowInvalid, pa.ArrowTypeError):  # values of several kinds (a choice of mixed types): as JSON text
@@ -109,4 +115,6 @@ def _column(values: list[Any]) -> pa.Array:
 
 def read_table(out_dir: Path) -> list[dict[str, Any]]:
     """results.parquet as rows (nulls left out, as the journal has them)."""
+    import pyarrow.parquet as pq
+
     return [{k: v for k, v in row.items() if v is not None} for row in pq.read_table(out_dir / TABLE).to_pylist()]

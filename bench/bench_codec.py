@@ -42,7 +42,7 @@ def main() -> None:
                                                                            strict=False)), with_counter)
     cantools_decode = best(lambda f: signals(gyro, bytes(f.data)), frames)
     print(f"CRC-8 SAE J1850 of a frame: table {ours:.2f} us, crccheck {theirs:.2f} us ({theirs / ours:.0f}x); "
-          f"three per frame (sender, receiver, recorder)")
+          f"three per frame (sender, receiver, the log's writer)")
     print(f"codec encode {encode:.2f} us + decode (checks included) {decode:.2f} us = {encode + decode:.2f} us per "
           f"frame, with the code generated from the DBC")
     theirs = cantools_encode + cantools_decode

@@ -4,6 +4,7 @@ frames, faults, and a flight side that sees only the bus."""
 import json
 import subprocess
 import sys
+import threading
 
 import can
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 from mcap.reader import make_reader
 
 from hil.flight.config import autopilot_config
+from hil.flight.hosts import ExternalHost
 from hil.flight.node import AutopilotNode
 from hil.icd.bus import PROCESSES, VIRTUAL, BusChoice, drain, virtual_config
 from hil.icd.codec import Codec
@@ -225,6 +227,28 @@ def test_frames_an_interface_echoes_back_are_logged_once(paper, fmu_path, networ
     node_bus.shutdown()
     assert len(heard) == rig_frames(5) + autopilot_frames(5) == len({id(m) for m in heard})
     assert sum(not m.is_rx for m in heard) == rig_frames(5)
+
+
+def test_an_external_flight_computers_frames_are_counted_where_the_rig_hears_them(paper, fmu_path, tmp_path):
+    """`hil rig`: the flight computer's frames are counted as the rig's interface heard them (the log's), none
+    taken for foreign; the bench's own listener of it (a client of its own on a bus server) may hear the
+    last cycle's later than the rig, which has them by its WHEEL_CMD, so it counts none."""
+    s, channel = short(paper, 3.0), "external-flight-computer"
+    node_bus = can.Bus(**virtual_config(channel))
+    node = AutopilotNode(node_bus, autopilot_config(s))
+    serving = threading.Thread(target=node.run, daemon=True)
+    serving.start()
+    try:
+        summary = run_scenario(s, tmp_path, bus=BusChoice(VIRTUAL, {"channel": channel}), external=True).summary
+    finally:
+        node.stop()
+        serving.join(5)
+        node_bus.shutdown()
+    logged = read_run(tmp_path / "run.mcap").frames
+    from_the_flight_side = sum(f.arbitration_id in frame_ids(AUTOPILOT) for f in logged)
+    assert summary["frames_from_autopilot"] == from_the_flight_side == node.sent == autopilot_frames(30)
+    assert summary["frames_foreign"] == 0
+    assert ExternalHost(s, virtual_config(), True, 0.0).finish(0).sent is None  # the rig's interface counts
 
 
 def test_flight_side_imports_nothing_of_the_plant():

@@ -18,7 +18,7 @@ from hil.flight.config import autopilot_config
 from hil.flight.node import AutopilotNode, NodeSummary
 from hil.icd.bus import close_bus, drain, open_bus
 from hil.icd.codec import Codec
-from hil.icd.database import AP_STATUS, AUTOPILOT, frame_ids, message
+from hil.icd.database import AP_STATUS, message
 from hil.scenario.schema import Scenario
 from hil.summary import FLIGHT
 
@@ -173,25 +173,23 @@ def _line_within(process: subprocess.Popen, timeout: float) -> str:
 
 
 class ExternalHost:
-    """A flight computer the bench does not run (`hil rig`): all it knows of it is what the bus carries,
-    read by a listening node of its own: the frames the ICD gives the autopilot, and its last AP_STATUS."""
+    """A flight computer the bench does not run (`hil rig`): all it knows of it is what the bus carries.
+    Its frames are counted where the rig's interface hears them (the recorder's count: a listener of its
+    own, a client of its own on a bus server, can hear them later than the rig, which has them by its
+    WHEEL_CMD); its last AP_STATUS is read by a listening node of its own."""
 
     def __init__(self, scenario: Scenario, bus_config: dict, sync_time: bool, frame_seconds: float) -> None:
         if scenario.faults.autopilot_crash_at is not None:
             raise BadInputError("faults.autopilot_crash_at: the bench cannot crash a flight computer it does not run")
         self.bus = open_bus(bus_config)
-        self._ids = frame_ids(AUTOPILOT)
         self._status_id = message(AP_STATUS).frame_id
         self._codec = Codec()
-        self._sent = 0
         self._status: dict = {}
         self.alive = True
 
     def _listen(self, frame: can.Message) -> None:
-        if frame.arbitration_id in self._ids:
-            self._sent += 1
-            if frame.arbitration_id == self._status_id and (decoded := self._codec.decode(frame)):
-                self._status = decoded.signals
+        if frame.arbitration_id == self._status_id and (decoded := self._codec.decode(frame)):
+            self._status = decoded.signals
 
     def pump(self) -> None:
         drain(self.bus, self._listen)
@@ -205,6 +203,6 @@ class ExternalHost:
         s = self._status
         modes: dict = dict(message(AP_STATUS).get_signal_by_name("mode").choices or {})
         mode = str(modes.get(int(s["mode"]), s["mode"])) if s else "unknown"
-        return NodeSummary(sent=self._sent, rejected=int(s.get("ap_rejected", 0)), replans=int(s.get("replans", 0)),
+        return NodeSummary(sent=None, rejected=int(s.get("ap_rejected", 0)), replans=int(s.get("replans", 0)),
                            mode=mode, t_final=float(s["t_final"]) if s else None,
                            unmeasured=FLIGHT)

@@ -1,4 +1,4 @@
-"""A recorder node that keeps what it hears in memory and writes the MCAP log only when asked: a campaign
+"""A recorder that keeps what it hears in memory and writes the MCAP log only when asked: a campaign
 keeps the logs its retention policy names (none, the failures, all) and pays the writing (JSON, the E2E
 check, decoding, zstd) for those alone. Same interface as RecorderProcess; every frame is counted as it
 arrives, so a run's accounting is the same whether or not its log is kept."""

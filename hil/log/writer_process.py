@@ -1,5 +1,6 @@
-"""The recorder's writing side in its own OS process. The bus node stays with the bench and hands the
-frames over in batches; decoding, JSON, MCAP records and zstd run on the other core.
+"""The recorder's writing side in its own OS process. The listening side stays with the bench (on the rig's
+interface) and hands the frames over in batches; decoding, JSON, MCAP records and zstd run on the other
+core.
 
 Nothing is lost on the way: a full pipe makes the bench wait, the writer reports how many frames it
 wrote and `stop` checks that against the number handed over. If the bench process dies, the writer
@@ -77,7 +78,7 @@ def _serve(pipe: Connection) -> None:
 
 
 class RecorderProcess(can.Listener):
-    """The recorder node's side: a python-can Listener whose frames, with plant truth and events, go
+    """The recorder's listening side: a python-can Listener whose frames, with plant truth and events, go
     to an MCAP writer in a child process, in a batch at the first plant-truth record (once per cycle) at least
     HAND_OVER_PERIOD after the last: a run killed outright loses at most that much wall time of its log."""
 

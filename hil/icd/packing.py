@@ -1,11 +1,13 @@
 """Frames packed and unpacked on the hot path by code generated from the DBC: for each frame one encode and
 one decode function of straight-line integer operations (each signal's bit position, mask and sign, its
-scale and offset, its range), written out as Python source (`source`) and compiled once, at first use.
-The arithmetic is cantools' own, operation for operation (raw = round((value - offset) / scale), value =
-raw * scale + offset, its constants as cantools holds them), so the bytes and values are cantools' to the
-bit. cantools stays the oracle (tests check every frame of the ICD against it, over each signal's whole
+scale and offset, its range; the E2E alive counter; the CRC's table look-ups unrolled), written out as
+Python source (`source`) and compiled once, at first use. The arithmetic is cantools' own, operation for
+operation but those that change no bit (raw = round((value - offset) / scale), value = raw * scale +
+offset, its constants as cantools holds them), so the bytes and values are cantools' to the bit.
+cantools stays the oracle (tests check every frame of the ICD against it, over each signal's whole
 range and beyond it) and what the tools use; its generic path (bitstruct, a dict per pack) is what this
-replaces where every frame of every cycle goes through."""
+replaces where every frame of every cycle goes through: 2.1 us a frame encoded and decoded against 3.5
+(bench/bench_codec.py)."""
 
 from __future__ import annotations
 

@@ -122,10 +122,6 @@ class BusBridge(Rig):
         self._limited = {m.frame_id: (m, [s for s in m.signals if s.name in payload_signals(m)])
                          for m in map(message, ("GYRO_1", "GYRO_2", "TACH_1", "TACH_2"))}
 
-    def _stamped(self, frame: can.Message) -> None:
-        frame.timestamp = self._stamp()
-        self._transmit(frame)
-
     def send_sensors(self, cycle: int) -> None:
         self._slot = 0
         frames, self.plant.outbox = self.plant.outbox, []

@@ -135,6 +135,11 @@ class Rig:
             return
         self._transmit(message)
 
+    def _stamped(self, message: can.Message) -> None:
+        """A frame made elsewhere (a fault's, the ground's, the network FMU's) onto the bus in its slot."""
+        message.timestamp = self._stamp()
+        self._transmit(message)
+
     def _transmit(self, message: can.Message) -> None:
         """A frame onto the bus, counted and handed to the monitor as it went out."""
         message.is_rx = False  # python-can's mark of a transmitted frame
@@ -184,11 +189,9 @@ class Rig:
             self._saturated(sorted(self.codec.clamped))
         if self.faults:
             for message in self.faults.bad_frames(cycle, self.codec):
-                message.timestamp = self._stamp()
-                self._transmit(message)
+                self._stamped(message)
         for message in self.ground.due(s.time, self.settings.period) if self.ground else ():
-            message.timestamp = self._stamp()  # the ground's telecommands, before SYNC: answered within the cycle
-            self._transmit(message)
+            self._stamped(message)  # the ground's telecommands, before SYNC: answered within the cycle
         self._sync_time = time.perf_counter()
         self._send(SYNC, {"cycle": cycle, "period_us": self._period_us})
 

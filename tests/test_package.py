@@ -22,6 +22,7 @@ def test_the_wheel_runs_a_scenario_from_an_empty_directory(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"hil/plant/fmu/modelDescription.xml", "hil/plant/fmu/sources/model.c", "hil/icd/spacecraft.dbc",
             "hil/scenarios/vadali_junkins_100deg.toml", "hil/log/foxglove_layout.json"} <= names
+    assert any(n.startswith("hil/icd/_framecodec.") and n.endswith(".so") for n in names)  # the codec, compiled
     assert not any(n.startswith(("tests/", "bench/", "fmu/", "scenarios/")) for n in names)
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)

@@ -1,4 +1,4 @@
-"""The hot path's code generated from the DBC (hil.icd.packing) against cantools, the oracle, and crccheck's
+"""The hot path's codec (hil.icd.packing: C from each frame's table out of the DBC) against cantools, the oracle, and crccheck's
 CRC-8 SAE J1850, for every frame of the ICD: the same bytes for any physical values over each signal's
 whole range and for any alive counter, the same values (and their types) for any 8 bytes with a good CRC,
 a bad CRC always refused; beyond a range the codec refuses, or with clamp sends cantools' bytes of the
@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from hil.icd.codec import Codec
 from hil.icd.database import database, payload_signals, signals
-from hil.icd.packing import BAD_CRC, frame_codes, source
+from hil.icd.packing import BAD_CRC, Field, frame_codes, fields
 
 MESSAGES = database().messages
 
@@ -93,12 +93,28 @@ def test_beyond_a_range_the_codec_refuses_or_sends_cantools_bytes_of_the_limit(m
     assert bytes(frame.data) == cantools_frame(message, {**values, signal.name: limit}, 0)
 
 
-def test_the_generated_source_is_straight_line_code_with_the_dbc_constants():
-    """Two signals of GYRO_1 read as the DBC says (24 bits each, signed, 1e-7 rad/s) with no loop."""
-    text = source(database().get_message_by_name("GYRO_1"))
-    assert "for " not in text.replace("for name, inside in", "")
-    assert "round(v / 1e-07) & 16777215" in text and "<< 24" in text
-    assert "^ 8388608) - 8388608" in text  # the sign, two's complement
+def test_the_table_holds_the_dbc_constants():
+    """GYRO_1's rates as the DBC says (bits 0-23 and 24-47, signed, 1e-7 rad/s, the 24 bits' whole
+    range), its E2E fields unsigned integers that are not the sender's."""
+    table = {f.name: f for f in fields(database().get_message_by_name("GYRO_1"))}
+    assert table["rate_y"] == Field("rate_y", 24, 24, True, False, True, 1e-07, 0.0, -0.8388608, 0.8388607,
+                                    -0.8388608 - 1e-9, 0.8388607 + 1e-9)
+    assert (table["rate_x"].start, table["GYRO_1_counter"].start, table["GYRO_1_crc"].start) == (0, 52, 56)
+    assert table["GYRO_1_crc"].is_integer and not table["GYRO_1_crc"].is_payload
+
+
+def test_the_codec_refuses_what_it_cannot_take():
+    code = frame_codes()["GYRO_1"]
+    with pytest.raises(ValueError, match="alive counter"):
+        code.encode({"rate_x": 0.0, "rate_y": 0.0}, 16, False, Counter())
+    with pytest.raises(KeyError, match="rate_y"):
+        code.encode({"rate_x": 0.0}, 0, False, Counter())
+    with pytest.raises(TypeError):
+        code.encode({"rate_x": 0.0, "rate_y": None}, 0, False, Counter())
+    with pytest.raises(ValueError, match="8 bytes"):
+        code.decode(bytes(7))
+    assert code.encode({"rate_x": "0.25", "rate_y": 0}, 0, False, Counter()) == \
+        code.encode({"rate_x": 0.25, "rate_y": 0.0}, 0, False, Counter())  # taken as float() takes it
 
 
 def test_a_frame_the_packer_cannot_pack_right_is_refused_when_its_code_is_made():
@@ -106,9 +122,9 @@ def test_a_frame_the_packer_cannot_pack_right_is_refused_when_its_code_is_made()
         'VERSION ""\nBS_:\nBU_: A\nBO_ 1 F: 8 A\n SG_ x : 0|16@0+ (1,0) [0|100] "" A\n'
         ' SG_ F_counter : 52|4@1+ (1,0) [0|15] "" A\n SG_ F_crc : 56|8@1+ (1,0) [0|255] "" A\n', "dbc")
     with pytest.raises(ValueError, match="little-endian"):
-        source(dbc.get_message_by_name("F"))
+        fields(dbc.get_message_by_name("F"))
     moved = cantools.database.load_string(
         'VERSION ""\nBS_:\nBU_: A\nBO_ 1 F: 8 A\n SG_ x : 0|16@1+ (1,0) [0|100] "" A\n'
         ' SG_ F_counter : 48|4@1+ (1,0) [0|15] "" A\n SG_ F_crc : 56|8@1+ (1,0) [0|255] "" A\n', "dbc")
     with pytest.raises(ValueError, match="E2E counter"):
-        source(moved.get_message_by_name("F"))
+        fields(moved.get_message_by_name("F"))

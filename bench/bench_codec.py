@@ -1,6 +1,6 @@
-"""What one frame costs the codec: encode and decode (E2E counter and CRC included) with the code generated
-from the DBC (hil.icd.packing, the hot path) beside cantools' own encode and decode of the same frames
-(the oracle, what the codec used before), and the CRC itself table-driven (ours, as a loop) beside
+"""What one frame costs the codec: encode and decode (E2E counter and CRC included) through the codec, its
+C from each frame's table out of the DBC (hil.icd.packing, the hot path), beside cantools' own encode and
+decode of the same frames (the oracle), and the CRC itself table-driven (ours, as a loop) beside
 crccheck's Crc8SaeJ1850 on the same bytes, all in one run, each the best of five."""
 
 import random
@@ -44,7 +44,7 @@ def main() -> None:
     print(f"CRC-8 SAE J1850 of a frame: table {ours:.2f} us, crccheck {theirs:.2f} us ({theirs / ours:.0f}x); "
           f"three per frame (sender, receiver, the log's writer)")
     print(f"codec encode {encode:.2f} us + decode (checks included) {decode:.2f} us = {encode + decode:.2f} us per "
-          f"frame, with the code generated from the DBC")
+          f"frame, through the codec (its C from the DBC's tables)")
     theirs = cantools_encode + cantools_decode
     print(f"cantools alone: encode + CRC {cantools_encode:.2f} us + decode {cantools_decode:.2f} us = {theirs:.2f} us; "
           f"the codec {(encode + decode) / theirs:.2f}x")

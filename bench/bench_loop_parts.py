@@ -10,9 +10,9 @@ from collections import defaultdict
 from hil.running.runner import run_scenario
 from hil.scenario.library import find_scenario, load_scenario
 
-PARTS = (  # (part, path fragments of its functions), the first that matches
+PARTS = (  # (part, fragments of its functions' paths or, for C, names), the first that matches
     ("python-can's virtual bus (copies, queues, locks)", ("/can/", "/queue.py", "/threading.py", "/copy.py")),
-    ("the codec (packing, E2E checks)", ("/hil/icd/",)),
+    ("the codec (packing, E2E checks)", ("/hil/icd/", "hil.icd._framecodec")),
     ("the log's hand-off to the recorder", ("/hil/log/",)),
     ("the firmware", ("/firmware_model/",)),
     ("the FMU through fmpy and ctypes", ("/fmpy/", "ctypes")),
@@ -28,8 +28,9 @@ def main() -> None:
     profile.runcall(run_scenario, scenario, None, log="none")
     stats = pstats.Stats(profile).stats  # type: ignore[attr-defined]
     totals: dict[str, float] = defaultdict(float)
-    for (path, _, _), (_, _, own, _, _) in stats.items():
-        part = next((name for name, marks in PARTS if any(m in path for m in marks)), "other (builtins, imports)")
+    for (path, _, function), (_, _, own, _, _) in stats.items():
+        where = f"{path} {function}"  # a C function's path is "~", its name names its module
+        part = next((name for name, marks in PARTS if any(m in where for m in marks)), "other (builtins, imports)")
         totals[part] += own
     whole = sum(totals.values())
     print(f"the paper's run, profiled: {whole:.3f} s of its functions' own time")

@@ -1,11 +1,14 @@
-"""The hot path's codec (hil.icd.packing: C from each frame's table out of the DBC) against cantools, the oracle, and crccheck's
-CRC-8 SAE J1850, for every frame of the ICD: the same bytes for any physical values over each signal's
-whole range and for any alive counter, the same values (and their types) for any 8 bytes with a good CRC,
-a bad CRC always refused; beyond a range the codec refuses, or with clamp sends cantools' bytes of the
-limit."""
+"""The hot path's codec (hil.icd.packing: C, from each frame's table out of the DBC) against cantools, the
+oracle, and crccheck's CRC-8 SAE J1850, for every frame of the ICD: the same bytes for any physical values
+over each signal's whole range and for any alive counter, the same values (and their types) for any 8
+bytes with a good CRC, a bad CRC always refused; beyond a range the codec refuses, or with clamp sends
+cantools' bytes of the limit."""
 
 from __future__ import annotations
 
+import gc
+import sys
+import weakref
 from collections import Counter
 
 import cantools
@@ -14,9 +17,10 @@ from crccheck.crc import Crc8SaeJ1850
 from hypothesis import given
 from hypothesis import strategies as st
 
+from hil.icd import _framecodec, packing
 from hil.icd.codec import Codec
 from hil.icd.database import database, payload_signals, signals
-from hil.icd.packing import BAD_CRC, Field, frame_codes, fields
+from hil.icd.packing import BAD_CRC, Field, fields, frame_codes
 
 MESSAGES = database().messages
 
@@ -128,3 +132,26 @@ def test_a_frame_the_packer_cannot_pack_right_is_refused_when_its_code_is_made()
         ' SG_ F_counter : 48|4@1+ (1,0) [0|15] "" A\n SG_ F_crc : 56|8@1+ (1,0) [0|255] "" A\n', "dbc")
     with pytest.raises(ValueError, match="E2E counter"):
         fields(moved.get_message_by_name("F"))
+
+
+def test_a_frame_code_dropped_releases_what_it_held():
+    """The C code holds its frame's names, BAD_CRC and its _beyond; dropped, even in a reference cycle
+    through its _beyond (which the garbage collector breaks), it gives every one back."""
+
+    class Beyond:  # _beyond, holding the code that holds it
+        def __call__(self, *args):
+            return packing._beyond(*args)
+
+    message = database().get_message_by_name("GYRO_1")
+    table = fields(message)
+    held = (BAD_CRC, *(f.name for f in table))
+    before = [sys.getrefcount(obj) for obj in held]
+    gone = []
+    for _ in range(100):
+        beyond = Beyond()
+        beyond.code = _framecodec.FrameCode(message.name, 0, bytes(packing.J1850), table, beyond, BAD_CRC)
+        gone.append(weakref.ref(beyond))
+    del beyond
+    gc.collect()
+    assert not any(ref() for ref in gone)
+    assert [sys.getrefcount(obj) for obj in held] == before

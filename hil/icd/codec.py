@@ -1,5 +1,5 @@
-"""The protocol codec: every frame encoded and decoded from the one DBC (by code generated out of it,
-cantools' encoding to the bit: hil.icd.packing), with an E2E alive counter and CRC-8 SAE J1850 (as in
+"""The protocol codec: every frame encoded and decoded from the one DBC (in C, from each frame's table out
+of it, cantools' encoding to the bit: hil.icd.packing), with an E2E alive counter and CRC-8 SAE J1850 (as in
 AUTOSAR E2E profile 1) checked on receive."""
 
 from __future__ import annotations

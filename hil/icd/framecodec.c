@@ -44,9 +44,20 @@ static uint8_t frame_crc(const FrameCode *code, const uint8_t *data) {
 
 static uint64_t mask(int length) { return length >= 64 ? ~0ULL : (1ULL << length) - 1; }
 
+static int frame_code_traverse(FrameCode *self, visitproc visit, void *arg) {
+    Py_VISIT(self->beyond); /* a function: its module can hold this frame's code */
+    return 0;
+}
+
+static int frame_code_clear(FrameCode *self) {
+    Py_CLEAR(self->beyond);
+    return 0;
+}
+
 static void frame_code_dealloc(FrameCode *self) {
+    PyObject_GC_UnTrack(self);
+    frame_code_clear(self);
     Py_XDECREF(self->name);
-    Py_XDECREF(self->beyond);
     Py_XDECREF(self->bad_crc);
     for (Py_ssize_t k = 0; k < self->count; k++) Py_XDECREF(self->fields[k].name);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -124,6 +135,10 @@ static int physical(PyObject *value, double *out) {
 /* A value outside its range, through _beyond(frame, signal, value, low, high, clamp, clamped): it raises
  * cantools' EncodeError or returns the limit. */
 static int beyond(FrameCode *self, const Field *f, double *value, PyObject *clamp, PyObject *clamped) {
+    if (!self->beyond) {
+        PyErr_SetString(PyExc_RuntimeError, "the frame's code is being torn down");
+        return -1;
+    }
     PyObject *result = PyObject_CallFunction(self->beyond, "OOdddOO", self->name, f->name, *value, f->low, f->high,
                                              clamp, clamped);
     if (!result) return -1;
@@ -237,9 +252,11 @@ static PyTypeObject FrameCodeType = {
     .tp_doc = "One frame's encode and decode, from its table.",
     .tp_basicsize = sizeof(FrameCode),
     .tp_itemsize = sizeof(Field),
-    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
     .tp_new = frame_code_new,
     .tp_dealloc = (destructor)frame_code_dealloc,
+    .tp_traverse = (traverseproc)frame_code_traverse,
+    .tp_clear = (inquiry)frame_code_clear,
     .tp_methods = frame_code_methods,
 };
 

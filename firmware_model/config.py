@@ -48,9 +48,9 @@ class AutopilotConfig:
     regulator: bool = False
     regulator_bandwidth: float = 0.3  # rad/s
     hold_bandwidth: float = 1.0  # rad/s
-    # the regulator gains (firmware_model.regulator) the software is loaded with, by bandwidth, for this period:
+    # the regulator gains (firmware_model.regulator) the software is loaded with, by (period, bandwidth):
     # computed on the ground; one not loaded is computed as the software starts
-    regulator_gains: dict[float, np.ndarray] = field(default_factory=dict)
+    regulator_gains: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
     # rad/s^2/sqrt(Hz): the unmodelled angular acceleration the LQG hold believes in (firmware_model.hold); 0: the
     # hold is fed the gyro-stellar estimate as it is
     hold_acceleration_density: float = 0.0

@@ -24,9 +24,10 @@ def regulator_gain(period: float, bandwidth: float) -> np.ndarray:
     return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
 
 
-def loaded_gain(loaded: Mapping[float, np.ndarray], period: float, bandwidth: float) -> np.ndarray:
-    """The gain the software was loaded with for `bandwidth` (computed on the ground), or computed now."""
-    gain = loaded.get(bandwidth)
+def loaded_gain(loaded: Mapping[tuple[float, float], np.ndarray], period: float, bandwidth: float) -> np.ndarray:
+    """The gain the software was loaded with for `period` and `bandwidth` (computed on the ground), or
+    computed now."""
+    gain = loaded.get((period, bandwidth))
     return regulator_gain(period, bandwidth) if gain is None else gain
 
 

@@ -4,6 +4,7 @@ again, never trusted; with the gains kept, the flight software's configuration i
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -12,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from firmware_model.regulator import regulator_gain
+from firmware_model.regulator import loaded_gain, regulator_gain
 from hil.flight.config import autopilot_config, firmware_record
 from hil.flight.gains import CACHE_FILE, ground_gains
 from tests.support.bench import ROOT
@@ -50,9 +51,19 @@ def test_a_damaged_cache_is_computed_again_and_repaired(cache, damage):
 
 def test_the_flight_software_is_loaded_with_its_gains_and_the_log_says_which(cache, paper):
     config = autopilot_config(paper)
-    assert set(config.regulator_gains) == {config.regulator_bandwidth, config.hold_bandwidth}
+    assert set(config.regulator_gains) == {(paper.period, config.regulator_bandwidth),
+                                           (paper.period, config.hold_bandwidth)}
     record = firmware_record(paper)
     assert record["regulator_gain[1.0]"] == repr(regulator_gain(paper.period, 1.0)[0].tolist())
+
+
+def test_a_configuration_at_another_period_is_not_flown_with_the_first_periods_gains(cache, paper):
+    """The gains are the period's: a configuration replaced with another period (as a retarget replaces
+    the target) has its gains computed for that period, not those loaded for the first."""
+    config = dataclasses.replace(autopilot_config(paper), period=paper.period / 2)
+    for bandwidth in (config.regulator_bandwidth, config.hold_bandwidth):
+        assert np.array_equal(loaded_gain(config.regulator_gains, config.period, bandwidth),
+                              regulator_gain(config.period, bandwidth))
 
 
 def test_with_the_gains_kept_the_flight_configuration_imports_no_scipy(tmp_path):

@@ -42,8 +42,8 @@ def autopilot_config(s: Scenario) -> AutopilotConfig:
                       planning_horizon=PLANNING_HORIZON,
                       step_budget_share=STEP_BUDGET_SHARE if s.autopilot.step_budget_ms is None
                       else s.autopilot.step_budget_ms * 1e-3 / s.period)
-    bandwidths = (c.regulator_bandwidth, c.hold_bandwidth)
-    return dataclasses.replace(c, regulator_gains=ground_gains(c.period, bandwidths))
+    gains = ground_gains(c.period, (c.regulator_bandwidth, c.hold_bandwidth))
+    return dataclasses.replace(c, regulator_gains={(c.period, bandwidth): gain for bandwidth, gain in gains.items()})
 
 
 def check_flyable(s: Scenario, source: str) -> None:
@@ -72,6 +72,6 @@ def firmware_record(s: Scenario) -> dict[str, str]:
                   min_gamma0=repr(c.min_gamma0), waypoints=str(len(c.waypoints)))
     record.update({f"estimator.{name}": repr(float(value)) for name, value in vars(c.belief).items()})
     record["estimator.hold_acceleration_density"] = repr(float(c.hold_acceleration_density))
-    record.update({f"regulator_gain[{bandwidth!r}]": repr(gain[0].tolist()) for bandwidth, gain in
+    record.update({f"regulator_gain[{bandwidth!r}]": repr(gain[0].tolist()) for (_, bandwidth), gain in
                    c.regulator_gains.items()})
     return record

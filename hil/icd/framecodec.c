@@ -101,12 +101,10 @@ static PyObject *frame_code_new(PyTypeObject *type, PyObject *args, PyObject *kw
         if (!PyArg_ParseTuple(PyTuple_GET_ITEM(fields, k), "Uiipppdddddd", &f->name, &f->start, &f->length,
                               &is_signed, &is_integer, &is_payload, &f->scale, &f->offset, &f->low, &f->high,
                               &f->decode_low, &f->decode_high)) {
-            f->name = NULL;
-            Py_DECREF(self);
+            Py_DECREF(self); /* frees the fields parsed so far (count), not this one: its name is borrowed */
             return NULL;
         }
         if (f->start < 0 || f->length < 1 || f->start + f->length > 64) {
-            f->name = NULL;
             Py_DECREF(self);
             PyErr_SetString(PyExc_ValueError, "a field lies within the frame's 64 bits");
             return NULL;
@@ -119,7 +117,7 @@ static PyObject *frame_code_new(PyTypeObject *type, PyObject *args, PyObject *kw
     return (PyObject *)self;
 }
 
-/* float(value) as Python takes it: a float as it is, anything else through its __float__ (or __index__). */
+/* float(value), as the Python float() takes it: a float as it is, anything else converted. */
 static int physical(PyObject *value, double *out) {
     if (PyFloat_CheckExact(value)) {
         *out = PyFloat_AS_DOUBLE(value);

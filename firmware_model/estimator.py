@@ -33,6 +33,30 @@ class Estimate:
     Omega: np.ndarray  # wheel speeds relative to the body, rad/s
 
 
+class FixRefusals:
+    """Star-tracker fixes refused in a row for the same reason, one event for them all: the first said as
+    it is, the rest counted, their number said when the run ends (a fix taken, or refused for another
+    reason): a star tracker refused fix after fix is not an event a fix."""
+
+    def __init__(self) -> None:
+        self._run: tuple[str, float, int] | None = None  # reason, since, how many
+
+    def said(self, time: float, reason: str | None = None, first: str = "") -> str | None:
+        """What is said of this fix: `reason` None for one taken, else why it was refused (the plural's
+        words) and `first` what is said of it when it is the first of its run."""
+        parts = []
+        run = self._run
+        if run is not None and run[0] != reason:
+            if run[2] > 1:
+                parts.append(f"{run[2]} star-tracker fixes in a row since t={run[1]:.3f} s {run[0]}")
+            self._run = run = None
+        if reason is not None:
+            self._run = (reason, time, 1) if run is None else (reason, run[1], run[2] + 1)
+            if run is None:
+                parts.append(first)
+        return "; ".join(parts) or None
+
+
 class AttitudeEstimator:
     """The filter started at the first fix, propagated every cycle on the gyro, updated at each fresh fix;
     `fix` holds what this cycle's fix did (None without one)."""
@@ -44,29 +68,26 @@ class AttitudeEstimator:
         self.fix: Update | None = None
         self._gyro: np.ndarray | None = None
         self._tach: np.ndarray | None = None
-        self._old: tuple[float, int] | None = None  # fixes refused in a row as older than the history: since, how many
+        self._refusals = FixRefusals()
 
     def said(self, time: float) -> str | None:
-        """What this cycle's fix did that an event says: a refusal by the gate, or for its tag; fixes refused
-        in a row as older than the history said at the first and counted when one is taken again."""
+        """What this cycle's fix did that an event says: a refusal (by the gate, as too old, for its tag),
+        one event for fixes refused in a row for the same reason (FixRefusals)."""
         fix = self.fix
         if fix is None:
             return None
+        if fix.accepted:
+            return self._refusals.said(time)
         if fix.old:
-            first = self._old is None
-            self._old = (time, 1) if self._old is None else (self._old[0], self._old[1] + 1)
-            return (f"star-tracker fix refused: {fix.refused} (those that follow as old are counted, said when "
-                    "one is taken again)") if first else None
-        said = (f"star-tracker fixes within the filter's history again: {self._old[1]} refused as older since "
-                f"t={self._old[0]:.3f} s") if self._old else None
-        self._old = None
+            return self._refusals.said(time, "refused as older than the filter's history",
+                                       f"star-tracker fix refused: {fix.refused}")
         if fix.refused:
-            return f"star-tracker fix refused: {fix.refused}"
-        if not fix.accepted:
-            return (f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
-                    f"{self.filter.belief.gate:.3g}, {np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f}"
-                    f" arcsec from the prediction ({self.filter.rejected} refused so far)")
-        return said
+            return self._refusals.said(time, "refused for their time tag", f"star-tracker fix refused: {fix.refused}")
+        return self._refusals.said(time, "refused by the gate",
+                                   f"star-tracker fix refused: chi-square {fix.chi_square:.3g} beyond the gate "
+                                   f"{self.filter.belief.gate:.3g}, "
+                                   f"{np.degrees(np.linalg.norm(fix.innovation)) * 3600:.1f} arcsec from the "
+                                   f"prediction ({self.filter.rejected} refused so far)")
 
     @property
     def silent(self) -> bool:

@@ -165,10 +165,51 @@ def test_fixes_refused_in_a_row_as_too_old_are_said_once_and_counted_when_one_is
         estimator.update(Measurement(k * PERIOD, w, w, START, exposure=exposure))
         said.append(estimator.said(k * PERIOD))
     assert "refused: 3.000 s old, older than the 1 s of history" in said[0] and said[1:3] == [None, None]
-    assert said[3] == "star-tracker fixes within the filter's history again: 3 refused as older since t=4.000 s"
+    assert said[3] == "3 star-tracker fixes in a row since t=4.000 s refused as older than the filter's history"
     wrong = compose(rotation(np.array([0.01, 0.0, 0.0])), START)
     estimator.update(Measurement(5.6, w, w, wrong, exposure=5.6))
     assert "beyond the gate" in estimator.said(5.6)
+
+
+def wrong_fixes_then_a_good_one(wrong: int) -> list[str | None]:
+    """What the estimator says of `wrong` fixes in a row 0.01 rad off (each refused by the gate), one
+    every other cycle, then of a good one."""
+    estimator = AttitudeEstimator(PERIOD, 3, GOOD)
+    w = np.zeros(3)
+    estimator.update(Measurement(0.0, w, w, START))
+    off = compose(rotation(np.array([0.01, 0.0, 0.0])), START)
+    said = []
+    for n in range(wrong + 1):
+        k = 2 * n + 2
+        estimator.update(Measurement((k - 1) * PERIOD, w, w, None))  # a cycle without a fix
+        estimator.update(Measurement(k * PERIOD, w, w, off if n < wrong else START))
+        said.append(estimator.said(k * PERIOD))
+    return said
+
+
+def test_fixes_refused_by_the_gate_in_a_row_are_said_once_and_counted_when_one_is_taken():
+    """Five fixes the gate refuses, then a good one: the first said with its chi-square, the next four
+    counted, their number said as the good one is taken (not 300 events for a star tracker taken as
+    current, docs/architecture.md); one refused alone is said alone, as before."""
+    said = wrong_fixes_then_a_good_one(5)
+    assert "beyond the gate" in said[0] and "(1 refused so far)" in said[0] and said[1:5] == [None] * 4
+    assert said[5] == "5 star-tracker fixes in a row since t=0.200 s refused by the gate"
+    alone = wrong_fixes_then_a_good_one(1)
+    assert "beyond the gate" in alone[0] and alone[1] is None
+
+
+def test_a_run_ended_by_another_refusal_is_counted_and_the_new_one_said_in_one_event():
+    """Two fixes too old, then one the gate refuses: the count of the old ones is not lost for the gate's."""
+    estimator = AttitudeEstimator(PERIOD, 3, GOOD)
+    w = np.zeros(3)
+    estimator.update(Measurement(0.0, w, w, START))
+    for k, exposure in ((40, 1.0), (45, 1.5)):
+        estimator.update(Measurement(k * PERIOD, w, w, START, exposure=exposure))
+        estimator.said(k * PERIOD)
+    estimator.update(Measurement(5.0, w, w, compose(rotation(np.array([0.01, 0.0, 0.0])), START), exposure=5.0))
+    said = estimator.said(5.0)
+    assert said.startswith("2 star-tracker fixes in a row since t=4.000 s refused as older than the filter's "
+                           "history; star-tracker fix refused: chi-square") and "beyond the gate" in said
 
 
 def test_after_the_rate_sensors_were_silent_the_filter_is_carried_over_the_whole_gap():

@@ -258,27 +258,33 @@ def test_flight_side_imports_nothing_of_the_plant():
     assert out.stdout.strip() == "[]"
 
 
-def one_cycle_by_hand(paper, tag: dict[str, float] | None, time_tagged: bool = True) -> tuple[AutopilotNode, dict]:
-    """Sensor frames typed in by hand, a fix with `tag` (None: without its ATTITUDE_TAG), no FMU anywhere:
-    the node and its WHEEL_CMD's signals."""
+def cycles_by_hand(paper, tags: list[dict[str, float] | None], time_tagged: bool = True
+                   ) -> tuple[AutopilotNode, dict]:
+    """Sensor frames typed in by hand, a cycle for each of `tags`: a fix with that tag (None: without its
+    ATTITUDE_TAG), no FMU anywhere: the node and its last WHEEL_CMD's signals."""
     config = virtual_config("node-only")
     node_bus, tester = can.Bus(**config), can.Bus(**config)
     s = paper.with_values({"estimator.time_tagged": time_tagged})
     node = AutopilotNode(node_bus, autopilot_config(s))
     codec = Codec()
     q = [0.64278761, 0.44227597, 0.44227597, 0.44227597]
-    for name, signals in [("GYRO_1", {"rate_x": 0.01, "rate_y": 0.005}), ("GYRO_2", {"rate_z": 0.001}),
-                          ("TACH_1", {"speed_1": 0.0, "speed_2": 0.0}), ("TACH_2", {"speed_3": 0.0}),
-                          ("ATTITUDE_1", {"q0": q[0], "q1": q[1]}), ("ATTITUDE_2", {"q2": q[2], "q3": q[3]}),
-                          *([(TAG, tag)] if tag is not None else []),
-                          ("SYNC", {"cycle": 0, "period_us": 100000})]:
-        tester.send(codec.encode(name, signals))
-    drain(node_bus, node.handle)
+    for cycle, tag in enumerate(tags):
+        for name, signals in [("GYRO_1", {"rate_x": 0.01, "rate_y": 0.005}), ("GYRO_2", {"rate_z": 0.001}),
+                              ("TACH_1", {"speed_1": 0.0, "speed_2": 0.0}), ("TACH_2", {"speed_3": 0.0}),
+                              ("ATTITUDE_1", {"q0": q[0], "q1": q[1]}), ("ATTITUDE_2", {"q2": q[2], "q3": q[3]}),
+                              *([(TAG, tag)] if tag is not None else []),
+                              ("SYNC", {"cycle": cycle, "period_us": 100000})]:
+            tester.send(codec.encode(name, signals))
+        drain(node_bus, node.handle)
     replies = [codec.decode(tester.recv(timeout=1)) for _ in range(node.sent)]
     node_bus.shutdown()
     tester.shutdown()
-    assert replies[-1].name == "WHEEL_CMD" and replies[-1].signals["sync_echo"] == 0
+    assert replies[-1].name == "WHEEL_CMD" and replies[-1].signals["sync_echo"] == len(tags) - 1
     return node, replies[-1].signals
+
+
+def one_cycle_by_hand(paper, tag: dict[str, float] | None, time_tagged: bool = True) -> tuple[AutopilotNode, dict]:
+    return cycles_by_hand(paper, [tag], time_tagged)
 
 
 def test_autopilot_node_runs_with_only_a_bus(paper):
@@ -296,6 +302,16 @@ def test_a_fix_without_its_time_tag_is_not_used_unless_the_firmware_ignores_tags
     assert [command[f"voltage_{i}"] for i in (1, 2, 3)] == [0.0, 0.0, 0.0]
     _, ignoring = one_cycle_by_hand(paper, None, time_tagged=False)
     assert np.max(np.abs([ignoring[f"voltage_{i}"] for i in (1, 2, 3)])) > 0.1
+
+
+def test_fixes_without_their_time_tag_in_a_row_are_one_event_and_their_count(paper):
+    """Three fixes without their tag, then one with it: one event at the first, none for the next two,
+    and their number as the tagged one comes (a tag frame lost fix after fix is not an event a fix)."""
+    node, _ = cycles_by_hand(paper, [None, None, None, {"exposure_cycle": 3, "exposure_offset": 0.0}])
+    untagged = [e for e in node.events if "time tag" in e]
+    assert untagged == ["t=0.000 s star-tracker fix without its time tag (ATTITUDE_TAG): not used",
+                        "t=0.300 s 3 star-tracker fixes in a row since t=0.000 s without their time tag "
+                        "(ATTITUDE_TAG): not used"]
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ import can
 import numpy as np
 
 from firmware_model.autopilot import Autopilot, AutopilotConfig, Command, Measurement
+from firmware_model.estimator import FixRefusals
 from hil.flight.uplink import Uplink, acknowledgement
 from hil.icd.codec import Codec
 from hil.icd.database import AP_STATUS, AP_TIMING, AUTOPILOT, SYNC, TC_ACK, TELECOMMANDS, WHEEL_CMD, sensor_frames
@@ -51,6 +52,7 @@ class AutopilotNode:
         self.received = 0
         self._frames: dict[str, dict[str, float]] = {}
         self._uplink = Uplink()
+        self._untagged = FixRefusals()  # fixes whose ATTITUDE_TAG did not come, in a row: one event
         self._stop = threading.Event()
         self._drain = True
         self._sync_time, self._frame_seconds = sync_time, frame_seconds
@@ -81,9 +83,14 @@ class AutopilotNode:
         attitude = (np.array([f["ATTITUDE_1"]["q0"], f["ATTITUDE_1"]["q1"], f["ATTITUDE_2"]["q2"],
                               f["ATTITUDE_2"]["q3"]]) if "ATTITUDE_1" in f and "ATTITUDE_2" in f else None)
         exposure = exposure_time(f[TAG], period) if TAG in f else None
-        if attitude is not None and exposure is None and self.firmware.config.belief.time_tagged:
-            self.events.append(f"t={time:.3f} s star-tracker fix without its time tag ({TAG}): not used")
-            attitude = None
+        if attitude is not None and self.firmware.config.belief.time_tagged:
+            untagged = exposure is None
+            said = self._untagged.said(time, f"without their time tag ({TAG}): not used" if untagged else None,
+                                       f"star-tracker fix without its time tag ({TAG}): not used")
+            if said is not None:
+                self.events.append(f"t={time:.3f} s {said}")
+            if untagged:
+                attitude = None
         return Measurement(time, gyro, tach, attitude, self._uplink.commands(), exposure)
 
     def _cycle(self, cycle: int, period: float) -> None:

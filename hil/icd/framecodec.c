@@ -1,5 +1,5 @@
 /* hil.icd._framecodec: one frame's encode and decode on the hot path, in C, from the frame's table that
- * hil.icd.packing builds out of the DBC at import (each field's bits, sign, scale, offset and ranges; the
+ * hil.icd.packing builds out of the DBC at first use (each field's bits, sign, scale, offset and ranges; the
  * CRC's table and the id's part of it). The arithmetic is cantools' own, operation for operation, in
  * IEEE doubles as CPython does it (built with -ffp-contract=off: no fused multiply-add), so the bytes and
  * the values, their types included, are cantools' to the bit. */
@@ -17,7 +17,7 @@ typedef struct {
     PyObject *name;       /* the signal's name, the key of its value */
     int start, length;    /* little endian (Intel) bits start .. start + length - 1 */
     bool is_signed;
-    bool is_integer;      /* the value an int: raw * scale + offset in integers (an identity conversion) */
+    bool is_integer;      /* the value an int: raw * scale + offset in integers, as cantools keeps ints */
     bool is_payload;      /* encoded from the caller's values and range-checked on decode (not E2E) */
     double scale, offset; /* physical = raw * scale + offset; raw = round((physical - offset) / scale) */
     long long integer_scale, integer_offset;

@@ -119,10 +119,10 @@ def test_the_codec_refuses_what_it_cannot_take():
         code.decode(bytes(7))
     message = database().get_message_by_name("GYRO_1")
     with pytest.raises(ValueError, match="256 entries"):
-        _framecodec.FrameCode(message.name, 0, bytes(255), fields(message), packing._beyond, BAD_CRC)
+        _framecodec.Packer(message.name, 0, bytes(255), fields(message), packing._beyond, BAD_CRC)
     beyond_the_frame = fields(message)[0]._replace(start=60, length=8)
     with pytest.raises(ValueError, match="64 bits"):
-        _framecodec.FrameCode(message.name, 0, bytes(256), (beyond_the_frame,), packing._beyond, BAD_CRC)
+        _framecodec.Packer(message.name, 0, bytes(256), (beyond_the_frame,), packing._beyond, BAD_CRC)
     assert code.encode({"rate_x": "0.25", "rate_y": 0}, 0, False, Counter()) == \
         code.encode({"rate_x": 0.25, "rate_y": 0.0}, 0, False, Counter())  # taken as float() takes it
 
@@ -155,7 +155,7 @@ def test_a_frame_code_dropped_releases_what_it_held():
     gone = []
     for _ in range(100):
         beyond = Beyond()
-        beyond.code = _framecodec.FrameCode(message.name, 0, bytes(packing.J1850), table, beyond, BAD_CRC)
+        beyond.code = _framecodec.Packer(message.name, 0, bytes(packing.J1850), table, beyond, BAD_CRC)
         gone.append(weakref.ref(beyond))
     del beyond
     gc.collect()

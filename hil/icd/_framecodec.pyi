@@ -3,7 +3,7 @@
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 
-class FrameCode:
+class Packer:
     def __init__(self, name: str, crc_seed: int, crc_table: bytes, fields: Sequence[tuple],
                  beyond: Callable[..., float], bad_crc: str, /) -> None: ...
     def encode(self, signals: Mapping[str, float], counter: int, clamp: bool, clamped: Counter, /) -> bytearray: ...

@@ -34,43 +34,43 @@ typedef struct {
     uint8_t crc_seed;  /* the CRC's state after the frame id's two bytes */
     Py_ssize_t count;
     Field fields[];
-} FrameCode;
+} Packer;
 
-static uint8_t frame_crc(const FrameCode *code, const uint8_t *data) {
-    uint8_t crc = code->crc_seed;
-    for (int k = 0; k < FRAME_BYTES - 1; k++) crc = code->crc_table[crc ^ data[k]];
+static uint8_t frame_crc(const Packer *packer, const uint8_t *data) {
+    uint8_t crc = packer->crc_seed;
+    for (int k = 0; k < FRAME_BYTES - 1; k++) crc = packer->crc_table[crc ^ data[k]];
     return crc ^ 0xFF;
 }
 
 static uint64_t mask(int length) { return length >= 64 ? ~0ULL : (1ULL << length) - 1; }
 
-static int frame_code_traverse(FrameCode *self, visitproc visit, void *arg) {
-    Py_VISIT(self->beyond); /* a function: its module can hold this frame's code */
+static int packer_traverse(Packer *self, visitproc visit, void *arg) {
+    Py_VISIT(self->beyond); /* a function: its module can hold this packer */
     return 0;
 }
 
-static int frame_code_clear(FrameCode *self) {
+static int packer_clear(Packer *self) {
     Py_CLEAR(self->beyond);
     return 0;
 }
 
-static void frame_code_dealloc(FrameCode *self) {
+static void packer_dealloc(Packer *self) {
     PyObject_GC_UnTrack(self);
-    frame_code_clear(self);
+    packer_clear(self);
     Py_XDECREF(self->name);
     Py_XDECREF(self->bad_crc);
     for (Py_ssize_t k = 0; k < self->count; k++) Py_XDECREF(self->fields[k].name);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-/* FrameCode(name, crc_seed, crc_table, fields, beyond, bad_crc); each field a tuple (name, start, length,
+/* Packer(name, crc_seed, crc_table, fields, beyond, bad_crc); each field a tuple (name, start, length,
  * is_signed, is_integer, is_payload, scale, offset, low, high, decode_low, decode_high). */
-static PyObject *frame_code_new(PyTypeObject *type, PyObject *args, PyObject *kwargs) {
+static PyObject *packer_new(PyTypeObject *type, PyObject *args, PyObject *kwargs) {
     PyObject *name, *fields, *beyond, *bad_crc;
     int crc_seed;
     Py_buffer table;
     if (kwargs && PyDict_GET_SIZE(kwargs)) {
-        PyErr_SetString(PyExc_TypeError, "FrameCode takes positional arguments only");
+        PyErr_SetString(PyExc_TypeError, "Packer takes positional arguments only");
         return NULL;
     }
     if (!PyArg_ParseTuple(args, "Uiy*O!OU", &name, &crc_seed, &table, &PyTuple_Type, &fields, &beyond, &bad_crc))
@@ -81,7 +81,7 @@ static PyObject *frame_code_new(PyTypeObject *type, PyObject *args, PyObject *kw
         return NULL;
     }
     Py_ssize_t count = PyTuple_GET_SIZE(fields);
-    FrameCode *self = (FrameCode *)type->tp_alloc(type, count);
+    Packer *self = (Packer *)type->tp_alloc(type, count);
     if (!self) {
         PyBuffer_Release(&table);
         return NULL;
@@ -132,9 +132,9 @@ static int physical(PyObject *value, double *out) {
 
 /* A value outside its range, through _beyond(frame, signal, value, low, high, clamp, clamped): it raises
  * cantools' EncodeError or returns the limit. */
-static int beyond(FrameCode *self, const Field *f, double *value, PyObject *clamp, PyObject *clamped) {
+static int beyond(Packer *self, const Field *f, double *value, PyObject *clamp, PyObject *clamped) {
     if (!self->beyond) {
-        PyErr_SetString(PyExc_RuntimeError, "the frame's code is being torn down");
+        PyErr_SetString(PyExc_RuntimeError, "the frame's packer is being torn down");
         return -1;
     }
     PyObject *result = PyObject_CallFunction(self->beyond, "OOdddOO", self->name, f->name, *value, f->low, f->high,
@@ -146,7 +146,7 @@ static int beyond(FrameCode *self, const Field *f, double *value, PyObject *clam
 }
 
 /* encode(signals, counter, clamp, clamped): the frame's 8 bytes (a bytearray), its CRC last. */
-static PyObject *frame_code_encode(FrameCode *self, PyObject *const *args, Py_ssize_t nargs) {
+static PyObject *packer_encode(Packer *self, PyObject *const *args, Py_ssize_t nargs) {
     if (nargs != 4) {
         PyErr_SetString(PyExc_TypeError, "encode(signals, counter, clamp, clamped)");
         return NULL;
@@ -178,7 +178,7 @@ static PyObject *frame_code_encode(FrameCode *self, PyObject *const *args, Py_ss
 }
 
 /* decode(data): every field's value by name (a dict), BAD_CRC, or "out of range: " and the signals. */
-static PyObject *frame_code_decode(FrameCode *self, PyObject *data) {
+static PyObject *packer_decode(Packer *self, PyObject *data) {
     Py_buffer view;
     if (PyObject_GetBuffer(data, &view, PyBUF_SIMPLE)) return NULL;
     if (view.len != FRAME_BYTES) {
@@ -236,26 +236,26 @@ fail:
     return NULL;
 }
 
-static PyMethodDef frame_code_methods[] = {
-    {"encode", (PyCFunction)(void (*)(void))frame_code_encode, METH_FASTCALL,
+static PyMethodDef packer_methods[] = {
+    {"encode", (PyCFunction)(void (*)(void))packer_encode, METH_FASTCALL,
      "encode(signals, counter, clamp, clamped): the frame's 8 bytes, its alive counter and CRC in place."},
-    {"decode", (PyCFunction)frame_code_decode, METH_O,
+    {"decode", (PyCFunction)packer_decode, METH_O,
      "decode(data): every signal's value by name, BAD_CRC, or 'out of range: ' and the signals."},
     {NULL, NULL, 0, NULL},
 };
 
-static PyTypeObject FrameCodeType = {
+static PyTypeObject PackerType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "hil.icd._framecodec.FrameCode",
+    .tp_name = "hil.icd._framecodec.Packer",
     .tp_doc = "One frame's encode and decode, from its table.",
-    .tp_basicsize = sizeof(FrameCode),
+    .tp_basicsize = sizeof(Packer),
     .tp_itemsize = sizeof(Field),
     .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
-    .tp_new = frame_code_new,
-    .tp_dealloc = (destructor)frame_code_dealloc,
-    .tp_traverse = (traverseproc)frame_code_traverse,
-    .tp_clear = (inquiry)frame_code_clear,
-    .tp_methods = frame_code_methods,
+    .tp_new = packer_new,
+    .tp_dealloc = (destructor)packer_dealloc,
+    .tp_traverse = (traverseproc)packer_traverse,
+    .tp_clear = (inquiry)packer_clear,
+    .tp_methods = packer_methods,
 };
 
 static struct PyModuleDef module = {
@@ -265,10 +265,10 @@ static struct PyModuleDef module = {
 };
 
 PyMODINIT_FUNC PyInit__framecodec(void) {
-    if (PyType_Ready(&FrameCodeType) < 0) return NULL;
+    if (PyType_Ready(&PackerType) < 0) return NULL;
     PyObject *m = PyModule_Create(&module);
     if (!m) return NULL;
-    if (PyModule_AddObjectRef(m, "FrameCode", (PyObject *)&FrameCodeType) < 0) {
+    if (PyModule_AddObjectRef(m, "Packer", (PyObject *)&PackerType) < 0) {
         Py_DECREF(m);
         return NULL;
     }

@@ -151,6 +151,6 @@ def frame_codes() -> dict[int | str, FrameCode]:
     table = bytes(J1850)
     for m in database().messages:
         seed = _crc_update(0xFF, m.frame_id.to_bytes(2, "little"))  # the CRC's state after the id's two bytes
-        packer = _framecodec.FrameCode(m.name, seed, table, fields(m), _beyond, BAD_CRC)
+        packer = _framecodec.Packer(m.name, seed, table, fields(m), _beyond, BAD_CRC)
         codes[m.frame_id] = codes[m.name] = FrameCode(m.name, m.frame_id, packer.encode, packer.decode)
     return codes

@@ -18,19 +18,21 @@ from firmware_model.attitude import compose, cross
 
 ARC_SAMPLES = 33  # points along an arc where its components are checked
 LARGEST_TURN = math.radians(120.0)  # a longer turn of the route is split in two (gamma0 stays >= 0.5)
+ROUNDING = 1e-12  # a component this far past the bound is on it: a unit vector normalised again, an arc's
+# end rebuilt from sines and cosines, land a few ulps either side of where they are
 
 
 def inside(u: np.ndarray, v: np.ndarray, bound: float) -> bool:
     """Does the great circle arc from unit vector u to v keep every component within `bound`?"""
     angle = math.acos(max(-1.0, min(1.0, float(u @ v))))
     if angle < 1e-12:
-        return bool(np.max(np.abs(u)) <= bound)
+        return bool(np.max(np.abs(u)) <= bound + ROUNDING)
     w = v - (u @ v) * u
     if np.linalg.norm(w) < 1e-12:  # opposite: no one arc joins them
         return False
     w /= np.linalg.norm(w)
     s = np.linspace(0.0, angle, ARC_SAMPLES)[:, None]
-    return bool(np.max(np.abs(np.cos(s) * u + np.sin(s) * w)) <= bound)
+    return bool(np.max(np.abs(np.cos(s) * u + np.sin(s) * w)) <= bound + ROUNDING)
 
 
 def directions(start: np.ndarray, end: np.ndarray, bound: float) -> list[np.ndarray] | None:
@@ -38,7 +40,7 @@ def directions(start: np.ndarray, end: np.ndarray, bound: float) -> list[np.ndar
     `bound`: through the corners of the octants between them (one sign changed at a time), shortened
     where an arc skipping corners stays inside; None when the two are not connected inside the bound."""
     start, end = start / np.linalg.norm(start), end / np.linalg.norm(end)
-    if np.max(np.abs(end)) > bound:
+    if np.max(np.abs(end)) > bound + ROUNDING:
         return None
     bound = max(bound, float(np.max(np.abs(start))))  # a start past it (SAFE's hold drifted there) goes no further
     corner = np.where(start >= 0, 1.0, -1.0)

@@ -63,6 +63,17 @@ def test_a_route_exists_below_sqrt2_of_a_wheels_storage_and_keeps_every_arc_insi
     assert all(arc_peak(u, v) <= bound + 2e-3 for u, v in zip(dirs, dirs[1:], strict=False))
 
 
+def test_an_end_whose_largest_component_is_the_bound_is_reached():
+    """The bound exactly an end's largest component (hypothesis found it in a clean clone's CI): the arc to
+    it is inside, but the end normalised again, and the arc's last point rebuilt from sines and cosines,
+    land a few ulps past the bound, and the route was refused. Likewise for a start at the bound."""
+    start = np.array([0.0, 0.5, 0.5]) / np.linalg.norm([0.0, 0.5, 0.5])
+    end = np.array([0.0, 0.3, 2.86102294921875e-08]) / np.linalg.norm([0.0, 0.3, 2.86102294921875e-08])
+    for a, b in ((start, end), (end, start)):
+        dirs = directions(a, b, float(np.max(np.abs(end))))
+        assert dirs is not None and np.allclose(dirs[0], a) and np.allclose(dirs[-1], b)
+
+
 def test_beyond_sqrt2_the_octants_are_cut_apart():
     bound = 1.0 / 1.5
     start, end = np.array([1.0, 1.0, 1.0]) / math.sqrt(3), np.array([1.0, -1.0, -1.0]) / math.sqrt(3)
